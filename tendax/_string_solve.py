@@ -176,8 +176,9 @@ def _sweep_solve(params, freqs, y0, *, n_transient, n_periods, spp, forcing, sol
     k = jnp.arange(n_total * spp + 1, dtype=float)
 
     def one(p, f):
-        t1 = n_total / f
         ts = k / (spp * f)
+        # t1 is the last save time itself, so rounding cannot put a save time past t1.
+        t1 = ts[-1]
         ys, num_steps, result = integrate(
             vector_field, y0, t1, ts, (p, f, forcing), solver=solver, rtol=rtol,
             atol=atol, max_steps=max_steps, dt0=1e-4 / f, progress=progress,

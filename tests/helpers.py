@@ -36,3 +36,46 @@ def run_notebook(name: str, timeout: int = 600):
     )
     client.execute()
     return nb
+
+
+def string_reference(params, freq: float, t1: float, ts, *, rtol=1e-11, atol=1e-13,
+                     y0=None, forcing="additive"):
+    """Independent scipy reference for the string model [P14, eq. 17].
+
+    Written from MODELS.md §1 directly (numpy, not tendax's vector field), integrated
+    with `solve_ivp(method="Radau")` and the analytic Jacobian.
+    """
+    from scipy.integrate import solve_ivp
+
+    d_T, L, M, rho, E, eta, Z = (float(getattr(params, k)) for k in
+                                  ("d_T", "L", "M", "rho", "E", "eta", "Z"))
+    A = np.pi * d_T**2 / 4
+    W = np.pi**2 / (4 * L)
+    wn2 = E * A / (L * M)
+    beta = eta * d_T * L / (rho * A)
+    alpha = np.pi**2 * E / (rho * L**3)
+    w = 2 * np.pi * freq
+
+    def fun(t, y):
+        x1, x2, x3, x4 = y
+        z0 = Z * np.cos(w * t)
+        if forcing == "additive":
+            a3 = -beta * x3 - alpha * x2 * x1 - alpha * W * x1**3 - alpha * z0
+        else:
+            a3 = -beta * x3 - alpha * (z0 + x2 + W * x1**2) * x1
+        return [x3, x4, a3, -wn2 * x2 - wn2 * W * x1**2]
+
+    def jac(t, y):
+        x1, x2, x3, x4 = y
+        if forcing == "additive":
+            d31, d32 = -alpha * x2 - 3 * alpha * W * x1**2, -alpha * x1
+        else:
+            z0 = Z * np.cos(w * t)
+            d31, d32 = -alpha * (z0 + x2 + 3 * W * x1**2), -alpha * x1
+        return [[0, 0, 1, 0], [0, 0, 0, 1], [d31, d32, -beta, 0], [-2 * wn2 * W * x1, -wn2, 0, 0]]
+
+    y0 = np.zeros(4) if y0 is None else np.asarray(y0, dtype=float)
+    sol = solve_ivp(fun, (0.0, t1), y0, method="Radau", t_eval=np.asarray(ts), rtol=rtol,
+                    atol=atol, jac=jac)
+    assert sol.success, sol.message
+    return sol.y.T
