@@ -16,9 +16,11 @@ jax.config.update("jax_enable_x64", True)
 
 from . import dynamics as dynamics  # noqa: E402
 from . import string as string  # noqa: E402
+from . import tendon as tendon  # noqa: E402
 from ._errors import SolverError as SolverError  # noqa: E402
 from ._solvers import TRBDF2 as TRBDF2  # noqa: E402
 from ._string import StringParams as StringParams  # noqa: E402
+from ._tendon import TendonParams as TendonParams  # noqa: E402
 
 try:
     __version__ = importlib.metadata.version("tendax")
