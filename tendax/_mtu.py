@@ -1,0 +1,391 @@
+"""The muscle-tendon unit in fixed-end contraction [M12 §3.3, eqs. 19-22].
+
+With the total length `l_o + x_o` held fixed, the tendon length is
+`x = l_o + x_o - l` [M12, eq. 21] and, inertia neglected, the unit obeys the
+implicit equation [M12, eq. 22]
+
+    e(l, l', t) = F_max n_a f_l(l) f_v(l') + F_km(l) + (eta_m + eta_t) l' - F_kt(x) = 0
+
+(`../shared/spec/MODELS.md` §3). `e` is strictly increasing in `l'`, so the vector
+field solves it for `l'` with a bracketed Newton iteration, differentiated by the
+implicit-function theorem (`solve_velocity`), and diffrax integrates the state
+`(eps_t, n_e, n_a)` with the tendon strain `eps_t = (x - x_o)/x_o` in place of
+`l`, so that every state component is O(0.01-1) and one `(rtol, atol)` pair suits
+all three.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import diffrax
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import optimistix as optx
+from diffrax._root_finder import with_stepsize_controller_tols
+from jaxtyping import Array
+
+from ._activation import Command, Samples, _check_ts, activation_rate, tetanus
+from ._errors import raise_if_failed
+from ._muscle import (
+    MuscleParams,
+    force_length,
+    force_velocity,
+    force_velocity_slope,
+    passive_force,
+)
+from ._solvers import integrate, make_solver
+from ._validate import check_choice, check_nonnegative, check_positive, is_concrete
+
+TENDON_MODELS = ("multiscale", "linear")
+
+N_TABLE = 241
+"""Nodes of the tendon force table (uniform in strain)."""
+EPS_TABLE_MAX = 0.24
+"""Largest tabulated tendon strain; beyond it the table continues linearly, which is
+exact once the fibers are straight (`eps > pi^2 r_a^2`, [M12, eq. 2]) for the default
+constant collagen modulus."""
+
+
+# Kvaerno5 with a full Newton iteration for the stages: with diffrax's default
+# VeryChord (Jacobian frozen per step) more than half of the steps were rejected here
+# (1075 rejected / 991 accepted at rtol 1e-8, against 44 / 213 with Newton), because
+# the Jacobian changes fast when the activation switches. One instance, so that
+# the jit cache (the solver is a static argument) hits.
+DEFAULT_SOLVER = diffrax.Kvaerno5(root_finder=with_stepsize_controller_tols(optx.Newton)())
+
+
+class TendonForceTable(eqx.Module):
+    """Elastic tendon force `F_kt(eps_t)` as a C1 cubic Hermite table [M12, eq. 10].
+
+    Nodes are uniform in strain on `[0, eps_max]` and carry the force and its exact
+    strain derivative `dF_kt/deps = k_t x_o` [M12, eq. 1], so the interpolant is C1
+    with a fourth-order error. Outside the nodes it continues linearly with the end
+    slopes (compression, `eps < 0`, uses the initial stiffness: it only occurs by a
+    rounding-sized overshoot after relaxation). Built once per tendon parameter set.
+    """
+
+    force: Array
+    """`F_kt` at the nodes (N), shape `(N,)`."""
+    slope: Array
+    """`dF_kt/deps_t = k_t x_o` at the nodes (N), shape `(N,)`."""
+    eps_max: Array
+    """Strain of the last node (-)."""
+
+    def __call__(self, eps):
+        """`(F_kt, dF_kt/deps)` at tendon strain `eps` (any shape)."""
+        n = self.force.shape[-1]
+        h = self.eps_max / (n - 1)
+        s = jnp.clip(eps, 0.0, self.eps_max) / h
+        k = jnp.clip(jnp.floor(s).astype(int), 0, n - 2)
+        tau = s - k
+        f0, f1 = self.force[k], self.force[k + 1]
+        d0, d1 = self.slope[k] * h, self.slope[k + 1] * h
+        t2, t3 = tau * tau, tau * tau * tau
+        inner = ((2 * t3 - 3 * t2 + 1) * f0 + (t3 - 2 * t2 + tau) * d0
+                 + (-2 * t3 + 3 * t2) * f1 + (t3 - t2) * d1)
+        dinner = ((6 * t2 - 6 * tau) * (f0 - f1) + (3 * t2 - 4 * tau + 1) * d0
+                  + (3 * t2 - 2 * tau) * d1) / h
+        below = self.force[0] + self.slope[0] * eps
+        above = self.force[-1] + self.slope[-1] * (eps - self.eps_max)
+        F = jnp.where(eps < 0, below, jnp.where(eps > self.eps_max, above, inner))
+        dF = jnp.where(eps < 0, self.slope[0],
+                       jnp.where(eps > self.eps_max, self.slope[-1], dinner))
+        return F, dF
+
+
+def linear_tendon_stiffness(tendon):
+    """`k_t^lin = A_t/x_o [V_f E_hat + (1 - V_f) E_m]` (N/m) [M12, eq. 11].
+
+    The upper-bound (straight-fiber) stiffness; 21.84 N/mm for the cat soleus.
+    """
+    E = tendon.V_f * tendon.E_hat + (1 - tendon.V_f) * tendon.E_m
+    return tendon.A_t / tendon.x_o * E
+
+
+def _grid(n):
+    return jnp.linspace(0.0, EPS_TABLE_MAX, n)
+
+
+def linear_tendon_table(tendon, *, n: int = N_TABLE) -> TendonForceTable:
+    """The linear tendon [M12, eq. 11] as a `TendonForceTable` (exact: F is linear)."""
+    k = linear_tendon_stiffness(tendon) * tendon.x_o
+    eps = _grid(n)
+    return TendonForceTable(force=k * eps, slope=k * jnp.ones_like(eps),
+                            eps_max=jnp.asarray(EPS_TABLE_MAX))
+
+
+def multiscale_tendon_table(tendon, *, n: int = N_TABLE) -> TendonForceTable:
+    """The multiscale tendon law [M12 §2, eqs. 1-3, 10] tabulated once on a strain grid.
+
+    Uses `tendax.tendon.stress_strain` (tissue stress `sigma_t` and tangent modulus
+    `E_t`) at `n` strains in `[0, EPS_TABLE_MAX]`: `F_kt = A_t sigma_t`,
+    `dF_kt/deps = A_t E_t`. Differentiable with respect to the tendon parameters.
+    """
+    from . import tendon as tendon_ns
+
+    eps = _grid(n)
+    res = tendon_ns.stress_strain(tendon, eps)
+    return TendonForceTable(force=tendon.A_t * res.sigma_t,
+                            slope=tendon.A_t * _tangent_modulus(tendon, res, eps),
+                            eps_max=jnp.asarray(EPS_TABLE_MAX))
+
+
+def _tangent_modulus(tendon, res, eps):
+    """`E_t = d sigma_t / d eps_t` from a `stress_strain` result."""
+    for name in ("E_t", "tangent_modulus", "modulus"):
+        if hasattr(res, name):
+            return getattr(res, name)
+    from . import tendon as tendon_ns
+
+    return tendon_ns.stiffness(tendon, tendon.x_o * (1 + eps)) * tendon.x_o / tendon.A_t
+
+
+def _residual(v, A, G, c, muscle):
+    """`e = A f_v(v) + G + c v` [M12, eq. 22] with `A = F_max n_a f_l`, `G = F_km - F_kt`."""
+    return A * force_velocity(muscle, v) + G + c * v
+
+
+def _newton(A, G, c, muscle):
+    """Root of `e(v)` by Newton from `v = 0`, kept inside a sign bracket.
+
+    `e` is increasing, convex for `v <= 0` and concave for `v >= 0` ([M12, eq. 18]:
+    the shortening branch of `f_v` is convex, the lengthening one concave, and the
+    slope drops at 0), so Newton from 0 converges monotonically; the bracket
+    `[-(G + A max(1, C_m))/c, -G/c]` (from `0 <= f_v <= max(1, C_m)`) only guards
+    against round-off. Runs to machine precision (quadratic convergence).
+    """
+    lo = -(G + A * jnp.maximum(1.0, muscle.C_m)) / c
+    hi = -G / c
+    tol = 4 * jnp.finfo(float).eps * (jnp.abs(muscle.v_m) + jnp.abs(hi) + jnp.abs(lo))
+
+    def cond(state):
+        _, _, _, dv, it = state
+        return (jnp.abs(dv) > tol) & (it < 60)
+
+    def body(state):
+        v, lo, hi, _, it = state
+        e = _residual(v, A, G, c, muscle)
+        lo = jnp.where(e < 0, v, lo)
+        hi = jnp.where(e > 0, v, hi)
+        step = e / (A * force_velocity_slope(muscle, v) + c)
+        new = v - step
+        new = jnp.where((new < lo) | (new > hi), 0.5 * (lo + hi), new)
+        new = jnp.where(e == 0, v, new)
+        return new, lo, hi, new - v, it + 1
+
+    v0 = jnp.clip(jnp.zeros_like(hi), lo, hi)
+    init = (v0, lo, hi, jnp.full_like(hi, jnp.inf), 0)
+    return jax.lax.while_loop(cond, body, init)[0]
+
+
+@jax.custom_jvp
+def solve_velocity(A, G, c, muscle):
+    """Muscle velocity `l'` solving `A f_v(l') + G + c l' = 0` [M12, eq. 22].
+
+    **Arguments:**
+
+    - `A`: `F_max n_a f_l(l)` (N), >= 0.
+    - `G`: `F_km(l) - F_kt(x)` (N).
+    - `c`: `eta_m + eta_t` (N s/m), > 0.
+    - `muscle`: a `MuscleParams` (the `f_v` constants).
+
+    **Returns:** `l'` (m/s). Derivatives follow the implicit-function theorem,
+    `dl' = -de / (de/dl')`, never the Newton iterations.
+    """
+    return _newton(A, G, c, muscle)
+
+
+@solve_velocity.defjvp
+def _solve_velocity_jvp(primals, tangents):
+    A, G, c, muscle = primals
+    v = solve_velocity(A, G, c, muscle)
+    _, de = jax.jvp(lambda *p: _residual(v, *p), primals, tangents)
+    return v, -de / (A * force_velocity_slope(muscle, v) + c)
+
+
+def muscle_velocity(muscle, table, x_o, eta_t, n_a, eps):
+    """`l'` (m/s) at tendon strain `eps` and activation `n_a` [M12, eqs. 21-22]."""
+    l = muscle.l_o - x_o * eps
+    F_kt, _ = table(eps)
+    A = muscle.F_max * n_a * force_length(muscle, l)
+    G = passive_force(muscle, l) - F_kt
+    return solve_velocity(A, G, muscle.eta_m + eta_t, muscle)
+
+
+def fec_vector_field(t, y, args):
+    """Vector field of the fixed-end contraction, state `(eps_t, n_e, n_a)`.
+
+    `eps_t' = -l'/x_o` with `l'` from [M12, eq. 22]; `n_e'`, `n_a'` from
+    [M12, eqs. 13-14]. `args = (muscle, table, x_o, eta_t, u_fn)`.
+    """
+    muscle, table, x_o, eta_t, u_fn = args
+    v = muscle_velocity(muscle, table, x_o, eta_t, y[2], y[0])
+    dn_e, dn_a = activation_rate(muscle, u_fn(t), y[1], y[2])
+    return jnp.stack([-v / x_o, dn_e, dn_a])
+
+
+class FECResult(eqx.Module):
+    """A fixed-end contraction: time series at the save times `ts`."""
+
+    ts: Array
+    """Save times (s)."""
+    force: Array
+    """MTU force `F = F_kt(x) + eta_t x'` (N), the reaction of the fixed ends [M12, eq. 20]."""
+    elastic_force: Array
+    """Elastic tendon force `F_kt(x)` (N) [M12, eq. 10]."""
+    muscle_length: Array
+    """`l` (m)."""
+    muscle_velocity: Array
+    """`l'` (m/s), negative when shortening."""
+    n_e: Array
+    """Neural excitation (-)."""
+    n_a: Array
+    """Activation (-)."""
+    tendon_elongation: Array
+    """`x - x_o = l_o - l` (m)."""
+    num_steps: Array
+    """Solver steps."""
+    result: diffrax.RESULTS
+    """diffrax result code."""
+
+    def peak_force(self):
+        """Largest saved `force` (N)."""
+        return jnp.max(self.force, axis=-1)
+
+    def time_to_fraction(self, fraction=0.5):
+        """First time (s) the force reaches `fraction` of its peak, linearly interpolated
+        between save times (differentiable through the interpolation)."""
+        F, ts = self.force, self.ts
+        target = fraction * jnp.max(F)
+        i = jnp.clip(jnp.argmax(F >= target), 1, F.shape[-1] - 1)
+        w = (target - F[i - 1]) / (F[i] - F[i - 1])
+        return ts[i - 1] + w * (ts[i] - ts[i - 1])
+
+
+def _fec_core(muscle, table, x_o, eta_t, u_fn, ts, t1, jump_ts, *, solver, rtol, atol,
+              max_steps, throw):
+    ys, num_steps, result = integrate(
+        fec_vector_field, jnp.zeros(3), t1, ts, (muscle, table, x_o, eta_t, u_fn),
+        solver=solver, rtol=rtol, atol=atol, max_steps=max_steps, dt0=1e-4,
+        throw=throw, jump_ts=jump_ts,
+    )
+    eps, n_e, n_a = ys[:, 0], ys[:, 1], ys[:, 2]
+    v = jax.vmap(lambda a, e: muscle_velocity(muscle, table, x_o, eta_t, a, e))(n_a, eps)
+    F_kt, _ = table(eps)
+    return FECResult(
+        ts=ts, force=F_kt - eta_t * v, elastic_force=F_kt,
+        muscle_length=muscle.l_o - x_o * eps, muscle_velocity=v, n_e=n_e, n_a=n_a,
+        tendon_elongation=x_o * eps, num_steps=num_steps, result=result,
+    )
+
+
+_fec_jit = jax.jit(
+    _fec_core, static_argnames=("solver", "rtol", "atol", "max_steps", "throw")
+)
+
+
+@functools.partial(jax.jit, static_argnames=("n",))
+def _multiscale_table_jit(tendon, n):
+    return multiscale_tendon_table(tendon, n=n)
+
+
+def tendon_table(tendon, tendon_model: str = "multiscale", *, n: int = N_TABLE):
+    """The tendon force table for `tendon_model` (`"multiscale"` or `"linear"`)."""
+    check_choice("tendon_model", tendon_model, TENDON_MODELS)
+    if tendon_model == "linear":
+        return linear_tendon_table(tendon, n=n)
+    return _multiscale_table_jit(tendon, n)
+
+
+def _as_command(u):
+    if u is None:
+        return tetanus()
+    if isinstance(u, Command) or callable(u):
+        return u
+    if isinstance(u, tuple) and len(u) == 2:
+        return Samples(*u)
+    raise ValueError(
+        "u must be None (the tetanus h(t) - h(t - 0.5)), a tendax.muscle command "
+        f"(tetanus, twitch, Ramp, Samples), a callable t -> u or (times, values); got {u!r}."
+    )
+
+
+def _check_tendon(tendon):
+    if hasattr(tendon, "check"):
+        tendon.check()
+    for name in ("x_o", "A_t"):
+        check_positive(f"{type(tendon).__name__}.{name}", getattr(tendon, name), unit="m")
+    check_nonnegative(f"{type(tendon).__name__}.eta_t", tendon.eta_t, unit="N s/m")
+
+
+def fixed_end_contraction(
+    muscle: MuscleParams,
+    tendon,
+    *,
+    t1=1.0,
+    ts=None,
+    tendon_model: str = "multiscale",
+    u=None,
+    solver=None,
+    rtol: float = 1e-8,
+    atol: float = 1e-10,
+    max_steps: int = 100_000,
+    throw: bool = True,
+) -> FECResult:
+    """Fixed-end contraction of the muscle-tendon unit [M12 §3.3, eqs. 19-22].
+
+    Starts from rest (`l = l_o`, `n_e = n_a = 0`), holds `l + x = l_o + x_o`, and
+    integrates `(eps_t, n_e, n_a)` with an adaptive implicit diffrax solver; `l'`
+    solves [M12, eq. 22] inside the vector field. The jumps of a `Command` go to
+    the step-size controller. Jittable, vmappable over `muscle`/`tendon` pytrees
+    and differentiable (implicit-function theorem for `l'`).
+
+    **Arguments:**
+
+    - `muscle`: a `MuscleParams`.
+    - `tendon`: a `tendax.TendonParams` (uses `x_o`, `A_t`, `eta_t`, and the
+      multiscale fields or eq. 11's `V_f, E_hat, E_m`).
+    - `t1`: final time (s), > 0.
+    - `ts`: save times (s) in `[0, t1]`; default 1001 equispaced points.
+    - `tendon_model`: `"multiscale"` (the tabulated law of [M12 §2]) or `"linear"`
+      (`k_t^lin`, [M12, eq. 11]).
+    - `u`: neural command: None (tetanus `h(t) - h(t - 0.5)`), a `Command`
+      (`tetanus`, `twitch`, `Ramp`, `Samples`), `(times, values)` samples, or a
+      callable `t -> u` (no jump times then).
+    - `solver`: None (`DEFAULT_SOLVER`, Kvaerno5 with full Newton stages), a name
+      or a diffrax implicit solver; `rtol`, `atol` (on `(eps_t, n_e, n_a)`),
+      `max_steps`, `throw`: as `tendax.string.simulate`.
+
+    **Returns:** an `FECResult` (`ts`, `force`, `muscle_length`, `muscle_velocity`,
+    `n_e`, `n_a`, `tendon_elongation`, ...).
+
+    **Raises:** `ValueError` for `t1 <= 0`, bad `ts`, bad muscle or tendon
+    parameters (non-positive `F_max`, lengths, time constants, `v_m >= 0`,
+    `eta_m + eta_t <= 0`), an unknown tendon model; `SolverError` on failure.
+    """
+    check_choice("tendon_model", tendon_model, TENDON_MODELS)
+    muscle.check()
+    _check_tendon(tendon)
+    check_positive("eta_m + eta_t", jnp.asarray(muscle.eta_m) + tendon.eta_t, unit="N s/m")
+    check_positive("t1", t1, unit="s")
+    if ts is None:
+        ts = jnp.linspace(0.0, t1, 1001)
+    ts = jnp.asarray(ts, dtype=float)
+    _check_ts(ts, t1)
+    u_fn = _as_command(u)
+    jump_ts = u_fn.jump_ts() if isinstance(u_fn, Command) else None
+    table = tendon_table(tendon, tendon_model)
+    leaves = jax.tree_util.tree_leaves((muscle, tendon, t1, u_fn))
+    eager = all(is_concrete(x) for x in leaves)
+    res = _fec_jit(
+        muscle, table, jnp.asarray(tendon.x_o, float), jnp.asarray(tendon.eta_t, float),
+        u_fn, ts, jnp.asarray(t1, float), jump_ts,
+        solver=DEFAULT_SOLVER if solver is None else make_solver(solver),
+        rtol=rtol, atol=atol, max_steps=max_steps, throw=throw and not eager,
+    )
+    if throw and eager:
+        raise_if_failed(res.result, what="tendax.mtu.fixed_end_contraction",
+                        max_steps=max_steps)
+    return res

@@ -1,0 +1,20 @@
+"""The muscle-tendon unit in fixed-end contraction [M12 §3.3, eqs. 19-22].
+
+Public namespace; see `../shared/spec/MODELS.md` §3.
+"""
+
+from ._activation import Ramp as Ramp
+from ._activation import Samples as Samples
+from ._activation import tetanus as tetanus
+from ._activation import twitch as twitch
+from ._mtu import TENDON_MODELS as TENDON_MODELS
+from ._mtu import FECResult as FECResult
+from ._mtu import TendonForceTable as TendonForceTable
+from ._mtu import fec_vector_field as fec_vector_field
+from ._mtu import fixed_end_contraction as fixed_end_contraction
+from ._mtu import linear_tendon_stiffness as linear_tendon_stiffness
+from ._mtu import linear_tendon_table as linear_tendon_table
+from ._mtu import multiscale_tendon_table as multiscale_tendon_table
+from ._mtu import muscle_velocity as muscle_velocity
+from ._mtu import solve_velocity as solve_velocity
+from ._mtu import tendon_table as tendon_table
