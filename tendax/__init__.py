@@ -15,11 +15,14 @@ import jax
 jax.config.update("jax_enable_x64", True)
 
 from . import dynamics as dynamics  # noqa: E402
+from . import mtu as mtu  # noqa: E402
+from . import muscle as muscle  # noqa: E402
 from . import string as string  # noqa: E402
 from . import tendon as tendon  # noqa: E402
 from ._errors import SolverError as SolverError  # noqa: E402
 from ._grid import GridResult as GridResult  # noqa: E402
 from ._grid import sweep_grid as sweep_grid  # noqa: E402
+from ._muscle import MuscleParams as MuscleParams  # noqa: E402
 from ._solvers import TRBDF2 as TRBDF2  # noqa: E402
 from ._string import StringParams as StringParams  # noqa: E402
 from ._tendon import TendonParams as TendonParams  # noqa: E402
