@@ -1,0 +1,173 @@
+"""`tendax.sweep_grid`: against scipy, file format, resume, sharding over 2 devices, CLI."""
+
+import argparse
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from helpers import ROOT, string_reference
+
+import tendax
+from tendax._cli_grid import add_grid_parser
+from tendax._grid import STAT_NAMES
+from tendax.string import StringParams
+
+# Short trajectories (t1 = 3 periods - 1 sample, 0.7-1.4 s) keep the module fast.
+AXES = {"freq": [2.0, 3.0, 4.0], "E": [10e6, 20e6], "eta": [1e8, 2e8]}
+# max_steps is ~6x what these members take (~800 steps) and lets the CLI test reach a
+# failure with the same compiled solve.
+KW = dict(n_transient=1, n_periods=2, samples_per_period=4, rtol=1e-6, atol=1e-9,
+          max_steps=5000, progress=False)
+RESULT_NAMES = ("poincare",) + STAT_NAMES + ("num_steps", "result", "chunk", "done")
+
+
+@pytest.fixture(scope="module")
+def grid(tmp_path_factory):
+    path = tmp_path_factory.mktemp("grid") / "grid.npz"
+    return path, tendax.sweep_grid(None, AXES, out=path, chunk_size=4, **KW)
+
+
+def _assert_same(a, b, rtol):
+    for name in RESULT_NAMES:
+        np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=rtol,
+                                   atol=0, err_msg=name)
+
+
+@pytest.mark.parametrize("member", [0, 11])
+def test_grid_matches_scipy(grid, member):
+    # Members 0 and 11 are the cheapest and dearest corners (2 Hz, low E/eta and
+    # 4 Hz, high E/eta). Error at most 2e-5 of each component's amplitude against
+    # Radau at rtol 1e-11: rtol = 1e-6 per step over ~800 steps (seen: <= 2.3e-6).
+    _, res = grid
+    f, E, eta = (float(res.point(k)[member]) for k in ("freq", "E", "eta"))
+    ts = (1 + np.arange(2 * 4) / 4) / f
+    ref = string_reference(StringParams(E=E, eta=eta), f, ts[-1], ts)
+    amp = np.max(np.abs(ref), axis=0)
+    err = np.max(np.abs(res.poincare[member] - ref[::4]), axis=0) / amp
+    assert np.all(err <= 2e-5), err
+    x1, x2 = ref[:, 0], ref[:, 1]
+    for name, want, scale in (
+        ("x1_max", x1.max(), amp[0]), ("x1_min", x1.min(), amp[0]),
+        ("x1_mean", x1.mean(), amp[0]), ("x2_max", x2.max(), amp[1]),
+        ("x2_min", x2.min(), amp[1]), ("x2_mean", x2.mean(), amp[1]),
+    ):
+        assert abs(getattr(res, name)[member] - want) <= 2e-5 * scale, name
+    assert res.result[member] == 0 and res.num_steps[member] > 0
+
+
+def test_file_holds_result_and_layout(grid):
+    path, res = grid
+    with np.load(path) as f:
+        names = set(f.files)
+    assert names == {"meta", "axis_freq", "axis_E", "axis_eta", *RESULT_NAMES}
+    loaded = tendax.GridResult.load(path)
+    _assert_same(loaded, res, rtol=0)  # the file is the result, bit for bit
+    assert loaded.meta == res.meta and loaded.shape == (3, 2, 2)
+    assert res.poincare.shape == (12, 2, 4) and res.done.all()
+    # 12 members in chunks of 4: chunk ids 0, 1, 2, four members each.
+    np.testing.assert_array_equal(np.bincount(res.chunk), [4, 4, 4])
+    # C-order flattening: reshape puts axis values back on their grid index.
+    np.testing.assert_array_equal(res.reshape(res.point("E"))[:, 1, :], 20e6)
+    np.testing.assert_array_equal(res.reshape(res.point("freq"))[2], 4.0)
+
+
+def test_unsorted_run_gives_same_members_and_sorting_saves_steps(grid):
+    _, res = grid
+    plain = tendax.sweep_grid(None, AXES, out=None, chunk_size=4, sort=False, **KW)
+    # Under vmap each member's arithmetic does not depend on its batch-mates; 1e-12
+    # leaves room for roundoff only.
+    for name in ("poincare",) + STAT_NAMES:
+        np.testing.assert_allclose(getattr(plain, name), getattr(res, name), rtol=1e-12)
+
+    def lockstep(r):  # steps paid by the batch: each chunk runs as long as its slowest
+        return sum(4 * r.num_steps[r.chunk == c].max() for c in np.unique(r.chunk))
+
+    assert lockstep(res) < lockstep(plain), (lockstep(res), lockstep(plain))
+
+
+def test_complete_file_is_not_rerun_and_shows_progress(grid, capsys):
+    path, res = grid
+    again = tendax.sweep_grid(None, AXES, out=path, chunk_size=4, **{**KW,
+                                                                      "progress": True})
+    _assert_same(again, res, rtol=0)
+    assert "12/12" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("change", [{"axes": {**AXES, "E": [10e6, 30e6]}},
+                                    {"rtol": 1e-7}, {"n_periods": 3}])
+def test_resume_with_other_grid_raises(grid, change):
+    path, _ = grid
+    kw = {**KW, **{k: v for k, v in change.items() if k != "axes"}}
+    with pytest.raises(ValueError, match="different grid"):
+        tendax.sweep_grid(None, change.get("axes", AXES), out=path, **kw)
+
+
+@pytest.mark.parametrize("axes, kw, match", [
+    ({"E": [1e7]}, {}, "freq"),
+    ({"freq": [1.0], "K": [1.0]}, {}, "unknown grid axis"),
+    ({"freq": [1.0, -2.0]}, {}, "freq"),
+    ({"freq": []}, {}, "non-empty"),
+    ({"freq": [1.0], "E": [-1.0]}, {}, "StringParams.E"),
+    ({"freq": [1.0]}, {"chunk_size": 0}, "chunk_size"),
+    ({"freq": [1.0]}, {"n_periods": 0}, "n_periods"),
+    ({"freq": [1.0]}, {"forcing": "both"}, "forcing"),
+    ({"freq": [1.0]}, {"params": StringParams(E=np.array([1e7, 2e7]))}, "scalar"),
+])
+def test_bad_input_raises(axes, kw, match):
+    params = kw.pop("params", None)
+    with pytest.raises(ValueError, match=match):
+        tendax.sweep_grid(params, axes, out=None, progress=False, **kw)
+
+
+def test_two_devices_and_resume_match_single_device(grid, tmp_path):
+    # A fresh interpreter with two host devices: the sharded run, and a run stopped
+    # after one chunk then resumed, must reproduce the single-device members.
+    code = f"""
+import sys, jax, tendax
+assert jax.device_count() == 2, jax.devices()
+axes, kw = {AXES!r}, {KW!r}
+full, part = sys.argv[1], sys.argv[2]
+tendax.sweep_grid(None, axes, out=full, chunk_size=3, **kw)  # rounded up to 4
+first = tendax.sweep_grid(None, axes, out=part, chunk_size=4, max_chunks=1, **kw)
+assert first.done.sum() == 4, first.done
+tendax.sweep_grid(None, axes, out=part, chunk_size=4, **kw)
+"""
+    full, part = tmp_path / "full.npz", tmp_path / "part.npz"
+    env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2",
+           "JAX_PLATFORMS": "cpu"}
+    proc = subprocess.run([sys.executable, "-c", code, str(full), str(part)], env=env,
+                          cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    _, res = grid
+    # Same member arithmetic on either device; 1e-12 leaves room for roundoff only.
+    _assert_same(tendax.GridResult.load(full), res, rtol=1e-12)
+    _assert_same(tendax.GridResult.load(part), res, rtol=1e-12)
+
+
+def test_cli_grid_reports_failed_members(grid, tmp_path, capsys):
+    parser = argparse.ArgumentParser()
+    add_grid_parser(parser.add_subparsers(dest="action", required=True))
+    out = tmp_path / "cli.npz"
+    # The module's settings (one compiled solve); 0.05 Hz means t1 = 55 s, far more
+    # than max_steps = 5000 allows, while 4 Hz needs ~700 steps.
+    args = parser.parse_args([
+        "grid", "--freqs", "0.05,4", "--E", "10e6:20e6:10e6", "--axis", "Z=0.01",
+        "--periods", "2", "--transient", "1", "--samples", "4", "--chunk", "4",
+        "--max-steps", "5000", "--out", str(out), "--no-progress",
+    ])
+    with pytest.warns(RuntimeWarning, match="2 of 4 trajectories failed"):
+        assert args.func(args) == 0
+    assert "grid 2x2x1 (freq, E, Z): 4/4 done, 2 failed" in capsys.readouterr().out
+    res = tendax.GridResult.load(out)
+    np.testing.assert_array_equal(res.axes["E"], [10e6, 20e6])
+    assert res.meta["max_steps"] == 5000
+    # Failed members are flagged and NaN, never silently wrong numbers.
+    slow = res.point("freq") == 0.05
+    assert np.all(res.result[slow] != 0) and np.all(np.isnan(res.x1_max[slow]))
+    # The 4 Hz members equal the module grid's (same settings, same arithmetic).
+    _, ref = grid
+    i = [int(np.flatnonzero((ref.point("freq") == 4.0) & (ref.point("E") == E)
+                            & (ref.point("eta") == 2e8))[0]) for E in (10e6, 20e6)]
+    np.testing.assert_allclose(res.x1_max[~slow], ref.x1_max[i], rtol=1e-12)
