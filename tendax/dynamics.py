@@ -10,3 +10,5 @@ from ._poincare import phase_portrait as phase_portrait
 from ._poincare import poincare_section as poincare_section
 from ._poincare import section_spread as section_spread
 from ._poincare import section_times as section_times
+from ._lyapunov import LyapunovSpectrum as LyapunovSpectrum
+from ._lyapunov import lyapunov_spectrum as lyapunov_spectrum
