@@ -12,3 +12,7 @@ from ._poincare import section_spread as section_spread
 from ._poincare import section_times as section_times
 from ._lyapunov import LyapunovSpectrum as LyapunovSpectrum
 from ._lyapunov import lyapunov_spectrum as lyapunov_spectrum
+from ._rotation import frequency_ratio as frequency_ratio
+from ._rotation import locked_period as locked_period
+from ._rotation import rotation_number as rotation_number
+from ._rotation import spectral_peak as spectral_peak
