@@ -40,8 +40,9 @@ from ._validate import check_choice, check_nonnegative, check_positive, is_concr
 
 TENDON_MODELS = ("multiscale", "linear")
 
-N_TABLE = 241
-"""Nodes of the tendon force table (uniform in strain)."""
+N_TABLE = 961
+"""Nodes of the tendon force table (uniform in strain, step 2.5e-4): the Hermite
+table is then within 1e-7 N of the cat-soleus law (4th order: 2.5e-5 N at 241 nodes)."""
 EPS_TABLE_MAX = 0.24
 """Largest tabulated tendon strain; beyond it the table continues linearly, which is
 exact once the fibers are straight (`eps > pi^2 r_a^2`, [M12, eq. 2]) for the default

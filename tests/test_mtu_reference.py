@@ -1,0 +1,230 @@
+"""Fixed-end contraction [M12 §3.3, eqs. 19-22] against an independent scipy reference.
+
+`scipy_fec` below is the reference (also used by `benchmarks/mtu_fec.py`): plain
+Python floats, `scipy.optimize.brentq` for `l'` on the bracket that `0 <= f_v <=
+max(1, C_m)` gives, and `scipy.integrate.solve_ivp` (Radau) integrated piecewise
+between the command's jumps, so the discontinuity is handled by restarting rather
+than by diffrax's `jump_ts`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+import scipy.integrate
+import scipy.interpolate
+import scipy.optimize
+
+import tendax
+from tendax.mtu import fixed_end_contraction
+
+RTOL, ATOL = 1e-10, 1e-12  # tests' solver tolerances (one compile shared by all tests)
+N_TS = 1001
+
+
+def _floats(module, names):
+    return {k: float(getattr(module, k)) for k in names}
+
+
+MUSCLE_FIELDS = ("F_max", "l_opt", "l_o", "eta_m", "v_m", "C_s", "C_l", "C_m", "C_sh",
+                 "C_pe", "C_pm", "T_ne", "T_a")
+
+
+def linear_tendon_force(tendon):
+    """`eps -> F_kt` of the linear tendon [M12, eq. 11], written out again here."""
+    k = float(tendon.A_t / tendon.x_o * (tendon.V_f * tendon.E_hat
+                                          + (1 - tendon.V_f) * tendon.E_m))
+    x_o = float(tendon.x_o)
+    return lambda eps: k * x_o * eps
+
+
+LAW_EPS = np.linspace(0.0, 0.24, 2001)  # reference grid, finer than the FEC table's
+
+
+def multiscale_tendon_force(tendon, eps=LAW_EPS):
+    """`eps -> F_kt` of the multiscale law: `tendax.tendon.stress_strain` on a grid
+    finer than (and different from) the FEC's table, scipy cubic Hermite between."""
+    ss = tendax.tendon.stress_strain(tendon, eps)
+    A_t = float(tendon.A_t)
+    spline = scipy.interpolate.CubicHermiteSpline(eps, A_t * np.asarray(ss.sigma_t),
+                                                  A_t * np.asarray(ss.E_t))
+    k0 = A_t * float(ss.E_t[0])
+    fn = lambda e: float(spline(e)) if e >= 0 else k0 * e  # noqa: E731
+    fn.ss = ss
+    return fn
+
+
+def scipy_fec(muscle, tendon, tendon_force, ts, *, duration=0.5, rtol=RTOL, atol=ATOL):
+    """Reference FEC: state `(eps_t, n_e, n_a)`, tetanus `u = 1` on `[0, duration)`.
+
+    **Returns:** dict of numpy arrays `force`, `muscle_velocity`, `eps`, `n_e`, `n_a`.
+    """
+    p = _floats(muscle, MUSCLE_FIELDS)
+    x_o, eta_t = float(tendon.x_o), float(tendon.eta_t)
+    c = p["eta_m"] + eta_t
+    top = max(1.0, p["C_m"])
+
+    def f_v(v):  # [M12, eq. 18]
+        vm = p["v_m"]
+        if v <= vm:
+            return 0.0
+        if v < 0:
+            return p["C_s"] * (vm - v) / (p["C_s"] * vm + v)
+        return (p["C_m"] * v - p["C_l"] * vm) / (v - p["C_l"] * vm)
+
+    def velocity(eps, n_a):
+        l = p["l_o"] - x_o * eps
+        A = p["F_max"] * n_a * math.exp(-(((l - p["l_opt"]) / (p["l_opt"] * p["C_sh"]))
+                                           ** 2))
+        strain = max((l - p["l_o"]) / p["l_o"], 0.0)
+        F_km = p["F_max"] * math.expm1(p["C_pe"] / p["C_pm"] * strain) / math.expm1(
+            p["C_pe"])
+        G = F_km - tendon_force(eps)
+        lo, hi = -(G + A * top) / c, -G / c
+        pad = 1e-9 * (1 + abs(lo) + abs(hi))
+        return scipy.optimize.brentq(lambda v: A * f_v(v) + G + c * v, lo - pad, hi + pad,
+                                     xtol=1e-15, rtol=4 * np.finfo(float).eps)
+
+    def rhs(t, y, u):
+        v = velocity(y[0], y[2])
+        return [-v / x_o, (u - y[1]) / p["T_ne"], (y[1] - y[2]) / p["T_a"]]
+
+    ts = np.asarray(ts, dtype=float)
+    ys = np.empty((ts.size, 3))
+    y = np.zeros(3)
+    edges = [0.0, min(duration, ts[-1]), ts[-1]]
+    for k, u in enumerate((1.0, 0.0)):
+        a, b = edges[k], edges[k + 1]
+        if b <= a:
+            continue
+        sel = (ts >= a) & ((ts <= b) if k == 1 or b == ts[-1] else (ts < b))
+        t_eval = np.unique(np.append(ts[sel], b))
+        sol = scipy.integrate.solve_ivp(rhs, (a, b), y, method="Radau", t_eval=t_eval,
+                                        args=(u,), rtol=rtol, atol=atol)
+        assert sol.success, sol.message
+        ys[sel] = sol.y.T[: int(sel.sum())]
+        y = sol.y[:, -1]
+    v = np.array([velocity(e, a) for e, a in zip(ys[:, 0], ys[:, 2], strict=True)])
+    F_kt = np.array([tendon_force(e) for e in ys[:, 0]])
+    return {"force": F_kt - eta_t * v, "muscle_velocity": v, "eps": ys[:, 0],
+            "n_e": ys[:, 1], "n_a": ys[:, 2]}
+
+
+@pytest.fixture(scope="module")
+def params():
+    return tendax.MuscleParams.cat_soleus(), tendax.TendonParams.cat_soleus()
+
+
+@pytest.fixture(scope="module")
+def law(params):
+    """The multiscale tendon force on `LAW_EPS` (one `stress_strain` solve)."""
+    return multiscale_tendon_force(params[1])
+
+
+@pytest.fixture(scope="module")
+def ts():
+    return np.linspace(0.0, 1.0, N_TS)
+
+
+def _fec(muscle, tendon, ts, model, **kw):
+    return fixed_end_contraction(muscle, tendon, t1=float(ts[-1]), ts=ts,
+                                 tendon_model=model, rtol=RTOL, atol=ATOL, **kw)
+
+
+@pytest.mark.parametrize("model", ["linear", "multiscale"])
+def test_against_scipy_reference(params, law, ts, model):
+    muscle, tendon = params
+    res = _fec(muscle, tendon, ts, model)
+    force_fn = linear_tendon_force(tendon) if model == "linear" else law
+    ref = scipy_fec(muscle, tendon, force_fn, ts)
+    peak = np.max(ref["force"])
+    # Both solves run at rtol 1e-10; the multiscale table (961 nodes) and the
+    # reference's 4001-node spline differ by < 1e-8 of the peak force. 1e-6 of the
+    # peak force / of the peak speed is well above both and far below any modelling
+    # error (a 1 % change of any parameter moves the force by > 1e-3).
+    np.testing.assert_allclose(res.force, ref["force"], rtol=0, atol=1e-6 * peak)
+    vscale = np.max(np.abs(ref["muscle_velocity"]))
+    np.testing.assert_allclose(res.muscle_velocity, ref["muscle_velocity"], rtol=0,
+                               atol=1e-6 * vscale)
+    # n_a just after the jump at 0.5 s: both rtol-1e-10 solves carry ~1e-8 global error
+    # there (measured against rtol 1e-11 runs), so 5e-8 absolute.
+    np.testing.assert_allclose(res.n_a, ref["n_a"], rtol=0, atol=5e-8)
+    np.testing.assert_allclose(res.tendon_elongation, tendon.x_o * ref["eps"], rtol=0,
+                               atol=1e-6 * np.max(tendon.x_o * ref["eps"]))
+    # Geometry [M12, eq. 21]: l + x = l_o + x_o at every save time (round-off).
+    np.testing.assert_allclose(res.muscle_length + res.tendon_elongation, muscle.l_o,
+                               rtol=1e-14)
+
+
+def test_plateau_balance(params, law, ts):
+    # At the end of the tetanus plateau (t = 0.5 s) the unit has nearly settled: the
+    # approach is exponential with a ~60 ms time constant (k_t / (F_max f_v'(0))), so
+    # |l'| is < 1e-3 of its largest value, and the static balance
+    # F_max n_a f_l(l) + F_km(l) = F_kt holds up to the f_v(l') - 1 and damper terms,
+    # i.e. within 2e-3 of the force.
+    muscle, tendon = params
+    for model in ("linear", "multiscale"):
+        res = _fec(muscle, tendon, ts, model)
+        i = int(np.argmin(np.abs(ts - 0.5)))
+        v = np.asarray(res.muscle_velocity)
+        assert abs(v[i]) < 1e-3 * np.max(np.abs(v))
+        l = res.muscle_length[i]
+        lhs = (muscle.F_max * res.n_a[i] * tendax.muscle.force_length(muscle, l)
+               + tendax.muscle.passive_force(muscle, l))
+        eps = float(res.tendon_elongation[i] / tendon.x_o)
+        F_kt = law(eps) if model == "multiscale" else linear_tendon_force(tendon)(eps)
+        np.testing.assert_allclose(lhs, F_kt, rtol=2e-3)
+
+
+def test_long_tetanus_equilibrium_linear(params):
+    # A 2 s tetanus settles completely (exp(-2/0.06) ~ 1e-14): the force must equal the
+    # static equilibrium F_max f_l(l) = k_t^lin (l_o - l) (n_a = 1, F_km = 0 since
+    # l < l_o), solved here by brentq to round-off. rtol 1e-8: the solver tolerance.
+    muscle, tendon = params
+    ts = np.linspace(0.0, 2.0, N_TS)
+    res = _fec(muscle, tendon, ts, "linear", u=tendax.muscle.tetanus(2.0))
+    k = 21840.0  # N/m, [M12, eq. 11] for the cat soleus (MODELS.md §2)
+    fl = lambda l: math.exp(-(((l - 0.0408) / (0.0408 * 0.35)) ** 2))  # noqa: E731
+    l_eq = scipy.optimize.brentq(lambda l: 36.0 * fl(l) - k * (0.0408 - l), 0.02, 0.0408,
+                                 xtol=1e-16)
+    np.testing.assert_allclose(res.force[-1], k * (0.0408 - l_eq), rtol=1e-8)
+    np.testing.assert_allclose(res.muscle_length[-1], l_eq, rtol=1e-9)
+    assert abs(float(res.muscle_velocity[-1])) < 1e-10
+
+
+def test_long_tetanus_equilibrium_multiscale(params, law):
+    # Same with the multiscale tendon: F_max f_l(l) = F_kt(x) with the tendon law on
+    # the reference grid (not the FEC's table). rtol 1e-8: solver tolerance plus the
+    # 1e-8-relative table error.
+    muscle, tendon = params
+    ts = np.linspace(0.0, 2.0, N_TS)
+    res = _fec(muscle, tendon, ts, "multiscale", u=tendax.muscle.tetanus(2.0))
+    l = res.muscle_length[-1]
+    F_kt = law(float(res.tendon_elongation[-1] / tendon.x_o))
+    np.testing.assert_allclose(muscle.F_max * tendax.muscle.force_length(muscle, l), F_kt,
+                               rtol=1e-8)
+    np.testing.assert_allclose(res.force[-1], F_kt, rtol=1e-8)
+
+
+def test_linear_stiffness_matches_tendon_module(params):
+    # k_t^lin = 21.84 N/mm [M12, eq. 11]; both implementations agree to round-off.
+    _, tendon = params
+    k = tendax.mtu.linear_tendon_stiffness(tendon)
+    np.testing.assert_allclose(k, 21840.0, rtol=1e-12)
+    np.testing.assert_allclose(k, tendax.tendon.linear_stiffness(tendon), rtol=1e-12)
+
+
+def test_force_table_against_tendon_law(params, law):
+    # The 961-node C1 Hermite table against the law itself at 2001 strains (most off-node):
+    # measured 1.1e-7 N (3e-9 of the largest force) and 1e-6 of the largest stiffness,
+    # worst where the fibers straighten (eps ~ 0.06); bounds 1e-8 and 5e-6.
+    _, tendon = params
+    table = tendax.mtu.tendon_table(tendon, "multiscale")
+    eps, ss = jnp.asarray(LAW_EPS), law.ss
+    F, dF = table(eps)
+    F_ref, dF_ref = tendon.A_t * ss.sigma_t, tendon.A_t * ss.E_t
+    np.testing.assert_allclose(F, F_ref, rtol=0, atol=1e-8 * float(jnp.max(F_ref)))
+    np.testing.assert_allclose(dF, dF_ref, rtol=0, atol=5e-6 * float(jnp.max(dF_ref)))
