@@ -249,7 +249,9 @@ def sweep_grid(
     ordered by an expected cost (`t1 alpha / beta`, i.e. low frequency and large
     `E / eta` last). Every chunk's batch axis is split over `devices` by a
     `NamedSharding` on a 1-D `Mesh` (`chunk_size` is rounded up to a multiple of the
-    device count); each device integrates its share of the members. After each
+    device count); each device integrates its share of the members, all in step
+    (the loop exit is a cross-device reduction, so give each device a few hundred
+    members to amortise it). After each
     chunk the whole result is written to `out` (temporary file + rename, so an
     interrupted run never leaves a torn file); rerunning the same call resumes from
     the `done` mask in the file.
