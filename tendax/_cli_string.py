@@ -39,6 +39,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     sw.add_argument("--out", default="tendax-out/string", help="output directory")
     sw.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     sw.set_defaults(func=run_sweep)
+    from ._cli_grid import add_grid_parser
+
+    add_grid_parser(actions)
 
 
 def run_sweep(args: argparse.Namespace) -> int:
