@@ -72,8 +72,9 @@ class Ramp(Command):
 
     def __check_init__(self):
         check_nonnegative("Ramp.t_start", self.t_start, unit="s")
-        check_positive("Ramp.t_end - Ramp.t_start", jnp.asarray(self.t_end)
-                       - jnp.asarray(self.t_start), unit="s")
+        if is_concrete(self.t_end) and is_concrete(self.t_start):
+            check_positive("Ramp.t_end - Ramp.t_start",
+                           np.asarray(self.t_end) - np.asarray(self.t_start), unit="s")
         check_finite("Ramp.amplitude", self.amplitude)
 
     def __call__(self, t):

@@ -22,6 +22,7 @@ import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 import optimistix as optx
 from diffrax._root_finder import with_stepsize_controller_tols
 from jaxtyping import Array
@@ -313,6 +314,20 @@ def _as_command(u):
     )
 
 
+TRAINED_CHANGES = {"E_hat": 1.5e9, "r_a": 0.05}
+"""Trained-tendon changes used for the [M12 §4.2] comparison (**our choice**: the
+figures with the paper's values are missing from the extracted text). [M12 §2.3]:
+training raises the collagen cross-link density (higher `Ê`: 1 -> 1.5 GPa) and
+lowers the crimp (smaller `r_a`: 0.075 -> 0.05, toe limit `pi^2 r_a^2` 5.6 % ->
+2.5 %), with no change of collagen content (`V_f`, `A_t` kept)."""
+
+
+def trained_tendon(tendon):
+    """`tendon` with the training changes `TRAINED_CHANGES` [M12 §2.3, §4.2]."""
+    return eqx.tree_at(lambda p: (p.E_hat, p.r_a), tendon,
+                       (TRAINED_CHANGES["E_hat"], TRAINED_CHANGES["r_a"]))
+
+
 def _check_tendon(tendon):
     if hasattr(tendon, "check"):
         tendon.check()
@@ -369,7 +384,10 @@ def fixed_end_contraction(
     check_choice("tendon_model", tendon_model, TENDON_MODELS)
     muscle.check()
     _check_tendon(tendon)
-    check_positive("eta_m + eta_t", jnp.asarray(muscle.eta_m) + tendon.eta_t, unit="N s/m")
+    if is_concrete(muscle.eta_m) and is_concrete(tendon.eta_t):
+        # The dampers make e strictly increasing in l' even at zero activation.
+        check_positive("eta_m + eta_t", np.asarray(muscle.eta_m) + np.asarray(tendon.eta_t),
+                       unit="N s/m")
     check_positive("t1", t1, unit="s")
     if ts is None:
         ts = jnp.linspace(0.0, t1, 1001)

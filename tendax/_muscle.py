@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import equinox as eqx
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import ArrayLike
 
 from ._validate import check_module_fields, is_concrete
@@ -73,7 +74,7 @@ class MuscleParams(eqx.Module):
                 "T_a": "positive", "v_m": "finite",
             },
         )
-        if is_concrete(self.v_m) and bool(jnp.any(jnp.asarray(self.v_m) >= 0)):
+        if is_concrete(self.v_m) and bool(np.any(np.asarray(self.v_m) >= 0)):
             raise ValueError(
                 f"MuscleParams.v_m is the maximum shortening speed and must be < 0 (m/s), "
                 f"got {self.v_m!r}. Pass a negative value, e.g. -0.19."

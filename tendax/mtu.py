@@ -7,7 +7,9 @@ from ._activation import Ramp as Ramp
 from ._activation import Samples as Samples
 from ._activation import tetanus as tetanus
 from ._activation import twitch as twitch
+from ._mtu import DEFAULT_SOLVER as DEFAULT_SOLVER
 from ._mtu import TENDON_MODELS as TENDON_MODELS
+from ._mtu import TRAINED_CHANGES as TRAINED_CHANGES
 from ._mtu import FECResult as FECResult
 from ._mtu import TendonForceTable as TendonForceTable
 from ._mtu import fec_vector_field as fec_vector_field
@@ -18,3 +20,7 @@ from ._mtu import multiscale_tendon_table as multiscale_tendon_table
 from ._mtu import muscle_velocity as muscle_velocity
 from ._mtu import solve_velocity as solve_velocity
 from ._mtu import tendon_table as tendon_table
+from ._mtu import trained_tendon as trained_tendon
+from ._mtu_plots import plot_fec as plot_fec
+from ._mtu_plots import plot_muscle_curves as plot_muscle_curves
+from ._mtu_plots import plot_tendon_tables as plot_tendon_tables
