@@ -18,9 +18,11 @@ reaches machine precision for aspect ratios `H / L_c` up to about 0.25.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike
 
@@ -45,6 +47,7 @@ def _nodes(n: int):
     return 2 * math.pi * jnp.arange(n) / n
 
 
+@functools.partial(jax.jit, static_argnames="n")
 def crimp_averages(
     amplitude: ArrayLike, chord: ArrayLike, *, n: int = N_QUADRATURE
 ) -> CrimpAverages:
@@ -90,6 +93,7 @@ def compliance_factor(averages: CrimpAverages, fiber_radius: ArrayLike):
     return averages.mean_cos2 + 4 * averages.mean_f2 / jnp.asarray(fiber_radius) ** 2
 
 
+@functools.partial(jax.jit, static_argnames="n")
 def apparent_modulus(
     collagen_modulus: ArrayLike,
     amplitude: ArrayLike,

@@ -1,9 +1,11 @@
 """The multiscale collagen-fiber tendon law and its viscoelastic response [M12 §2].
 
 Public namespace (see `../shared/spec/MODELS.md` §2): `TendonParams` and its
-presets, the crimped-fiber averages and apparent modulus [M12, eq. 3], the
-stress--strain law, the stiffness [M12, eq. 1], force [M12, eq. 10] and the
-linear bound [M12, eq. 11].
+presets, the collagen laws, the crimped-fiber averages and apparent modulus
+[M12, eq. 3], the stress--strain law, stiffness [M12, eq. 1], force [M12, eq. 10],
+the linear bound [M12, eq. 11], force--stiffness curves [M12, Fig. 2], force
+tables for use inside other ODEs, and the Kelvin--Voigt load cycle and hysteresis
+[M12, Fig. 3].
 """
 
 from ._collagen import ConstantCollagen as ConstantCollagen
@@ -18,3 +20,10 @@ from ._tendon import force as force
 from ._tendon import linear_stiffness as linear_stiffness
 from ._tendon import stiffness as stiffness
 from ._tendon import stress_strain as stress_strain
+from ._tendon_force import TendonTable as TendonTable
+from ._tendon_force import force_stiffness as force_stiffness
+from ._tendon_force import force_table as force_table
+from ._viscoelastic import LoadCycle as LoadCycle
+from ._viscoelastic import hysteresis as hysteresis
+from ._viscoelastic import load_cycle as load_cycle
+from ._viscoelastic import running_force as running_force
