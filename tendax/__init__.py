@@ -14,6 +14,7 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
+from . import calibrate as calibrate  # noqa: E402
 from . import dynamics as dynamics  # noqa: E402
 from . import mtu as mtu  # noqa: E402
 from . import muscle as muscle  # noqa: E402
