@@ -186,8 +186,9 @@ def _iterate(init, step, z, ctx, data, *, steps, gtol, ftol, progress, desc, bat
             g = np.max(np.abs(np.asarray(grad)), axis=-1)
             decrease = old - v
             ok_grad = g <= gtol * np.maximum(v, 1e-300)
-            ok_f = (decrease >= 0) & (decrease <= ftol * np.maximum(np.abs(old), 1e-300))
-            stalls = np.where(decrease <= 0, stalls + 1, 0)
+            ok_f = (decrease > 0) & (decrease <= ftol * np.maximum(np.abs(old), 1e-300))
+            # Three steps without any change (a line search that found nothing) end it.
+            stalls = np.where(decrease == 0, stalls + 1, 0)
             new = ~done & (ok_grad | ok_f | (v == 0))
             converged |= new
             done |= new | (stalls >= 3) | ~np.isfinite(v)
