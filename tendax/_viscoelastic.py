@@ -36,15 +36,18 @@ from ._tendon_force import TendonTable, force_stiffness, force_table
 from ._validate import check_finite, check_positive, is_concrete
 
 
-def running_force(t: ArrayLike, peak: ArrayLike = 10.0, contact_time: ArrayLike = 0.1):
+def running_force(t: ArrayLike, peak: ArrayLike = 10.0, contact_time: ArrayLike = 0.15):
     """A running-like stance force pulse (N): `peak sin^2(pi t / T_c)` for `t < T_c`.
 
     One smooth stance phase (zero force and zero rate at touch-down and toe-off),
     after which the tendon is unloaded. Stands in for the simulated-running profile
     of De Zee et al. (2000) used in [M12, Fig. 3], which the seed text does not
     tabulate. Defaults: `peak` 10 N (the top of the [M12, Fig. 2] force range, 4.2
-    MPa in the cat soleus), `contact_time` 0.1 s (a cat's stance at a run; see
-    the notebook for the sensitivity of the hysteresis to it).
+    MPa in the cat soleus: the loop crosses toe, heel and linear regions) and
+    `contact_time` 0.15 s, a running stance (0.1--0.3 s from galloping cats to
+    jogging humans). The Kelvin--Voigt hysteresis depends on `eta_t / T_c` only
+    (for a fixed force shape): with 0.15 s, `eta_t` = 2--6 N s/m gives 12--29 %,
+    the physiological range [M12, Fig. 3b] reports for that `eta_t` span.
     """
     t = jnp.asarray(t, dtype=float)
     phase = jnp.clip(t / contact_time, 0.0, 1.0)
@@ -206,7 +209,7 @@ def _elastic(p, table, fn, ts):
 def hysteresis(
     params: TendonParams,
     force_fn_or_samples=running_force,
-    t1: ArrayLike = 0.3,
+    t1: ArrayLike = 0.35,
     *,
     ts: ArrayLike | None = None,
     **kwargs,
@@ -216,8 +219,9 @@ def hysteresis(
     `D / W_load` at `t1` (`LoadCycle`): for a closed loop (the tendon back at rest
     by `t1`) the loop area equals the dissipated energy `int eta_t x'^2 dt`.
 
-    **Arguments:** as for `load_cycle`; defaults: `running_force` (0.1 s stance, then
-    0.2 s of unloaded recovery) and `ts = (0, t1)`.
+    **Arguments:** as for `load_cycle`; defaults: `running_force` (0.15 s stance,
+    then 0.2 s of unloaded recovery, 40 relaxation times `eta_t / k_t(x_o)`) and
+    `ts = (0, t1)`.
 
     **Returns:** the hysteresis (-), 0 for `eta_t = 0`.
     """
