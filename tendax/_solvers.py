@@ -4,6 +4,18 @@ The string model is stiff (`beta ~ 1.3e7 1/s` against forcing at a few Hz), so
 every model is integrated with an L-stable implicit method: Kvaerno's ESDIRK
 family from diffrax, or TR-BDF2, the method of MATLAB's `ode23tb` that [P14]
 used, written here as a diffrax ESDIRK tableau.
+
+Performance (see `../shared/spec/PERFORMANCE.md` and `benchmarks/string_sweep.py`):
+the states are small (4 for the string model), so a step is dominated by per-op
+overhead rather than arithmetic. Two defaults set here matter most:
+
+- the Newton systems `(I - gamma h J) dx = r` are solved by `SmallDenseSolver`, an
+  unrolled LU with partial pivoting, instead of lineax's LU: LAPACK's `getrf` and
+  the pivot/triangular-solve ops cost far more than a 4x4 elimination, worst of all
+  under `jax.vmap` (2.8x per lock-step step for a 12-member batch);
+- the step-size controller is a PI controller (`pcoeff = icoeff = 0.3`) rather than
+  diffrax's default I controller, which on the string model rejects about every
+  second step (2x fewer steps at the same accuracy).
 """
 
 from __future__ import annotations
@@ -13,10 +25,156 @@ from collections.abc import Callable
 from typing import ClassVar
 
 import diffrax
+import equinox as eqx
+import equinox.internal as eqxi
+import jax.numpy as jnp
+import lineax as lx
+import lineax.internal as lxi
 import numpy as np
 import optimistix as optx
 from diffrax._root_finder import VeryChord, with_stepsize_controller_tols
 from diffrax._solver.runge_kutta import AbstractESDIRK, ButcherTableau
+
+#: Default PI coefficients of the step-size controller (Hairer & Wanner II, IV.2;
+#: diffrax's suggestion for stiff problems). Measured on the string model at rtol
+#: 1e-8: 2x fewer steps than the I controller (`pcoeff = 0, icoeff = 1`), 15x fewer
+#: rejections, similar accuracy.
+PCOEFF = 0.3
+ICOEFF = 0.3
+
+
+def small_lu(matrix):
+    """LU factorisation with partial pivoting of a small matrix, fully unrolled.
+
+    Row swaps are written as `jnp.where`, so the factorisation is a few dozen fused
+    elementwise ops (no LAPACK call, no loop): cheap under `jax.vmap`, where lineax's
+    LU (LAPACK `getrf` + pivot permutation + two triangular solves) costs more than
+    the rest of an implicit step. A singular matrix gives non-finite solutions,
+    which the Newton iteration reports as divergence (the step is then retried
+    smaller).
+
+    **Arguments:** `matrix`, shape `(n, n)`, `n` small (the code is unrolled `n^3`).
+
+    **Returns:** `(lu, perm)`: `lu` holds the unit-lower `L` below the diagonal and
+    `U` on and above it, and `perm` is the permutation matrix with
+    `perm @ matrix = L @ U`.
+    """
+    n = matrix.shape[-1]
+    # Carry the permutation as extra columns so every swap moves it too.
+    aug = jnp.concatenate([matrix, jnp.eye(n, dtype=matrix.dtype)], axis=-1)
+    rows = [aug[i] for i in range(n)]
+    for k in range(n):
+        for i in range(k + 1, n):
+            swap = jnp.abs(rows[i][k]) > jnp.abs(rows[k][k])
+            rows[k], rows[i] = (jnp.where(swap, rows[i], rows[k]),
+                                jnp.where(swap, rows[k], rows[i]))
+        # Eliminate only in the U part right of column k; the L multipliers to the
+        # left and the permutation columns are only ever swapped.
+        active = np.arange(2 * n) > k
+        active[n:] = False
+        for i in range(k + 1, n):
+            factor = rows[i][k] / rows[k][k]
+            rows[i] = jnp.where(active, rows[i] - factor * rows[k], rows[i]).at[k].set(factor)
+    aug = jnp.stack(rows)
+    return aug[:, :n], aug[:, n:]
+
+
+def small_lu_solve(lu, perm, vector, transpose=False):
+    """Solve `A x = b` (or `A^T x = b`) from `small_lu(A)`; unrolled substitution."""
+    n = vector.shape[-1]
+    x = [None] * n
+    if not transpose:
+        # P A = L U:  L y = P b,  U x = y.
+        y = list(jnp.sum(perm * vector[None, :], axis=1))
+        for i in range(n):
+            for j in range(i):
+                y[i] = y[i] - lu[i, j] * y[j]
+        for i in reversed(range(n)):
+            acc = y[i]
+            for j in range(i + 1, n):
+                acc = acc - lu[i, j] * x[j]
+            x[i] = acc / lu[i, i]
+        return jnp.stack(x)
+    # A^T = U^T L^T P:  U^T z = b,  L^T w = z,  x = P^T w.
+    z = [None] * n
+    for i in range(n):
+        acc = vector[i]
+        for j in range(i):
+            acc = acc - lu[j, i] * z[j]
+        z[i] = acc / lu[i, i]
+    for i in reversed(range(n)):
+        acc = z[i]
+        for j in range(i + 1, n):
+            acc = acc - lu[j, i] * x[j]
+        x[i] = acc
+    w = jnp.stack(x)
+    return jnp.sum(perm * w[:, None], axis=0)
+
+
+class SmallDenseSolver(lx.AbstractLinearSolver):
+    """Linear solver for the small dense Newton systems of the implicit stages.
+
+    For `n <= max_size` unknowns, `init` factorises by `small_lu` (once per step:
+    diffrax's `VeryChord` reuses one Jacobian for all stages) and every Newton
+    iteration is an unrolled forward/back substitution. Larger systems fall back
+    to `lineax.LU`.
+
+    **Arguments:**
+
+    - `max_size`: largest system solved unrolled (compile time grows like
+      `max_size^3`).
+    """
+
+    max_size: int = eqx.field(static=True, default=8)
+
+    def init(self, operator, options):
+        if operator.in_size() != operator.out_size():
+            raise ValueError("SmallDenseSolver needs a square operator.")
+        if operator.in_size() > self.max_size:
+            return eqxi.Static("lu"), lx.LU().init(operator, options)
+        packed = lxi.pack_structures(operator)
+        factors = small_lu(operator.as_matrix())
+        return eqxi.Static("small"), (factors, packed, eqxi.Static(False))
+
+    def compute(self, state, vector, options):
+        kind, inner = state
+        if kind.value == "lu":
+            return lx.LU().compute(inner, vector, options)
+        (lu, perm), packed, transposed = inner
+        vec = lxi.ravel_vector(vector, packed)
+        solution = small_lu_solve(lu, perm, vec, transpose=transposed.value)
+        return lxi.unravel_solution(solution, packed), lx.RESULTS.successful, {}
+
+    def transpose(self, state, options):
+        kind, inner = state
+        if kind.value == "lu":
+            inner, options = lx.LU().transpose(inner, options)
+            return (kind, inner), options
+        factors, packed, transposed = inner
+        packed = lxi.transpose_packed_structures(packed)
+        return (kind, (factors, packed, eqxi.Static(not transposed.value))), {}
+
+    def conj(self, state, options):
+        kind, inner = state
+        if kind.value == "lu":
+            inner, options = lx.LU().conj(inner, options)
+            return (kind, inner), options
+        (lu, perm), packed, transposed = inner
+        return (kind, ((lu.conj(), perm), packed, transposed)), {}
+
+    def assume_full_rank(self):
+        return True
+
+
+def default_root_finder(kappa: float = 1e-2) -> optx.AbstractRootFinder:
+    """diffrax's `VeryChord` (one Jacobian per step) with `SmallDenseSolver`.
+
+    Its tolerances are those of the step-size controller.
+    """
+    return with_stepsize_controller_tols(VeryChord)(
+        kappa=kappa, linear_solver=SmallDenseSolver()
+    )
+
 
 # TR-BDF2 (Bank et al. 1985; Hosea & Shampine, Appl. Numer. Math. 20 (1996) 21-37),
 # written as a three-stage ESDIRK: a trapezoidal stage to t0 + gamma h, then a BDF2
@@ -59,7 +217,7 @@ class TRBDF2(AbstractESDIRK):
     interpolation_cls: ClassVar[
         Callable[..., diffrax.ThirdOrderHermitePolynomialInterpolation]
     ] = diffrax.ThirdOrderHermitePolynomialInterpolation.from_k
-    root_finder: optx.AbstractRootFinder = with_stepsize_controller_tols(VeryChord)()
+    root_finder: optx.AbstractRootFinder = eqx.field(default_factory=default_root_finder)
     root_find_max_steps: int = 10
 
     def order(self, terms):
@@ -67,23 +225,28 @@ class TRBDF2(AbstractESDIRK):
         return 2
 
 
-SOLVERS: dict[str, Callable[[], diffrax.AbstractSolver]] = {
+SOLVERS: dict[str, Callable[..., diffrax.AbstractSolver]] = {
     "kvaerno3": diffrax.Kvaerno3,
     "kvaerno4": diffrax.Kvaerno4,
     "kvaerno5": diffrax.Kvaerno5,
     "trbdf2": TRBDF2,
 }
 
+#: The solver `make_solver(None)` returns.
+DEFAULT_SOLVER = "kvaerno5"
+
 
 def make_solver(solver) -> diffrax.AbstractSolver:
     """Return a diffrax solver from a name in `SOLVERS`, an instance, or None.
 
-    `None` gives Kvaerno5 (5th-order, A-L stable ESDIRK).
+    `None` gives `DEFAULT_SOLVER` (Kvaerno5: 5th-order, A-L stable ESDIRK). Solvers
+    made from a name (or None) use `default_root_finder()`; an instance is returned
+    as it is.
 
     **Raises:** `ValueError` for an unknown name or an explicit (non-implicit) solver.
     """
     if solver is None:
-        return diffrax.Kvaerno5()
+        solver = DEFAULT_SOLVER
     if isinstance(solver, str):
         key = solver.lower().replace("-", "").replace("_", "")
         if key not in SOLVERS:
@@ -91,7 +254,7 @@ def make_solver(solver) -> diffrax.AbstractSolver:
                 f"unknown solver {solver!r}; choose one of {sorted(SOLVERS)} or pass a "
                 "diffrax implicit solver instance."
             )
-        return SOLVERS[key]()
+        return SOLVERS[key](root_finder=default_root_finder())
     if not isinstance(solver, diffrax.AbstractImplicitSolver):
         raise ValueError(
             f"{type(solver).__name__} is not an implicit solver; the models are stiff, "
@@ -116,6 +279,10 @@ def integrate(
     throw: bool = False,
     progress: bool = False,
     jump_ts=None,
+    pcoeff: float = PCOEFF,
+    icoeff: float = ICOEFF,
+    dcoeff: float = 0.0,
+    norm=None,
 ):
     """Integrate `y' = vector_field(t, y, args)` from `t0` to `t1`, saving at `ts`.
 
@@ -133,10 +300,16 @@ def integrate(
     - `progress`: show a tqdm progress bar.
     - `jump_ts`: times of discontinuities of the right-hand side, handed to the
       step-size controller so no step straddles them.
+    - `pcoeff`, `icoeff`, `dcoeff`: PID coefficients of the step-size controller
+      (default PI 0.3/0.3, see `PCOEFF`; `0, 1, 0` is diffrax's I controller).
+    - `norm`: norm of the scaled error estimate (default diffrax's RMS norm).
 
     **Returns:** `(ys, num_steps, result)`.
     """
-    controller = diffrax.PIDController(rtol=rtol, atol=atol, jump_ts=jump_ts)
+    controller = diffrax.PIDController(
+        rtol=rtol, atol=atol, jump_ts=jump_ts, pcoeff=pcoeff, icoeff=icoeff,
+        dcoeff=dcoeff, **({} if norm is None else {"norm": norm}),
+    )
     sol = diffrax.diffeqsolve(
         diffrax.ODETerm(vector_field),
         solver,
