@@ -45,14 +45,31 @@ LAW_EPS = np.linspace(0.0, 0.24, 2001)  # reference grid, finer than the FEC tab
 
 
 def multiscale_tendon_force(tendon, eps=LAW_EPS):
-    """`eps -> F_kt` of the multiscale law: `tendax.tendon.stress_strain` on a grid
-    finer than (and different from) the FEC's table, scipy cubic Hermite between."""
+    """`eps -> F_kt` of the multiscale law: `tendax.tendon.stress_strain` on a uniform
+    grid finer than (and different from) the FEC's table, cubic Hermite between
+    (checked against scipy's `CubicHermiteSpline` on first use), written with plain
+    floats so that the scipy reference stays fast."""
     ss = tendax.tendon.stress_strain(tendon, eps)
     A_t = float(tendon.A_t)
-    spline = scipy.interpolate.CubicHermiteSpline(eps, A_t * np.asarray(ss.sigma_t),
-                                                  A_t * np.asarray(ss.E_t))
-    k0 = A_t * float(ss.E_t[0])
-    fn = lambda e: float(spline(e)) if e >= 0 else k0 * e  # noqa: E731
+    F, dF = A_t * np.asarray(ss.sigma_t), A_t * np.asarray(ss.E_t)
+    Fl, dFl = F.tolist(), dF.tolist()
+    h, n = float(eps[1] - eps[0]), len(eps)
+
+    def fn(e):
+        if e <= 0:
+            return dFl[0] * e
+        k = min(int(e / h), n - 2)
+        t = e / h - k
+        if t > 1:  # beyond the grid: linear
+            return Fl[-1] + dFl[-1] * (e - h * (n - 1))
+        t2, t3 = t * t, t * t * t
+        return ((2 * t3 - 3 * t2 + 1) * Fl[k] + (t3 - 2 * t2 + t) * h * dFl[k]
+                + (3 * t2 - 2 * t3) * Fl[k + 1] + (t3 - t2) * h * dFl[k + 1])
+
+    spline = scipy.interpolate.CubicHermiteSpline(eps, F, dF)
+    probe = np.linspace(0.0, float(eps[-1]), 777)
+    np.testing.assert_allclose([fn(e) for e in probe], spline(probe), rtol=1e-12,
+                               atol=1e-12 * float(np.max(np.abs(F))))
     fn.ss = ss
     return fn
 

@@ -53,8 +53,10 @@ def test_gradients_against_finite_differences():
 
 def test_vmap_equals_loop():
     # A 3-member grid over (F_max, eta_t, r_a) in one vmapped call against three
-    # separate calls. Same solver, same steps per member: equal to round-off (1e-9 of
-    # the peak force, far below rtol; batching only reorders floating-point sums).
+    # separate calls. Batched, the members' step sequences may differ from the
+    # unbatched ones in the last bits (batched linear algebra rounds differently and
+    # an accept/reject decision can flip), so they agree to the solvers' global error,
+    # ~1e-8 of the force at rtol 1e-10 (measured: 7e-9); bound 3e-8 of F_max.
     F = jnp.array([30.0, 36.0, 42.0])
     eta = jnp.array([2.0, 4.0, 6.0])
     ra = jnp.array([0.06, 0.075, 0.09])
@@ -70,35 +72,35 @@ def test_vmap_equals_loop():
     forces, lengths = jax.vmap(one)(F, eta, ra)
     for i in range(3):
         f_i, l_i = one(float(F[i]), float(eta[i]), float(ra[i]))
-        np.testing.assert_allclose(forces[i], f_i, rtol=0, atol=1e-9 * float(F[i]))
-        np.testing.assert_allclose(lengths[i], l_i, rtol=1e-12)
+        np.testing.assert_allclose(forces[i], f_i, rtol=0, atol=3e-8 * float(F[i]))
+        np.testing.assert_allclose(lengths[i], l_i, rtol=1e-9)
 
 
 def test_solve_velocity_root_and_ift():
     # The bracketed Newton root against brentq (1e-14 m/s, round-off), and its
     # implicit-function-theorem derivatives against central differences (rtol 1e-6).
     muscle = tendax.MuscleParams.cat_soleus()
-    f_v = tendax.muscle.force_velocity
+    f_v = jax.jit(lambda s: tendax.muscle.force_velocity(muscle, s))
+    solve = jax.jit(lambda A, G, c: solve_velocity(A, G, c, muscle))
+    grad = jax.jit(jax.grad(lambda A, G, c: solve_velocity(A, G, c, muscle),
+                            argnums=(0, 1, 2)))
     cases = [(30.0, -5.0, 12.0), (30.0, 3.0, 12.0), (0.5, -20.0, 12.0), (0.0, -2.0, 12.0),
              (20.0, -0.1, 8.0)]
     for A, G, c in cases:
-        v = float(solve_velocity(A, G, c, muscle))
+        v = float(solve(A, G, c))
         ref = scipy.optimize.brentq(
-            lambda s, A=A, G=G, c=c: A * float(f_v(muscle, s)) + G + c * s, -10.0, 10.0,
+            lambda s, A=A, G=G, c=c: A * float(f_v(s)) + G + c * s, -10.0, 10.0,
             xtol=1e-16,
         )
         assert abs(v - ref) < 1e-14, (A, G, c, v, ref)
-    grad = jax.grad(lambda A, G, c: solve_velocity(A, G, c, muscle), argnums=(0, 1, 2))
     for A, G, c in cases[:3]:
         g = grad(A, G, c)
         for k, x in enumerate((A, G, c)):
             h = 1e-6 * max(abs(x), 1.0)
-            args_up = [A, G, c]
-            args_dn = [A, G, c]
-            args_up[k] += h
-            args_dn[k] -= h
-            fd = (float(solve_velocity(*args_up, muscle))
-                  - float(solve_velocity(*args_dn, muscle))) / (2 * h)
+            up, dn = [A, G, c], [A, G, c]
+            up[k] += h
+            dn[k] -= h
+            fd = (float(solve(*up)) - float(solve(*dn))) / (2 * h)
             np.testing.assert_allclose(g[k], fd, rtol=1e-6, atol=1e-12)
 
 

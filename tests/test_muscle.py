@@ -58,11 +58,12 @@ def test_force_velocity_monotone_and_slope():
     assert float(jnp.min(jnp.diff(f))) >= 0.0  # non-decreasing, exactly (no tolerance)
     # The analytic slope used by Newton against central differences (rtol 1e-7, the
     # FD truncation at h = 1e-7 m/s), on points away from the kinks at v_m and 0.
+    fv = jax.jit(lambda s: force_velocity(P, s))
     for x in (-0.15, -0.05, -0.001, 0.002, 0.1, 2.0):
-        fd = central_difference(lambda s: float(force_velocity(P, s)), x, abs_step=1e-7)
+        fd = central_difference(lambda s: float(fv(s)), x, abs_step=1e-7)
         np.testing.assert_allclose(force_velocity_slope(P, x), fd, rtol=1e-7)
     # jax.grad is finite everywhere, kinks included (the branches are clipped).
-    g = jax.vmap(jax.grad(lambda s: force_velocity(P, s)))(v)
+    g = jax.jit(jax.vmap(jax.grad(lambda s: force_velocity(P, s))))(v)
     assert bool(jnp.all(jnp.isfinite(g)))
 
 
