@@ -129,6 +129,7 @@ class Bench:
             "peak_rss_extra_mb": mem.extra, "peak_rss_mb": mem.peak,
             "compile_s": self.compiled[(cs, n_dev)],
             "failed": int(np.sum(res.result != 0)),
+            "load_1min": os.getloadavg()[0],  # other agents share the 2 cores
         }
         print(f"n={n:>6} chunk={cs:>5} dev={n_dev} sort={sort:d}{freq_last:d} "
               f"wall={wall:7.2f}s {row['traj_per_s']:8.1f} traj/s "

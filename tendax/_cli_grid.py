@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import argparse
 
-from ._cli_string import parse_range
-
 
 def add_grid_parser(actions: argparse._SubParsersAction) -> None:
     """Register the `grid` action under the `tendax string` subparsers `actions`."""
@@ -39,6 +37,8 @@ def add_grid_parser(actions: argparse._SubParsersAction) -> None:
 
 
 def _axes_from_args(args: argparse.Namespace) -> dict:
+    from ._cli_string import parse_range  # here: _cli_string may import this module
+
     axes = {"freq": parse_range(args.freqs)}
     for name in ("E", "eta"):
         if getattr(args, name) is not None:

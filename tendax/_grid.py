@@ -261,7 +261,8 @@ def sweep_grid(
     id from the arguments or the cluster environment, e.g. SLURM). `jax.devices()`
     then lists the devices of all hosts, the mesh spans them, each process feeds
     only its own shards, the results are all-gathered after each chunk and process
-    0 alone reads and writes `out` (its `done` mask is broadcast to the others).
+    0 alone reads and writes `out` (its `done` mask is broadcast to the others; the
+    other processes return only the members run in this call).
 
     Output file arrays: `meta` (JSON of the grid definition and solver settings),
     `axis_<name>` (the values of each axis), `poincare` `(n, n_periods, 4)`,
@@ -320,15 +321,20 @@ def sweep_grid(
 
     n = flat["freq"].size
     main = jax.process_index() == 0
+    if out is not None and main:
+        os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
     res = _empty_results(n, n_periods)
     if out is not None and resume and main and os.path.exists(out):
         res = _load_matching(out, axes, meta)
     if jax.process_count() > 1:
         from jax.experimental import multihost_utils
 
-        res["done"] = np.asarray(multihost_utils.broadcast_one_to_all(res["done"]))
+        done = multihost_utils.broadcast_one_to_all(res["done"].astype(np.int32))
+        res["done"] = np.asarray(done).astype(bool)
 
     devices = list(jax.devices() if devices is None else devices)
+    if not devices:
+        raise ValueError("devices must list at least one JAX device (or be None).")
     mesh = Mesh(np.asarray(devices), ("batch",))
     nd = len(devices)
     cs = -(-min(chunk_size, n) // nd) * nd
@@ -336,7 +342,7 @@ def sweep_grid(
                         forcing=forcing, solver=solver, rtol=rtol, atol=atol,
                         max_steps=max_steps)
     sharding = NamedSharding(mesh, P("batch"))
-    y0_dev = jax.device_put(jnp.asarray(y0), NamedSharding(mesh, P()))
+    y0_dev = _global(y0, NamedSharding(mesh, P()))
 
     t1 = (n_transient + n_periods) / flat["freq"]
     order = np.argsort(_expected_cost(flat, params, t1), kind="stable") if sort else \
@@ -346,6 +352,7 @@ def sweep_grid(
     n_chunks = -(-todo.size // cs)
     if max_chunks is not None:
         n_chunks = min(n_chunks, max_chunks)
+    ran = np.zeros(n, dtype=bool)
     bar = tqdm(total=n, initial=int(res["done"].sum()), unit="traj", disable=not progress,
                desc="sweep_grid")
     try:
@@ -359,13 +366,15 @@ def sweep_grid(
             for k in ("poincare",) + STAT_NAMES + ("num_steps", "result"):
                 res[k][idx] = np.asarray(got[k])[:m]
             res["chunk"][idx] = next_chunk + c
-            res["done"][idx] = True
+            res["done"][idx] = ran[idx] = True
             if out is not None and main:
                 _write_atomic(out, _file_arrays(axes, meta, res))
             bar.update(m)
             bar.set_postfix(chunk_steps=int(np.max(got["num_steps"])))
     finally:
         bar.close()
+    if not main:  # only process 0 holds the members of earlier calls
+        res["done"] = ran
     if out is not None and main and n_chunks == 0 and not os.path.exists(out):
         _write_atomic(out, _file_arrays(axes, meta, res))
     failed = int(np.sum(res["done"] & (res["result"] != _SUCCESS)))

@@ -35,6 +35,27 @@ def _assert_same(a, b, rtol):
                                    atol=0, err_msg=name)
 
 
+def _assert_equivalent(a, b):
+    """`a` ran the members of `b` in other batches (devices, chunks, order).
+
+    A member's arithmetic does not depend on its batch-mates, but XLA vectorises
+    batches of other sizes differently, and the adaptive step control can amplify
+    the roundoff up to the solver tolerance (seen: 1e-7 of the amplitude): allow
+    10 rtol of each quantity's amplitude over the grid. A misplaced member would be
+    off by O(1).
+    """
+    tol = 10 * KW["rtol"]
+    amp = np.max(np.abs(b.poincare), axis=(0, 1))
+    assert np.all(np.abs(a.poincare - b.poincare) <= tol * amp), "poincare"
+    for name in STAT_NAMES:
+        x, y = getattr(a, name), getattr(b, name)
+        amp = np.max(np.abs(b.x1_max if name.startswith("x1") else b.x2_min))
+        assert np.all(np.abs(x - y) <= tol * amp), name
+    np.testing.assert_allclose(a.num_steps, b.num_steps, rtol=0.1)  # same step budget
+    for name in ("result", "done"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+
+
 @pytest.mark.parametrize("member", [0, 11])
 def test_grid_matches_scipy(grid, member):
     # Members 0 and 11 are the cheapest and dearest corners (2 Hz, low E/eta and
@@ -73,18 +94,17 @@ def test_file_holds_result_and_layout(grid):
     np.testing.assert_array_equal(res.reshape(res.point("freq"))[2], 4.0)
 
 
-def test_unsorted_run_gives_same_members_and_sorting_saves_steps(grid):
+def test_unsorted_run_gives_same_members_and_sort_groups_by_cost(grid):
     _, res = grid
     plain = tendax.sweep_grid(None, AXES, out=None, chunk_size=4, sort=False, **KW)
-    # Under vmap each member's arithmetic does not depend on its batch-mates; 1e-12
-    # leaves room for roundoff only.
-    for name in ("poincare",) + STAT_NAMES:
-        np.testing.assert_allclose(getattr(plain, name), getattr(res, name), rtol=1e-12)
-
-    def lockstep(r):  # steps paid by the batch: each chunk runs as long as its slowest
-        return sum(4 * r.num_steps[r.chunk == c].max() for c in np.unique(r.chunk))
-
-    assert lockstep(res) < lockstep(plain), (lockstep(res), lockstep(plain))
+    _assert_equivalent(plain, res)
+    # Grid order: members 0-3, 4-7, 8-11 form the chunks.
+    np.testing.assert_array_equal(plain.chunk, np.arange(12) // 4)
+    # Sorted: chunks follow the expected cost t1 alpha / beta ~ E / (eta f) (the
+    # benchmark measures what this saves).
+    cost = res.point("E") / (res.point("eta") * res.point("freq"))
+    np.testing.assert_array_equal(res.chunk[np.argsort(cost, kind="stable")],
+                                  np.arange(12) // 4)
 
 
 def test_complete_file_is_not_rerun_and_shows_progress(grid, capsys):
@@ -141,19 +161,59 @@ tendax.sweep_grid(None, axes, out=part, chunk_size=4, **kw)
                           cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]
     _, res = grid
-    # Same member arithmetic on either device; 1e-12 leaves room for roundoff only.
-    _assert_same(tendax.GridResult.load(full), res, rtol=1e-12)
-    _assert_same(tendax.GridResult.load(part), res, rtol=1e-12)
+    full, part = tendax.GridResult.load(full), tendax.GridResult.load(part)
+    _assert_equivalent(full, res)
+    _assert_equivalent(part, res)
+    np.testing.assert_array_equal(full.chunk, res.chunk)  # chunk_size 3 -> 4
+    np.testing.assert_array_equal(part.chunk, res.chunk)  # resumed at chunk 1
+
+
+MULTIPROCESS = """
+import sys, jax, tendax
+jax.config.update("jax_cpu_collectives_implementation", "gloo")
+jax.distributed.initialize(coordinator_address=sys.argv[1], num_processes=2,
+                           process_id=int(sys.argv[2]))
+assert jax.process_count() == 2 and jax.device_count() == 2
+axes, kw = {AXES!r}, {KW!r}
+tendax.sweep_grid(None, axes, out=sys.argv[3], chunk_size=4, max_chunks=1, **kw)
+res = tendax.sweep_grid(None, axes, out=sys.argv[3], chunk_size=4, **kw)
+assert res.done.sum() == (12 if jax.process_index() == 0 else 8), res.done
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(os.environ.get("TENDAX_TEST_MULTIPROCESS") != "1",
+                    reason="two jax.distributed processes; set TENDAX_TEST_MULTIPROCESS=1")
+def test_two_processes_with_jax_distributed_match_single_process(grid, tmp_path):
+    # The multi-host path on one machine: two processes of one CPU device each,
+    # joined by jax.distributed (gloo collectives), stopped after one chunk and resumed.
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("localhost", 0))
+        address = f"localhost:{s.getsockname()[1]}"
+    out = tmp_path / "mp.npz"
+    code = MULTIPROCESS.format(AXES=AXES, KW=KW)
+    env = {**os.environ, "JAX_PLATFORMS": "cpu", "XLA_FLAGS": ""}
+    procs = [subprocess.Popen([sys.executable, "-c", code, address, str(i), str(out)],
+                              env=env, cwd=ROOT, stderr=subprocess.PIPE, text=True)
+             for i in range(2)]
+    errs = [p.communicate(timeout=600)[1] for p in procs]
+    assert all(p.returncode == 0 for p in procs), errs[0][-2000:] + errs[1][-2000:]
+    _, res = grid
+    # Process 0 wrote every member, equivalent to the single-process run.
+    _assert_equivalent(tendax.GridResult.load(out), res)
 
 
 def test_cli_grid_reports_failed_members(grid, tmp_path, capsys):
     parser = argparse.ArgumentParser()
     add_grid_parser(parser.add_subparsers(dest="action", required=True))
     out = tmp_path / "cli.npz"
-    # The module's settings (one compiled solve); 0.05 Hz means t1 = 55 s, far more
-    # than max_steps = 5000 allows, while 4 Hz needs ~700 steps.
+    # The module's settings (one compiled solve). 1 mHz means t1 = 1750 s, ~6000
+    # periods of the 3.46 Hz longitudinal mode: far more than max_steps = 5000 allow
+    # any accurate solver, while 4 Hz takes ~500-800 steps.
     args = parser.parse_args([
-        "grid", "--freqs", "0.05,4", "--E", "10e6:20e6:10e6", "--axis", "Z=0.01",
+        "grid", "--freqs", "0.001,4", "--E", "10e6:20e6:10e6", "--axis", "Z=0.01",
         "--periods", "2", "--transient", "1", "--samples", "4", "--chunk", "4",
         "--max-steps", "5000", "--out", str(out), "--no-progress",
     ])
@@ -164,10 +224,11 @@ def test_cli_grid_reports_failed_members(grid, tmp_path, capsys):
     np.testing.assert_array_equal(res.axes["E"], [10e6, 20e6])
     assert res.meta["max_steps"] == 5000
     # Failed members are flagged and NaN, never silently wrong numbers.
-    slow = res.point("freq") == 0.05
+    slow = res.point("freq") == 0.001
     assert np.all(res.result[slow] != 0) and np.all(np.isnan(res.x1_max[slow]))
-    # The 4 Hz members equal the module grid's (same settings, same arithmetic).
+    # The 4 Hz members match the module grid's (same settings; roundoff as in
+    # _assert_equivalent).
     _, ref = grid
     i = [int(np.flatnonzero((ref.point("freq") == 4.0) & (ref.point("E") == E)
                             & (ref.point("eta") == 2e8))[0]) for E in (10e6, 20e6)]
-    np.testing.assert_allclose(res.x1_max[~slow], ref.x1_max[i], rtol=1e-12)
+    np.testing.assert_allclose(res.x1_max[~slow], ref.x1_max[i], rtol=10 * KW["rtol"])
