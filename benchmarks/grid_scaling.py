@@ -14,7 +14,8 @@ Measured, all in one process with two host devices
 2. chunk size 64, 256 and one chunk of the whole grid (the unchunked baseline, as
    `tendax.string.sweep` runs it) at 1e3, 1 and 2 devices;
 3. members sorted by expected cost (default) against grid order (freq the first,
-   slowest-varying axis, or the last), 1e3, 1 device.
+   slowest-varying axis, or the last), 1e3, 1 device, on a wider grid (freq
+   0.5-4 Hz, t1 up to 3.5 s) whose members' costs differ more.
 
 Reported: trajectories per second (warm: each chunk shape is compiled in a warm-up
 call first; `compile_s` is that call), the lock-step efficiency (solver steps the
@@ -53,13 +54,19 @@ SETTINGS = dict(n_transient=1, n_periods=1, samples_per_period=4, rtol=1e-6, ato
 SHAPES = {100: (4, 5, 5), 1000: (10, 10, 10), 10_000: (25, 20, 20)}
 
 
-def grid_axes(n: int, freq_last: bool = False) -> dict:
+def grid_axes(n: int, freq_last: bool = False, fmin: float = 2.0) -> dict:
     nf, ne, nh = SHAPES[n]
-    axes = {"freq": np.linspace(2.0, 4.0, nf), "E": np.linspace(10e6, 30e6, ne),
+    axes = {"freq": np.linspace(fmin, 4.0, nf), "E": np.linspace(10e6, 30e6, ne),
             "eta": np.linspace(1e8, 4e8, nh)}
     if freq_last:  # grid order then mixes all frequencies in every chunk
         axes = {"E": axes["E"], "eta": axes["eta"], "freq": axes["freq"]}
     return axes
+
+
+def _oracle_efficiency(steps: np.ndarray, chunk: int) -> float:
+    """Lock-step efficiency had the members been chunked by their measured steps."""
+    s = np.sort(steps)
+    return s.sum() / sum(chunk * s[i : i + chunk].max() for i in range(0, s.size, chunk))
 
 
 class PeakRSS:
@@ -104,15 +111,15 @@ class Bench:
         self.tmp = tempfile.mkdtemp(prefix="grid_scaling_")
 
     def run(self, n: int, chunk: int, n_dev: int, sort: bool = True,
-            freq_last: bool = False) -> dict:
-        axes, devices = grid_axes(n, freq_last), jax.devices()[:n_dev]
+            freq_last: bool = False, fmin: float = 2.0) -> dict:
+        axes, devices = grid_axes(n, freq_last, fmin), jax.devices()[:n_dev]
         kw = dict(SETTINGS, chunk_size=chunk, devices=devices, sort=sort)
         cs = -(-min(chunk, n) // n_dev) * n_dev
         if (cs, n_dev) not in self.compiled:
             start = time.perf_counter()
             tendax.sweep_grid(None, axes, out=None, max_chunks=1, progress=False, **kw)
             self.compiled[(cs, n_dev)] = time.perf_counter() - start
-        out = os.path.join(self.tmp, f"grid_{n}_{cs}_{n_dev}_{sort:d}{freq_last:d}.npz")
+        out = os.path.join(self.tmp, f"g{n}_{cs}_{n_dev}_{sort:d}{freq_last:d}_{fmin}.npz")
         with PeakRSS() as mem:
             start = time.perf_counter()
             res = tendax.sweep_grid(None, axes, out=out, resume=False,
@@ -122,9 +129,11 @@ class Bench:
         lockstep = sum(cs * steps[res.chunk == c].max() for c in np.unique(res.chunk))
         row = {
             "n": n, "chunk": cs, "devices": n_dev, "sort": sort, "freq_last": freq_last,
+            "fmin": fmin,
             "wall_s": wall,
             "traj_per_s": n / wall, "steps_mean": steps.mean(), "steps_max": steps.max(),
             "lockstep_efficiency": steps.sum() / lockstep,
+            "oracle_efficiency": _oracle_efficiency(steps, cs),
             "us_per_member_step": 1e6 * wall * n_dev / lockstep,
             "peak_rss_extra_mb": mem.extra, "peak_rss_mb": mem.peak,
             "compile_s": self.compiled[(cs, n_dev)],
@@ -150,7 +159,7 @@ def main():
 
     by_size = [bench.run(n, 512, d) for n in sizes for d in (1, 2)]
     by_chunk = [bench.run(1000, c, d) for c in (64, 256, 1000) for d in (1, 2)]
-    by_sort = [bench.run(1000, c, 1, sort=s, freq_last=fl) for c in (64, 256)
+    by_sort = [bench.run(1000, c, 1, sort=s, freq_last=fl, fmin=0.5) for c in (64, 256)
                for s, fl in ((True, False), (False, False), (False, True))]
     temp = {c: xla_temp_mb(c, jax.devices()[:1]) for c in (64, 256, 1000)}
     for row in by_chunk:
@@ -186,18 +195,21 @@ def main():
     md.append(markdown_table(
         ["chunk", "devices", "wall s", "traj/s", "vs unchunked", "lock-step eff.",
          "peak RSS MiB", "XLA temp MiB", "compile+1 chunk s"], rows))
-    md.append("\n## Sorting members by expected cost (1e3 trajectories, 1 device)\n")
+    md.append("\n## Sorting members by expected cost (1e3 trajectories, freq 0.5-4 Hz, "
+              "1 device; oracle = chunks sorted by the measured steps)\n")
     rows = []
     labels = {(True, False): "sorted by cost (default)",
               (False, False): "grid order, freq axis first",
               (False, True): "grid order, freq axis last"}
     for r in by_sort:
         s = find(by_sort, chunk=r["chunk"], sort=True)
-        rows.append([r["chunk"], labels[(r["sort"], r["freq_last"])], r["traj_per_s"],
-                     r["lockstep_efficiency"],
-                     s["lockstep_efficiency"] / r["lockstep_efficiency"]])
+        rows.append([r["chunk"], labels[(r["sort"], r["freq_last"])], r["wall_s"],
+                     r["traj_per_s"], r["lockstep_efficiency"],
+                     s["lockstep_efficiency"] / r["lockstep_efficiency"],
+                     r["oracle_efficiency"]])
     md.append(markdown_table(
-        ["chunk", "order", "traj/s", "lock-step eff.", "sorted eff. / this eff."], rows))
+        ["chunk", "order", "wall s", "traj/s", "lock-step eff.",
+         "sorted eff. / this eff.", "oracle eff."], rows))
     total = time.perf_counter() - t_start
     md.append(f"\nWhole benchmark: {total:.0f} s.\n")
     table = "".join(md)

@@ -188,13 +188,15 @@ def _chunk_runner(mesh, **settings):
 def _expected_cost(flat: dict, params: StringParams, t1) -> np.ndarray:
     """Proxy for the step count of each member, used to group similar members.
 
-    Steps grow with the simulated time `t1` and with `alpha / beta ~ E / eta`, the
-    rate at which tension moves the overdamped transverse mode (MODELS.md §1).
+    Empirical, from step counts of the string model at rtol 1e-6 (Kvaerno5, PI
+    control): steps grow about linearly with the simulated time `t1` and with the
+    tension coefficient `alpha ~ E`, and fall weakly with the damping `beta ~ eta`
+    (x4 in eta: x0.4-0.9 steps), the coefficients of MODELS.md §1.
     """
     fields = {k: flat.get(k, getattr(params, k)) for k in PARAM_FIELDS}
     p = StringParams(**fields)
     with np.errstate(divide="ignore", invalid="ignore"):
-        return np.asarray(t1 * np.asarray(p.alpha) / np.asarray(p.beta))
+        return np.asarray(t1 * np.asarray(p.alpha) * np.asarray(p.beta) ** -0.3)
 
 
 def _write_atomic(path, arrays: dict) -> None:
@@ -246,8 +248,8 @@ def sweep_grid(
     Trajectories run `chunk_size` at a time as one jitted, vmapped solve (compiled
     once: the last chunk is padded). Under `vmap` adaptive solves run in lock-step,
     each chunk paying for its slowest member, so with `sort=True` members are first
-    ordered by an expected cost (`t1 alpha / beta`, i.e. low frequency and large
-    `E / eta` last). Every chunk's batch axis is split over `devices` by a
+    ordered by an expected cost (`t1 alpha / beta^0.3`: low frequency, stiff and
+    weakly damped tendons last). Every chunk's batch axis is split over `devices` by a
     `NamedSharding` on a 1-D `Mesh` (`chunk_size` is rounded up to a multiple of the
     device count); each device integrates its share of the members, all in step
     (the loop exit is a cross-device reduction, so give each device a few hundred

@@ -58,8 +58,8 @@ def _assert_equivalent(a, b):
 
 @pytest.mark.parametrize("member", [0, 11])
 def test_grid_matches_scipy(grid, member):
-    # Members 0 and 11 are the cheapest and dearest corners (2 Hz, low E/eta and
-    # 4 Hz, high E/eta). Error at most 2e-5 of each component's amplitude against
+    # Members 0 and 11 are opposite corners (2 Hz, 10 MPa, 1e8 and 4 Hz, 20 MPa,
+    # 2e8). Error at most 2e-5 of each component's amplitude against
     # Radau at rtol 1e-11: rtol = 1e-6 per step over ~800 steps (seen: <= 2.3e-6).
     _, res = grid
     f, E, eta = (float(res.point(k)[member]) for k in ("freq", "E", "eta"))
@@ -100,9 +100,9 @@ def test_unsorted_run_gives_same_members_and_sort_groups_by_cost(grid):
     _assert_equivalent(plain, res)
     # Grid order: members 0-3, 4-7, 8-11 form the chunks.
     np.testing.assert_array_equal(plain.chunk, np.arange(12) // 4)
-    # Sorted: chunks follow the expected cost t1 alpha / beta ~ E / (eta f) (the
-    # benchmark measures what this saves).
-    cost = res.point("E") / (res.point("eta") * res.point("freq"))
+    # Sorted: chunks follow the expected cost t1 alpha / beta^0.3 ~ E / (eta^0.3 f)
+    # (the benchmark measures what this saves).
+    cost = res.point("E") * res.point("eta") ** -0.3 / res.point("freq")
     np.testing.assert_array_equal(res.chunk[np.argsort(cost, kind="stable")],
                                   np.arange(12) // 4)
 
