@@ -29,14 +29,8 @@ from jaxtyping import Array
 
 from ._activation import Command, Samples, _check_ts, activation_rate, tetanus
 from ._errors import raise_if_failed
-from ._muscle import (
-    MuscleParams,
-    force_length,
-    force_velocity,
-    force_velocity_slope,
-    passive_force,
-)
-from ._solvers import integrate, make_solver
+from ._muscle import MuscleParams, force_length, passive_force, solve_velocity
+from ._solvers import SmallDenseSolver, integrate, make_solver
 from ._validate import check_choice, check_nonnegative, check_positive, is_concrete
 
 TENDON_MODELS = ("multiscale", "linear")
@@ -50,12 +44,16 @@ exact once the fibers are straight (`eps > pi^2 r_a^2`, [M12, eq. 2]) for the de
 constant collagen modulus."""
 
 
-# Kvaerno5 with a full Newton iteration for the stages: with diffrax's default
-# VeryChord (Jacobian frozen per step) more than half of the steps were rejected here
-# (1075 rejected / 991 accepted at rtol 1e-8, against 44 / 213 with Newton), because
-# the Jacobian changes fast when the activation switches. One instance, so that
-# the jit cache (the solver is a static argument) hits.
-DEFAULT_SOLVER = diffrax.Kvaerno5(root_finder=with_stepsize_controller_tols(optx.Newton)())
+# Kvaerno5 with a full Newton iteration for the stages (and tendax's unrolled small
+# LU): the Jacobian of this vector field changes fast when the activation switches,
+# and diffrax's VeryChord (Jacobian frozen per step) then needs ~4x more steps:
+# measured with the PI controller at rtol 1e-8 on the cat soleus, 341 steps against
+# 1279 (same wall time within 2x, since each Newton step is cheap). Fewer steps make
+# reverse-mode gradients cheaper (their cost and memory scale with the steps). One
+# instance, so that the jit cache (the solver is a static argument) hits.
+DEFAULT_SOLVER = diffrax.Kvaerno5(
+    root_finder=with_stepsize_controller_tols(optx.Newton)(linear_solver=SmallDenseSolver())
+)
 
 
 class TendonForceTable(eqx.Module):
@@ -144,69 +142,6 @@ def _tangent_modulus(tendon, res, eps):
     return tendon_ns.stiffness(tendon, tendon.x_o * (1 + eps)) * tendon.x_o / tendon.A_t
 
 
-def _residual(v, A, G, c, muscle):
-    """`e = A f_v(v) + G + c v` [M12, eq. 22] with `A = F_max n_a f_l`, `G = F_km - F_kt`."""
-    return A * force_velocity(muscle, v) + G + c * v
-
-
-def _newton(A, G, c, muscle):
-    """Root of `e(v)` by Newton from `v = 0`, kept inside a sign bracket.
-
-    `e` is increasing, convex for `v <= 0` and concave for `v >= 0` ([M12, eq. 18]:
-    the shortening branch of `f_v` is convex, the lengthening one concave, and the
-    slope drops at 0), so Newton from 0 converges monotonically; the bracket
-    `[-(G + A max(1, C_m))/c, -G/c]` (from `0 <= f_v <= max(1, C_m)`) only guards
-    against round-off. Runs to machine precision (quadratic convergence).
-    """
-    lo = -(G + A * jnp.maximum(1.0, muscle.C_m)) / c
-    hi = -G / c
-    tol = 4 * jnp.finfo(float).eps * (jnp.abs(muscle.v_m) + jnp.abs(hi) + jnp.abs(lo))
-
-    def cond(state):
-        _, _, _, dv, it = state
-        return (jnp.abs(dv) > tol) & (it < 60)
-
-    def body(state):
-        v, lo, hi, _, it = state
-        e = _residual(v, A, G, c, muscle)
-        lo = jnp.where(e < 0, v, lo)
-        hi = jnp.where(e > 0, v, hi)
-        step = e / (A * force_velocity_slope(muscle, v) + c)
-        new = v - step
-        new = jnp.where((new < lo) | (new > hi), 0.5 * (lo + hi), new)
-        new = jnp.where(e == 0, v, new)
-        return new, lo, hi, new - v, it + 1
-
-    v0 = jnp.clip(jnp.zeros_like(hi), lo, hi)
-    init = (v0, lo, hi, jnp.full_like(hi, jnp.inf), 0)
-    return jax.lax.while_loop(cond, body, init)[0]
-
-
-@jax.custom_jvp
-def solve_velocity(A, G, c, muscle):
-    """Muscle velocity `l'` solving `A f_v(l') + G + c l' = 0` [M12, eq. 22].
-
-    **Arguments:**
-
-    - `A`: `F_max n_a f_l(l)` (N), >= 0.
-    - `G`: `F_km(l) - F_kt(x)` (N).
-    - `c`: `eta_m + eta_t` (N s/m), > 0.
-    - `muscle`: a `MuscleParams` (the `f_v` constants).
-
-    **Returns:** `l'` (m/s). Derivatives follow the implicit-function theorem,
-    `dl' = -de / (de/dl')`, never the Newton iterations.
-    """
-    return _newton(A, G, c, muscle)
-
-
-@solve_velocity.defjvp
-def _solve_velocity_jvp(primals, tangents):
-    A, G, c, muscle = primals
-    v = solve_velocity(A, G, c, muscle)
-    _, de = jax.jvp(lambda *p: _residual(v, *p), primals, tangents)
-    return v, -de / (A * force_velocity_slope(muscle, v) + c)
-
-
 def muscle_velocity(muscle, table, x_o, eta_t, n_a, eps):
     """`l'` (m/s) at tendon strain `eps` and activation `n_a` [M12, eqs. 21-22]."""
     l = muscle.l_o - x_o * eps
@@ -258,7 +193,8 @@ class FECResult(eqx.Module):
 
     def time_to_fraction(self, fraction=0.5):
         """First time (s) the force reaches `fraction` of its peak, linearly interpolated
-        between save times (differentiable through the interpolation)."""
+        between save times (differentiable through the interpolation). For one
+        trajectory; map over a batch with `jax.vmap`."""
         F, ts = self.force, self.ts
         target = fraction * jnp.max(F)
         i = jnp.clip(jnp.argmax(F >= target), 1, F.shape[-1] - 1)

@@ -18,9 +18,9 @@ from ._mtu import linear_tendon_stiffness as linear_tendon_stiffness
 from ._mtu import linear_tendon_table as linear_tendon_table
 from ._mtu import multiscale_tendon_table as multiscale_tendon_table
 from ._mtu import muscle_velocity as muscle_velocity
-from ._mtu import solve_velocity as solve_velocity
 from ._mtu import tendon_table as tendon_table
 from ._mtu import trained_tendon as trained_tendon
 from ._mtu_plots import plot_fec as plot_fec
 from ._mtu_plots import plot_muscle_curves as plot_muscle_curves
 from ._mtu_plots import plot_tendon_tables as plot_tendon_tables
+from ._muscle import solve_velocity as solve_velocity

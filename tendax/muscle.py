@@ -19,3 +19,4 @@ from ._muscle import force_velocity as force_velocity
 from ._muscle import force_velocity_slope as force_velocity_slope
 from ._muscle import muscle_force as muscle_force
 from ._muscle import passive_force as passive_force
+from ._muscle import solve_velocity as solve_velocity
