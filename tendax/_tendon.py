@@ -345,6 +345,20 @@ def stress_strain(
     return jax.tree.map(lambda v: jnp.take(v, inverse, axis=-1).reshape(lead + shape), out)
 
 
+def _at_lengths(params: TendonParams, x: ArrayLike, kwargs, value):
+    """`value(q, StressStrain)` at tendon lengths `x`, per parameter set."""
+    if not isinstance(params, TendonParams):
+        raise ValueError(f"params must be a TendonParams, got {type(params).__name__}.")
+    params.check()
+    check_finite("x", x)
+    x = jnp.asarray(x, dtype=float)
+
+    def one(q):
+        return value(q, stress_strain(q, x / q.x_o - 1, **kwargs))
+
+    return map_over_batch(one, as_arrays(params))
+
+
 def force(params: TendonParams, x: ArrayLike, **kwargs):
     """Elastic tendon force `F_kt(x) = A_t sigma_t(eps_t)` (N) [M12, eq. 10].
 
@@ -354,11 +368,10 @@ def force(params: TendonParams, x: ArrayLike, **kwargs):
     **Arguments:** `params`; `x` tendon length (m); `kwargs` as for `stress_strain`.
 
     **Returns:** `F_kt` (N), shape of `x` (batch shape in front).
+
+    **Raises:** `ValueError` as `stress_strain`, or for a NaN length.
     """
-    p = as_arrays(params)
-    nd = jnp.ndim(x)
-    eps = jnp.asarray(x, dtype=float) / _expand(p.x_o, nd) - 1
-    return stress_strain(params, eps, **kwargs).sigma_t * _expand(p.A_t, nd)
+    return _at_lengths(params, x, kwargs, lambda q, ss: ss.sigma_t * q.A_t)
 
 
 def stiffness(params: TendonParams, x: ArrayLike, **kwargs):
@@ -367,12 +380,7 @@ def stiffness(params: TendonParams, x: ArrayLike, **kwargs):
     **Arguments:** `params`; `x` tendon length (m); `kwargs` as for `stress_strain`.
 
     **Returns:** `k_t` (N/m), shape of `x` (batch shape in front).
+
+    **Raises:** `ValueError` as `stress_strain`, or for a NaN length.
     """
-    p = as_arrays(params)
-    nd = jnp.ndim(x)
-    eps = jnp.asarray(x, dtype=float) / _expand(p.x_o, nd) - 1
-    return stress_strain(params, eps, **kwargs).E_t * _expand(p.A_t / p.x_o, nd)
-
-
-def _expand(v, nd):
-    return jnp.reshape(v, jnp.shape(v) + (1,) * nd)
+    return _at_lengths(params, x, kwargs, lambda q, ss: ss.E_t * q.A_t / q.x_o)

@@ -155,6 +155,17 @@ def test_force_stiffness_and_x_api(cat, cat_curve):
     np.testing.assert_allclose(k_f, k, rtol=1e-7)
 
 
+def test_force_with_batched_rest_length(cat_curve):
+    # Each set converts x to its own strain (x / x_o - 1): batched x_o equals a loop.
+    x_o = np.array([0.05, 0.055])
+    x = 0.055 * (1 + EPS)
+    F = force(TendonParams.cat_soleus(x_o=x_o), x)
+    assert F.shape == (2, EPS.size)
+    np.testing.assert_allclose(F[1], cat_curve.sigma_t * 2.4e-6, rtol=1e-12, atol=1e-15)
+    one = force(TendonParams.cat_soleus(x_o=0.05), x)
+    np.testing.assert_allclose(F[0], one, rtol=1e-12, atol=1e-15)
+
+
 def test_force_table_matches_law(cat, cat_curve):
     tab = force_table(cat)
     # Cubic Hermite with exact nodal slopes, 513 nodes: 1e-8 of peak stress, 1e-5 of
