@@ -105,8 +105,8 @@ def xla_temp_mb(chunk: int, devices) -> float:
 
 
 class Bench:
-    def __init__(self, progress: bool):
-        self.progress = progress
+    def __init__(self, progress: bool, repeat: int):
+        self.progress, self.repeat = progress, repeat
         self.compiled: dict = {}
         self.tmp = tempfile.mkdtemp(prefix="grid_scaling_")
 
@@ -120,17 +120,20 @@ class Bench:
             tendax.sweep_grid(None, axes, out=None, max_chunks=1, progress=False, **kw)
             self.compiled[(cs, n_dev)] = time.perf_counter() - start
         out = os.path.join(self.tmp, f"g{n}_{cs}_{n_dev}_{sort:d}{freq_last:d}_{fmin}.npz")
+        walls = []
         with PeakRSS() as mem:
-            start = time.perf_counter()
-            res = tendax.sweep_grid(None, axes, out=out, resume=False,
-                                    progress=self.progress, **kw)
-            wall = time.perf_counter() - start
+            for _ in range(self.repeat):  # best of `repeat`: the cores are shared
+                start = time.perf_counter()
+                res = tendax.sweep_grid(None, axes, out=out, resume=False,
+                                        progress=self.progress, **kw)
+                walls.append(time.perf_counter() - start)
+        wall = min(walls)
         steps = res.num_steps.astype(float)
         lockstep = sum(cs * steps[res.chunk == c].max() for c in np.unique(res.chunk))
         row = {
             "n": n, "chunk": cs, "devices": n_dev, "sort": sort, "freq_last": freq_last,
             "fmin": fmin,
-            "wall_s": wall,
+            "wall_s": wall, "walls_s": walls,
             "traj_per_s": n / wall, "steps_mean": steps.mean(), "steps_max": steps.max(),
             "lockstep_efficiency": steps.sum() / lockstep,
             "oracle_efficiency": _oracle_efficiency(steps, cs),
@@ -151,9 +154,10 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="grids up to 1e3 only")
     ap.add_argument("--progress", action="store_true", help="progress bars on stderr")
+    ap.add_argument("--repeat", type=int, default=2, help="timed runs per config (best)")
     args = ap.parse_args()
     assert jax.device_count() >= 2, "needs two devices (XLA_FLAGS set before jax)"
-    bench = Bench(args.progress)
+    bench = Bench(args.progress, args.repeat)
     sizes = [100, 1000] if args.quick else [100, 1000, 10_000]
     t_start = time.perf_counter()
 
@@ -172,8 +176,9 @@ def main():
     t1 = "1.75/f = 0.44-0.88 s"
     md = [f"# sweep_grid scaling\n\nString model, freq 2-4 Hz x E 10-30 MPa x eta "
           f"1e8-4e8, t1 = {t1} per trajectory, Kvaerno5 rtol 1e-6; two host devices "
-          "on a shared 2-core CPU. Warm runs (compile excluded), output file written "
-          "after every chunk. Lock-step eff. = steps needed / steps paid by the "
+          "on a shared 2-core CPU (load average ~7-9 from other jobs: timings are "
+          "noisy, best of --repeat runs). Warm runs (compile excluded), output file "
+          "written after every chunk. Lock-step eff. = steps needed / steps paid by the "
           "batch.\n\n## Grid size (chunk 512)\n"]
     rows = []
     for n in sizes:

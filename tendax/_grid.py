@@ -249,22 +249,29 @@ def sweep_grid(
     once: the last chunk is padded). Under `vmap` adaptive solves run in lock-step,
     each chunk paying for its slowest member, so with `sort=True` members are first
     ordered by an expected cost (`t1 alpha / beta^0.3`: low frequency, stiff and
-    weakly damped tendons last). Every chunk's batch axis is split over `devices` by a
-    `NamedSharding` on a 1-D `Mesh` (`chunk_size` is rounded up to a multiple of the
-    device count); each device integrates its share of the members, all in step
-    (the loop exit is a cross-device reduction, so give each device a few hundred
-    members to amortise it). After each
-    chunk the whole result is written to `out` (temporary file + rename, so an
-    interrupted run never leaves a torn file); rerunning the same call resumes from
-    the `done` mask in the file.
+    weakly damped tendons last). Every chunk's batch axis is split over `devices`
+    by a `NamedSharding` on a 1-D `Mesh` (`chunk_size` is rounded up to a multiple
+    of the device count); each device integrates its share of the members, all in
+    step (the loop exit is a cross-device reduction, so give each device a few
+    hundred members to amortise it). After each chunk the whole result is written
+    to `out` (temporary file + rename, so an interrupted run never leaves a torn
+    file); rerunning the same call resumes from the `done` mask in the file.
 
-    Several hosts: start the same script on every host with
+    Several hosts: run the same script on every host, calling
     `jax.distributed.initialize()` first (coordinator address, process count and
-    id from the arguments or the cluster environment, e.g. SLURM). `jax.devices()`
-    then lists the devices of all hosts, the mesh spans them, each process feeds
-    only its own shards, the results are all-gathered after each chunk and process
-    0 alone reads and writes `out` (its `done` mask is broadcast to the others; the
-    other processes return only the members run in this call).
+    id from its arguments or the cluster environment, e.g. SLURM; on CPU hosts also
+    `jax.config.update("jax_cpu_collectives_implementation", "gloo")`).
+    `jax.devices()` then lists the devices of all hosts, the mesh spans them, each
+    process feeds only its own shards, the results are all-gathered after each
+    chunk and process 0 alone reads and writes `out` (its `done` mask is broadcast
+    to the others; the other processes return only the members run in this call):
+
+        import jax, numpy as np, tendax
+        jax.distributed.initialize()  # multi-host only; before any other jax call
+        res = tendax.sweep_grid(None, {"freq": np.linspace(0.5, 4, 50),
+                                       "E": np.linspace(10e6, 30e6, 20),
+                                       "eta": np.linspace(1e8, 4e8, 10)},
+                                out="grid.npz", chunk_size=4096)
 
     Output file arrays: `meta` (JSON of the grid definition and solver settings),
     `axis_<name>` (the values of each axis), `poincare` `(n, n_periods, 4)`,
