@@ -84,9 +84,13 @@ class LoadCycle(eqx.Module):
         return self.dissipated[..., -1] / self.loading_work[..., -1]
 
 
-def _force_callable(force_fn_or_samples, t1):
+def _force_spec(force_fn_or_samples, t1):
+    """`(fn, samples)`: a static callable, or `None` and traced `(times, forces)`.
+
+    Samples stay traced arrays so a new force history of the same length reuses the
+    compiled solve."""
     if callable(force_fn_or_samples):
-        return force_fn_or_samples
+        return force_fn_or_samples, None
     if isinstance(force_fn_or_samples, tuple):
         times, values = (jnp.asarray(v, dtype=float) for v in force_fn_or_samples)
     else:
@@ -94,25 +98,33 @@ def _force_callable(force_fn_or_samples, t1):
         if values.ndim != 1 or values.shape[0] < 2:
             raise ValueError("force samples must be a 1-D array of at least 2 values.")
         times = jnp.linspace(0.0, 1.0, values.shape[0]) * t1
+    if times.shape != values.shape or times.ndim != 1:
+        raise ValueError("force samples: times and forces must be 1-D of equal length.")
     check_finite("force samples", values)
-    return lambda t: jnp.interp(t, times, values)
+    return None, (times, values)
+
+
+def _applied(fn, samples, t):
+    if fn is None:
+        return jnp.interp(t, samples[0], samples[1])
+    return fn(t)
 
 
 def _rhs(t, y, args):
-    table, eta, fn = args
-    f = fn(t)
+    table, eta, fn, samples = args
+    f = _applied(fn, samples, t)
     v = (f - table.force(table.x_o + y[0])) / eta
     return jnp.stack([v, f * v, eta * v**2, f * jnp.maximum(v, 0.0)])
 
 
 @functools.partial(jax.jit, static_argnames=("fn", "solver", "rtol", "atol", "max_steps"))
-def _viscous(table, eta, t1, ts, *, fn, solver, rtol, atol, max_steps):
+def _viscous(table, eta, t1, ts, samples, *, fn, solver, rtol, atol, max_steps):
     eta = eqx.error_if(eta, eta <= 0, "eta_t = 0 under jit/vmap: call load_cycle eagerly.")
     ys, _, result = integrate(
-        _rhs, jnp.zeros(4), t1, ts, (table, eta, fn), solver=solver, rtol=rtol, atol=atol,
-        max_steps=max_steps, dt0=1e-5 * t1,
+        _rhs, jnp.zeros(4), t1, ts, (table, eta, fn, samples), solver=solver, rtol=rtol,
+        atol=atol, max_steps=max_steps, dt0=1e-5 * t1,
     )
-    f = jax.vmap(fn)(ts)
+    f = jax.vmap(lambda t: _applied(fn, samples, t))(ts)
     x = table.x_o + ys[:, 0]
     fk = table.force(x)
     return ys, f, fk, (f - fk) / eta, table.strain_energy(x), result
@@ -164,14 +176,14 @@ def load_cycle(
         ts_np = np.asarray(ts)
         if ts_np.ndim != 1 or np.any(np.diff(ts_np) < 0) or ts_np[0] < 0 or ts_np[-1] > t1:
             raise ValueError("ts must be 1-D, non-decreasing and inside [0, t1].")
-    fn = _force_callable(force_fn_or_samples, t1)
+    fn, samples = _force_spec(force_fn_or_samples, t1)
     if table is None:
         table = force_table(p)
     if is_concrete(p.eta_t) and float(p.eta_t) == 0.0:
-        return _elastic(p, table, fn, ts)
+        return _elastic(p, table, jax.vmap(lambda t: _applied(fn, samples, t))(ts), ts)
     ys, f, fk, v, stored, result = _viscous(
-        table, p.eta_t, t1, ts, fn=fn, solver=_make_solver(solver), rtol=rtol, atol=atol,
-        max_steps=max_steps,
+        table, p.eta_t, t1, ts, samples, fn=fn, solver=_make_solver(solver), rtol=rtol,
+        atol=atol, max_steps=max_steps,
     )
     if throw and is_concrete(result._value):
         raise_if_failed(result, what="tendax.tendon.load_cycle", max_steps=max_steps)
@@ -190,9 +202,8 @@ def _make_solver(solver):
     return make_solver(solver)
 
 
-def _elastic(p, table, fn, ts):
-    """`eta_t = 0`: `x` on the elastic curve, no dissipation."""
-    f = jax.vmap(fn)(ts)
+def _elastic(p, table, f, ts):
+    """`eta_t = 0`: `x` on the elastic curve, no dissipation (`f` the forces at `ts`)."""
     _, eps = force_stiffness(p, f, return_strain=True)
     x = p.x_o * (1 + eps)
     stored = table.strain_energy(x)

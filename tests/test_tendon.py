@@ -264,6 +264,7 @@ def eqx_set(module, name, value):
 
 
 def test_batched_grid_equals_loop(cat_curve):
+    # A 3 x 3 grid (9 sets, the CLI's batch size: one compile for both).
     V_f = np.array([0.35, 0.5, 0.65])
     r_f = np.array([3.0e-6, 3.5e-6, 4.0e-6])
     VV, RR = np.meshgrid(V_f, r_f, indexing="ij")

@@ -8,10 +8,12 @@ import numpy as np
 import pytest
 from scipy import integrate
 
+from tendax._tendon_plots import ETAS, T_LOOP
 from tendax.tendon import TendonParams, force_table, hysteresis, load_cycle, running_force
 
-T1 = 0.35
-TS = np.linspace(0.0, T1, 1401)
+# The CLI's cycle (0.35 s, 701 samples) and eta grid, so the compiled solves are shared.
+T1 = T_LOOP
+TS = np.linspace(0.0, T1, 701)
 
 
 @pytest.fixture(scope="module")
@@ -34,21 +36,25 @@ def with_eta(p, eta):
 
 
 def test_hysteresis_increases_with_eta(cat, table):
-    etas = jnp.array([0.25, 0.5, 2.0, 4.0, 6.0, 8.0])
-    h = jax.vmap(lambda e: hysteresis(with_eta(cat, e), table=table))(etas)
+    etas = jnp.asarray(ETAS[1:])  # 0.5, 1, ..., 8 N s/m
+    h = jax.vmap(lambda e: load_cycle(with_eta(cat, e), running_force, T1,
+                                      ts=jnp.array([0.0, T1]), table=table).hysteresis)(etas)
     h = np.asarray(h)
     assert np.all(np.diff(h) > 0), h
     # Physiological 10-30 % for eta_t in (2, 6) N s/m [M12, Fig. 3b] with the 0.15 s
     # running pulse (the profile is ours; see running_force).
-    assert 0.10 < h[2] < h[4] < 0.30, h
+    at = lambda e: h[int(np.argmin(np.abs(ETAS[1:] - e)))]
+    assert 0.10 < at(2.0) < at(6.0) < 0.30, h
     # h -> 0 linearly as eta_t -> 0 (dissipation ~ eta_t x'^2 with x' -> elastic
-    # rate): h(0.25)/h(0.5) = 1/2 up to the O(eta_t) lag of x behind the force (10 %).
-    np.testing.assert_allclose(h[0] / h[1], 0.5, rtol=0.1)
+    # rate): h(0.5)/h(1) = 1/2 up to the O(eta_t) lag of x behind the force (10 %).
+    np.testing.assert_allclose(at(0.5) / at(1.0), 0.5, rtol=0.1)
+    # hysteresis() is the same number.
+    np.testing.assert_allclose(hysteresis(cat, table=table), at(4.0), rtol=1e-12)
 
 
 def test_zero_hysteresis_without_dashpot(cat, table):
     p0 = TendonParams.cat_soleus(eta_t=0.0)
-    c = load_cycle(p0, running_force, T1, ts=TS[::20], table=table)
+    c = load_cycle(p0, running_force, T1, ts=TS[::5], table=table)
     assert float(c.hysteresis) == 0.0 and float(np.max(c.loading_work)) > 0
     # The elastic path is the static curve: F_kt(x(t)) = F(t) to table accuracy.
     np.testing.assert_allclose(table.force(cat.x_o + c.elongation), c.force, atol=1e-7)
@@ -60,8 +66,9 @@ def test_energy_balance(cat, cycle):
     scale = float(np.max(cycle.loading_work))
     np.testing.assert_allclose(cycle.work - cycle.stored, cycle.dissipated, rtol=0,
                                atol=1e-7 * scale)
-    # From the saved samples only (trapezoid, h = 2.5e-4 s): loop area oint F dx and
-    # int eta x'^2 dt against the ODE's dissipated energy, 2e-4 relative.
+    # From the saved samples only (trapezoid, h = 5e-4 s): loop area oint F dx and
+    # int eta x'^2 dt against the ODE's dissipated energy, 2e-4 relative (the
+    # trapezoid error measured 4e-5).
     x, F, v = (np.asarray(a) for a in (cycle.elongation, cycle.force, cycle.velocity))
     loop = np.trapezoid(F, x)
     visc = np.trapezoid(cat.eta_t * v**2, TS)
@@ -74,12 +81,26 @@ def test_energy_balance(cat, cycle):
 
 
 def test_against_scipy(cat, table, cycle):
-    # Same equation x' = (F - F_kt(x)) / eta_t with scipy Radau (rtol 1e-10) and the
-    # same force table: elongation to 1e-6 of its peak.
-    fk = table.force  # jitted method
+    # Same equation x' = (F - F_kt(x)) / eta_t with scipy Radau (rtol 1e-10), the
+    # force table's nodes re-interpolated in numpy (cubic Hermite): elongation to
+    # 1e-6 of its peak.
+    nodes_s, nodes_m = np.asarray(table.sigma), np.asarray(table.slope)
+    e_max = float(table.eps_max)
+    h = e_max / (nodes_s.size - 1)
+
+    def fk(x):
+        e = x / cat.x_o - 1
+        if e < 0:
+            return cat.A_t * float(table.matrix_modulus) * e
+        i = min(int(e / h), nodes_s.size - 2)
+        t = e / h - i
+        s = ((2 * t**3 - 3 * t**2 + 1) * nodes_s[i] + (t**3 - 2 * t**2 + t) * h * nodes_m[i]
+             + (-2 * t**3 + 3 * t**2) * nodes_s[i + 1] + (t**3 - t**2) * h * nodes_m[i + 1])
+        return cat.A_t * s
 
     def rhs(t, y):
-        return [(float(running_force(t)) - float(fk(cat.x_o + y[0]))) / cat.eta_t]
+        f = 10.0 * np.sin(np.pi * min(t / 0.15, 1.0)) ** 2
+        return [(f - fk(cat.x_o + y[0])) / cat.eta_t]
 
     sol = integrate.solve_ivp(rhs, (0, T1), [0.0], method="Radau", t_eval=TS[::50],
                               rtol=1e-10, atol=1e-14)
@@ -89,8 +110,9 @@ def test_against_scipy(cat, table, cycle):
 
 
 def test_samples_match_callable(cat, table, cycle):
-    # Linearly interpolated samples (h = 2.5e-4 s) of the same pulse: interpolation
-    # error ~h^2 F''/8 ~ 1e-5 of the peak force; elongation to 1e-4 of its peak.
+    # Linearly interpolated samples (h = 5e-4 s) of the same pulse: interpolation
+    # error ~h^2 F''/8 ~ 1e-4 of the peak force; elongation to 1e-4 of its peak
+    # (measured 6e-5).
     samples = running_force(TS)
     c = load_cycle(cat, samples, T1, ts=TS, table=table)
     peak = float(np.max(cycle.elongation))
