@@ -165,7 +165,7 @@ def _check_steps(steps, gtol, ftol):
         raise ValueError(f"gtol and ftol must be >= 0, got {gtol!r}, {ftol!r}.")
 
 
-def _iterate(init, step, z, ctx, data, *, steps, gtol, ftol, progress, desc, batch):
+def _iterate(ev, init, step, z, ctx, data, *, steps, gtol, ftol, se_tol, progress, desc):
     """Host loop: jitted steps, convergence tests, progress bar."""
     from tqdm.auto import tqdm
 
@@ -187,9 +187,11 @@ def _iterate(init, step, z, ctx, data, *, steps, gtol, ftol, progress, desc, bat
             decrease = old - v
             ok_grad = g <= gtol * np.maximum(v, 1e-300)
             ok_f = (decrease > 0) & (decrease <= ftol * np.maximum(np.abs(old), 1e-300))
+            with np.errstate(invalid="ignore"):
+                ok_se = ev.distance_se(z) <= se_tol
             # Three steps without any change (a line search that found nothing) end it.
             stalls = np.where(decrease == 0, stalls + 1, 0)
-            new = ~done & (ok_grad | ok_f | (v == 0))
+            new = ~done & (ok_grad | ok_f | ok_se | (v == 0))
             converged |= new
             done |= new | (stalls >= 3) | ~np.isfinite(v)
             history.append(v)
@@ -211,6 +213,7 @@ def fit(
     steps: int = 200,
     gtol: float = 1e-6,
     ftol: float = 1e-10,
+    se_tol: float = 1e-3,
     uncertainty: bool = True,
     jac_mode: str | None = None,
     progress: bool = True,
@@ -221,8 +224,11 @@ def fit(
     docstring), the loss is normalised by its start value, and `optimizer` (default
     `optax.lbfgs()` with zoom line search) runs for at most `steps` iterations, each one
     jitted; gradients flow through the diffrax solves inside `residuals`. Converged
-    when `max|d loss/dz| <= gtol * loss` or the relative decrease of a step is
-    `<= ftol`. A vector residual also gets the Gauss--Newton covariance (`covariance`).
+    when the Gauss--Newton step to the optimum is below `se_tol` standard errors
+    (`gauss_newton_distance`; vector residuals), `max|d loss/dz| <= gtol * loss`, or the
+    relative decrease of a step is `<= ftol`. The first test is statistical, so it
+    holds however noisy the solver makes the loss at the level of `rtol`. A vector
+    residual also gets the Gauss--Newton covariance (`covariance`).
 
     **Arguments:**
 
@@ -233,7 +239,7 @@ def fit(
     - `free`: names of the fields to fit (`"a,b"` or a sequence; dotted for nested).
     - `kinds`: `{name: kind}` overriding `DEFAULT_KINDS` (`"positive"` otherwise).
     - `optimizer`: any optax transformation (default L-BFGS with line search).
-    - `steps`: maximum iterations; `gtol`, `ftol`: convergence tests.
+    - `steps`: maximum iterations; `se_tol`, `gtol`, `ftol`: convergence tests.
     - `uncertainty`: compute the Gauss--Newton covariance at the fit.
     - `jac_mode`: how `J = dr/dz` is built: `"reverse"` (rows by `jax.vjp`; works
       through every tendax solve), `"forward"` (columns by `jax.linearize`; needs
@@ -254,8 +260,8 @@ def fit(
     ctx = (params0, scales, norm)
     init, step = _compiled(ev, opt, False, False)
     z, history, converged, n = _iterate(
-        init, step, z0, ctx, data, steps=steps, gtol=gtol, ftol=ftol, progress=progress,
-        desc="fit", batch=False,
+        ev, init, step, z0, ctx, data, steps=steps, gtol=gtol, ftol=ftol, se_tol=se_tol,
+        progress=progress, desc="fit",
     )
     return _result(residuals, spec, params0, scales, data, z, history * float(norm),
                    bool(converged), n, uncertainty, jac_mode)
@@ -304,6 +310,7 @@ def multistart(
     steps: int = 200,
     gtol: float = 1e-6,
     ftol: float = 1e-10,
+    se_tol: float = 1e-3,
     uncertainty: bool = True,
     jac_mode: str | None = None,
     progress: bool = True,
@@ -341,8 +348,8 @@ def multistart(
     ctx = (params0, scales, norm)
     init, step = _compiled(ev, opt, True, False)
     z, history, converged, n = _iterate(
-        init, step, zs, ctx, data, steps=steps, gtol=gtol, ftol=ftol, progress=progress,
-        desc=f"multistart x{zs.shape[0]}", batch=True,
+        ev, init, step, zs, ctx, data, steps=steps, gtol=gtol, ftol=ftol, se_tol=se_tol,
+        progress=progress, desc=f"multistart x{zs.shape[0]}",
     )
     final = np.where(np.isfinite(history[:, -1]), history[:, -1], np.inf)
     best = int(np.argmin(final))
@@ -360,7 +367,7 @@ def _batched_starts(starts, spec):
 
 def fit_batch(residuals, params0, data_batch, *, free, kinds=None, optimizer=None,
               steps: int = 200, gtol: float = 1e-6, ftol: float = 1e-10,
-              jac_mode: str | None = None, progress: bool = True):
+              se_tol: float = 1e-3, jac_mode: str | None = None, progress: bool = True):
     """Fit every member of a data batch (leading axis on every leaf) in one vmapped job.
 
     For refits over noise realisations or bootstrap resamples, all from `params0`.
@@ -379,8 +386,8 @@ def fit_batch(residuals, params0, data_batch, *, free, kinds=None, optimizer=Non
     norm = _start_norm(ev, params0, scales, data_batch, z0, batched=True)
     init, step = _compiled(ev, opt, True, True)
     z, history, converged, _ = _iterate(
-        init, step, zs, (params0, scales, norm), data_batch, steps=steps, gtol=gtol,
-        ftol=ftol, progress=progress, desc="fit batch", batch=True,
+        ev, init, step, zs, (params0, scales, norm), data_batch, steps=steps, gtol=gtol,
+        ftol=ftol, se_tol=se_tol, progress=progress, desc="fit batch",
     )
     values = jax.vmap(lambda zz: natural_values(zz, spec, scales))(z)
     return np.asarray(values), history[:, -1] * float(norm), converged

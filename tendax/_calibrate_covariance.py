@@ -7,6 +7,7 @@ Near a least-squares optimum `r(z) ~ r(z*) + J dz`, so the estimate is Gaussian 
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import functools
 
@@ -156,6 +157,7 @@ class Evaluator:
 
         self._jits = (jax.jit(rj), jax.jit(jax.vmap(rj)))
         self._compiled = {}
+        self._recent = collections.deque(maxlen=64)
 
     def rj(self, z, ctx, data, *, batched=False):
         """`(r, J)` from the executable compiled for these shapes (ahead of time, so
@@ -178,10 +180,47 @@ class Evaluator:
         else:
             value = 0.5 * np.sum(np.square(r), axis=-1)
             grad = np.einsum("...np,...n->...p", jac, r)
+            self._recent.append((np.array(z, dtype=float), gauss_newton_distance(r, jac)))
         bad = ~np.isfinite(value) | ~np.all(np.isfinite(grad), axis=-1)
         value = np.where(bad, np.inf, value / norm)
         grad = np.where(bad[..., None], 0.0, grad / np.expand_dims(norm, -1))
         return value, grad
+
+
+    def distance_se(self, z):
+        """`gauss_newton_distance` at `z` `(p,)`/`(B, p)` from the recent evaluations
+        (the line search evaluated every accepted point); NaN where none matches."""
+        z = np.asarray(z, dtype=float)
+        out = np.full(z.shape[:-1], np.nan)
+        for zz, m in reversed(self._recent):
+            if zz.shape != z.shape:
+                continue
+            hit = np.all(np.abs(zz - z) <= 1e-12 * (1 + np.abs(z)), axis=-1) & np.isnan(out)
+            out = np.where(hit, m, out)
+        return out
+
+
+def gauss_newton_distance(r, jac):
+    """Length of the Gauss--Newton step in standard errors (Mahalanobis norm).
+
+    `m^2 = dz^T (J^T J) dz / s^2` with `dz = -(J^T J)^-1 J^T r` and
+    `s^2 = |r|^2 / (n - p)`, i.e. `m^2 = (n - p) |P r|^2 / |r|^2` with `P` the projection
+    on the columns of `J`: the optimum is `m` standard errors away, to first order.
+    Batched over leading axes.
+    """
+    r = np.asarray(r, dtype=float)
+    jac = np.asarray(jac, dtype=float)
+    if r.ndim > 1:
+        return np.array([gauss_newton_distance(a, b) for a, b in zip(r, jac, strict=True)])
+    n, p = jac.shape
+    rr = float(r @ r)
+    if not (np.all(np.isfinite(jac)) and np.isfinite(rr)) or n <= p:
+        return np.nan
+    if rr == 0:
+        return 0.0
+    dz = np.linalg.lstsq(jac, r, rcond=None)[0]
+    pr = jac @ dz
+    return float(np.sqrt((n - p) * (pr @ pr) / rr))
 
 
 def evaluator(residuals, spec, jac_mode: str | None) -> Evaluator:

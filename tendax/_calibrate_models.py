@@ -47,6 +47,29 @@ def _scale(values, noise, name):
     return rms
 
 
+def _forward_solve(vector_field, y0, t1, ts, args, *, solver, rtol, atol, max_steps, dt0,
+                   jump_ts=None):
+    """`tendax._solvers.integrate` with `diffrax.ForwardMode()` as the adjoint.
+
+    `integrate` (the one place models call diffrax) has no adjoint argument, and the
+    Gauss--Newton Jacobian of a few parameters wants forward mode: on the string model
+    it compiles in half the time of the reverse-mode Jacobian and runs 4x faster. Same
+    solver, PI controller coefficients and save points as `integrate`.
+    """
+    import diffrax
+
+    from ._solvers import ICOEFF, PCOEFF, make_solver
+
+    controller = diffrax.PIDController(rtol=rtol, atol=atol, jump_ts=jump_ts, pcoeff=PCOEFF,
+                                       icoeff=ICOEFF)
+    sol = diffrax.diffeqsolve(
+        diffrax.ODETerm(vector_field), make_solver(solver), t0=0.0, t1=t1, dt0=dt0, y0=y0,
+        args=args, saveat=diffrax.SaveAt(ts=ts), stepsize_controller=controller,
+        max_steps=max_steps, throw=False, adjoint=diffrax.ForwardMode(),
+    )
+    return sol.ys
+
+
 def _run(residuals, params0, data, free, n_starts, kwargs):
     if n_starts > 1:
         return multistart(residuals, params0, data, free=free, n_starts=n_starts, **kwargs)
@@ -58,14 +81,9 @@ def _run(residuals, params0, data, free, n_starts, kwargs):
 
 @dataclasses.dataclass(frozen=True)
 class StringResiduals:
-    """Scaled residuals of `X1`, `X2` against the string model [P14, eq. 17].
-
-    The solve is `tendax.string.simulate`'s (same vector field, solver, controller),
-    written out here with `diffrax.ForwardMode()`: `tendax._solvers.integrate` has no
-    adjoint argument, and forward mode is what the Gauss--Newton Jacobian of a few
-    parameters wants (on this model it compiles in half the time of the reverse-mode
-    Jacobian and runs 4x faster).
-    """
+    """Scaled residuals of `X1`, `X2` against the string model [P14, eq. 17]: the solve
+    of `tendax.string.simulate` (same vector field, solver and controller) in forward
+    mode (`_forward_solve`)."""
 
     forcing: str = "additive"
     solver: str | None = None
@@ -76,20 +94,15 @@ class StringResiduals:
 
     def predict(self, params, data):
         """Model `(X1, X2)` at `data["ts"]`, shape `(N, 2)`."""
-        import diffrax
-
-        from ._solvers import make_solver
         from ._string import vector_field
 
         freq = data["freq"]
-        sol = diffrax.diffeqsolve(
-            diffrax.ODETerm(vector_field), make_solver(self.solver), t0=0.0,
-            t1=data["t1"], dt0=1e-4 / freq, y0=data["y0"],
-            args=(params, freq, self.forcing), saveat=diffrax.SaveAt(ts=data["ts"]),
-            stepsize_controller=diffrax.PIDController(rtol=self.rtol, atol=self.atol),
-            max_steps=self.max_steps, throw=False, adjoint=diffrax.ForwardMode(),
+        ys = _forward_solve(
+            vector_field, data["y0"], data["t1"], data["ts"], (params, freq, self.forcing),
+            solver=self.solver, rtol=self.rtol, atol=self.atol, max_steps=self.max_steps,
+            dt0=1e-4 / freq,
         )
-        return sol.ys[:, :2]
+        return ys[:, :2]
 
     def __call__(self, params, data):
         r = (self.predict(params, data) - data["obs"]) / data["scale"]
@@ -154,35 +167,32 @@ def fit_string(data, params0=None, *, free=STRING_FREE, freq=None, t1=None, y0=N
 
 @dataclasses.dataclass(frozen=True)
 class TendonResiduals:
-    """Scaled residuals of the tendon law: `"stress"` (`sigma_t(eps)`) or `"stiffness"`
-    (`k_t` at measured forces, read off the model's `(F_kt, k_t)` curve on a strain
-    grid [M12, eqs. 1, 10])."""
+    """Scaled residuals of the tendon law: `"stress"` (`sigma_t(eps)`,
+    `tendax.tendon.stress_strain`) or `"stiffness"` (`k_t` at measured forces,
+    `tendax.tendon.force_stiffness`) [M12, eqs. 1, 10, Fig. 2]; forward-mode solves."""
 
     kind: str = "stress"
     rtol: float = 1e-8
     atol: float = 1e-10
+    jac_mode = "forward"
 
     def predict(self, params, data):
-        """Model stress (Pa) at `data["x"]` strains, or stiffness (N/m) at forces."""
+        """Model stress (Pa) at the strains `data["x"]`, or stiffness (N/m) at forces."""
         from ._tendon import stress_strain
+        from ._tendon_force import force_stiffness
 
+        kw = dict(rtol=self.rtol, atol=self.atol, adjoint="forward", throw=False)
         if self.kind == "stress":
-            return stress_strain(params, data["x"], rtol=self.rtol, atol=self.atol,
-                                 throw=False).sigma_t
-        res = stress_strain(params, data["eps_grid"], rtol=self.rtol, atol=self.atol,
-                            throw=False)
-        force = res.sigma_t * params.A_t
-        k = res.E_t * params.A_t / params.x_o
-        return jnp.interp(data["x"], force, k)
+            return stress_strain(params, data["x"], **kw).sigma_t
+        return force_stiffness(params, data["x"], **kw)
 
     def __call__(self, params, data):
         return (self.predict(params, data) - data["y"]) / data["scale"]
 
 
-def tendon_data(data, *, noise=None, eps_max=0.2, n_grid=201):
+def tendon_data(data, *, noise=None):
     """`(kind, data pytree)` for `TendonResiduals` from a curve with `strain`,`stress`
-    or `force`,`stiffness` columns (the stiffness fit tabulates the model on
-    `n_grid` strains in `[0, eps_max]`).
+    or `force`,`stiffness` columns.
 
     **Raises:** `ValueError` when neither pair of columns is present.
     """
@@ -198,8 +208,6 @@ def tendon_data(data, *, noise=None, eps_max=0.2, n_grid=201):
         )
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
     d = {"x": jnp.asarray(x), "y": jnp.asarray(y), "scale": jnp.asarray(_scale(y, noise, kind))}
-    if kind == "stiffness":
-        d["eps_grid"] = jnp.linspace(0.0, eps_max, n_grid)
     return kind, d
 
 
@@ -249,20 +257,46 @@ class MTUParams(eqx.Module):
 
 @dataclasses.dataclass(frozen=True)
 class MTUResiduals:
-    """Scaled residuals of the fixed-end force trace [M12 §3.3, eq. 22]."""
+    """Scaled residuals of the fixed-end force trace [M12 §3.3, eq. 22]: the solve of
+    `tendax.mtu.fixed_end_contraction` (tetanic command `h(t) - h(t - 0.5)`, same
+    vector field, tendon table, solver and controller) in forward mode."""
 
     tendon_model: str = "multiscale"
     rtol: float = 1e-7
     atol: float = 1e-9
+    max_steps: int = 16_384
+    jac_mode = "forward"
 
     def predict(self, params, data):
-        """Model MTU force (N) at `data["ts"]` (tetanic command `h(t) - h(t - 0.5)`)."""
-        from ._mtu import fixed_end_contraction
+        """Model MTU force `F = F_kt(x) + eta_t x'` (N) at `data["ts"]` [M12, eq. 20]."""
+        import jax
 
-        return fixed_end_contraction(
-            params.muscle, params.tendon, t1=data["t1"], ts=data["ts"],
-            tendon_model=self.tendon_model, rtol=self.rtol, atol=self.atol, throw=False,
-        ).force
+        from . import _mtu
+        from ._activation import tetanus
+        from ._tendon import stress_strain
+
+        muscle, tendon = params.muscle, params.tendon
+        if self.tendon_model == "linear":
+            table = _mtu.linear_tendon_table(tendon)
+        else:
+            # multiscale_tendon_table, with the strain ODE in forward mode too.
+            eps = jnp.linspace(0.0, _mtu.EPS_TABLE_MAX, _mtu.N_TABLE)
+            res = stress_strain(tendon, eps, adjoint="forward", throw=False)
+            table = _mtu.TendonForceTable(
+                force=tendon.A_t * res.sigma_t, slope=tendon.A_t * res.E_t,
+                eps_max=jnp.asarray(_mtu.EPS_TABLE_MAX),
+            )
+        u_fn = tetanus()
+        x_o, eta_t = tendon.x_o, tendon.eta_t
+        ys = _forward_solve(
+            _mtu.fec_vector_field, jnp.zeros(3), data["t1"], data["ts"],
+            (muscle, table, x_o, eta_t, u_fn), solver=None, rtol=self.rtol, atol=self.atol,
+            max_steps=self.max_steps, dt0=1e-4, jump_ts=u_fn.jump_ts(),
+        )
+        eps_t, n_a = ys[:, 0], ys[:, 2]
+        v = jax.vmap(lambda a, e: _mtu.muscle_velocity(muscle, table, x_o, eta_t, a, e))(
+            n_a, eps_t)
+        return table(eps_t)[0] - eta_t * v
 
     def __call__(self, params, data):
         return (self.predict(params, data) - data["force"]) / data["scale"]
