@@ -37,7 +37,6 @@ import jax.numpy as jnp
 import jax.tree_util as jtu
 import numpy as np
 import optimistix as optx
-from diffrax._root_finder import with_stepsize_controller_tols
 from jaxtyping import Array
 
 from ._errors import raise_if_failed
@@ -73,15 +72,19 @@ class LyapunovSpectrum(eqx.Module):
 
 
 def default_solver() -> diffrax.AbstractSolver:
-    """Kvaerno5 with a full Newton root finder (Jacobian refreshed every iteration).
+    """Kvaerno5 with full Newton iterations (Jacobian refreshed every iteration).
 
     On the tangent systems here (and the [P14] string model itself) the chord default
     of `tendax._solvers.make_solver(None)` rejects about half of its steps because its
-    frozen Jacobian fails to converge; full Newton takes 7-10x fewer steps (measured:
-    string model at 1.75 Hz, 20 s, rtol 1e-8: 3.9k against 27.8k steps; Lorenz 100
-    time units, rtol 1e-6: 4.7k against 50k).
+    frozen Jacobian fails to converge; full Newton takes 6-10x fewer steps (measured:
+    string model at 1.75 Hz, 20 s, rtol 1e-8: 4.3k against 27.8k steps; Lorenz 100
+    time units, rtol 1e-6: 5.9k against 50k). Newton stops on the size of its update
+    (`cauchy_termination=False`): the default test also asks for a residual below
+    `atol`, which the round-off of a stiff Jacobian (a -1e6 1/s eigenvalue) never
+    reaches, so every step would be rejected.
     """
-    return diffrax.Kvaerno5(root_finder=with_stepsize_controller_tols(optx.Newton)())
+    newton = diffrax.with_stepsize_controller_tols(optx.Newton)(cauchy_termination=False)
+    return diffrax.Kvaerno5(root_finder=newton)
 
 
 def _generic_frame(n: int, k: int) -> np.ndarray:

@@ -18,6 +18,7 @@ functions put numbers on that reading:
 
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -61,6 +62,11 @@ def rotation_number(points, *, centre=None, scale=None, tol: float = 0.0):
     if pts.ndim < 2 or pts.shape[-1] != 2 or pts.shape[-2] < 2:
         raise ValueError(f"points must have shape (..., K >= 2, 2), got {pts.shape}.")
     check_nonnegative("tol", tol)
+    return _rotation_number(pts, centre, scale, jnp.asarray(tol, dtype=float))
+
+
+@jax.jit
+def _rotation_number(pts, centre, scale, tol):
     c = jnp.mean(pts, axis=-2) if centre is None else jnp.asarray(centre, dtype=float)
     d = pts - c[..., None, :]
     if scale is None:

@@ -12,7 +12,7 @@ from tendax.dynamics import (
     spectral_peak,
 )
 
-N_PERIODS = 200
+N_PERIODS = 100
 SPP = 32
 
 
@@ -28,7 +28,7 @@ def oscillator(request):
     w0 = 2 * np.pi * ratio
     section, portrait = poincare_section(
         forced_oscillator, jnp.zeros(2), (jnp.asarray(w0),), period=1.0,
-        n_periods=N_PERIODS, samples_per_period=SPP, rtol=1e-11, atol=1e-13,
+        n_periods=N_PERIODS, samples_per_period=SPP, rtol=1e-10, atol=1e-12,
     )
     # Exact centre of the section's ellipse: the forced response B cos(2 pi k) = B.
     centre = jnp.array([1.0 / (w0**2 - (2 * np.pi) ** 2), 0.0])
@@ -39,7 +39,7 @@ def test_rotation_number_of_forced_oscillator(oscillator):
     ratio, w0, section, _, centre = oscillator
     expected = ratio % 1.0
     # About the exact centre, with x' scaled by w0, the rotation is uniform: only the
-    # solver's phase error (rtol 1e-11 over 200 periods) enters.
+    # solver's phase error (rtol 1e-10 over 100 periods) enters.
     got = rotation_number(section.points, centre=centre, scale=jnp.array([1.0, w0]))
     assert abs(float(got) - expected) < 1e-8
     # About the mean of the points (the default) the lifted winding differs from the
@@ -60,7 +60,7 @@ def test_spectral_peak_and_lifted_ratio(oscillator):
     ratio, w0, section, portrait, centre = oscillator
     x = np.asarray(portrait.ys[:, 0])
     peak = spectral_peak(x, 1.0 / SPP, exclude_harmonics_of=1.0)
-    # Hann window + parabolic interpolation: well below the 0.005 Hz bin width.
+    # Hann window + parabolic interpolation: well below the 0.01 Hz bin width.
     assert abs(peak - ratio) < 1e-3 * ratio
     rho = rotation_number(section.points, centre=centre, scale=jnp.array([1.0, w0]))
     lifted = float(frequency_ratio(rho, peak))

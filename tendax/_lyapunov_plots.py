@@ -1,0 +1,47 @@
+"""Figure of `tendax string lyapunov`: exponents and X2 rotation number against f."""
+
+from __future__ import annotations
+
+
+def plot_lyapunov_sweep(rows, params, path) -> None:
+    """Save a two-panel PNG: the slow exponents with their convergence bands, and the
+    rotation number of the `(X2, X2')` section with `frac(f_n / f)` for reference.
+
+    **Arguments:**
+
+    - `rows`: the dict of `tendax._cli_lyapunov.string_lyapunov_sweep`.
+    - `params`: the `StringParams` of the sweep (for `f_n`).
+    - `path`: output PNG path.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    f = rows["freqs"]
+    lam = rows["exponents"]
+    spread = rows["spread"]
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 6.5), sharex=True)
+    for j, (label, marker) in enumerate((("λ1", "o"), ("λ2", "s"), ("λ3", "^"))):
+        ax1.errorbar(f, lam[:, j], yerr=spread[:, j], fmt=marker + "-", ms=4, capsize=2,
+                     label=label)
+    ax1.axhline(0.0, color="k", lw=0.6)
+    ax1.set_ylabel("exponent (1/s)")
+    ax1.set_title(f"[P14] string model: slow Lyapunov exponents (λ4 ≈ -β = "
+                  f"{-float(params.beta):.3e} 1/s)", fontsize=9)
+    ax1.legend(fontsize=8)
+    fn = float(np.sqrt(params.omega_n2) / (2 * np.pi))
+    fine = np.linspace(f.min(), f.max(), 600)
+    ax2.plot(fine, np.mod(fn / fine, 1.0), ":", color="0.5", lw=0.8,
+             label="frac(f_n / f), linear X2 oscillator")
+    locked = rows["locked_period"] > 0
+    ax2.plot(f[~locked], rows["rho"][~locked], "o", label="ρ, quasi-periodic")
+    ax2.plot(f[locked], rows["rho"][locked], "s", color="C3", label="ρ, locked")
+    ax2.set_xlabel("forcing frequency f (Hz)")
+    ax2.set_ylabel("rotation number ρ of X2 section")
+    ax2.set_ylim(0, 1)
+    ax2.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
