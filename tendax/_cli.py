@@ -9,9 +9,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import _cli_mtu, _cli_string
+from . import _cli_calibrate, _cli_mtu, _cli_string, _cli_tendon
 
-FAMILIES = [_cli_string, _cli_mtu]
+FAMILIES = [_cli_string, _cli_mtu, _cli_tendon, _cli_calibrate]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,47 @@
+"""`tendax calibrate` on a curve file, and notebook 04 executed top to bottom."""
+
+import json
+
+import numpy as np
+from helpers import run_notebook
+
+import tendax
+from tendax._cli import main
+from tendax.calibrate import save_curve
+
+
+def test_cli_tendon_fit_writes_params_and_figures(tmp_path, capsys):
+    true = tendax.TendonParams.cat_soleus()
+    eps = np.linspace(0.002, 0.06, 30)
+    clean = np.asarray(tendax.tendon.stress_strain(true, eps).sigma_t)
+    sigma = 0.01 * np.sqrt(np.mean(clean**2))
+    stress = clean + sigma * np.random.default_rng(7).normal(size=eps.size)
+    path = tmp_path / "tendon.csv"
+    save_curve(path, {"strain": eps * 100, "stress": stress / 1e6},
+               units={"strain": "%", "stress": "MPa"})
+    out = tmp_path / "out"
+    rc = main(["calibrate", "tendon", "--data", str(path), "--free", "r_a,r_f,E_hat",
+               "--noise", str(sigma), "--out", str(out), "--no-progress"])
+    assert rc == 0
+    report = json.loads((out / "params.json").read_text())
+    assert report["converged"] and report["free"] == ["r_a", "r_f", "E_hat"]
+    values = np.array(report["values"])
+    stderr = np.array(report["uncertainty"]["stderr"])
+    truth = np.array([true.r_a, true.r_f, true.E_hat])
+    assert np.all(np.abs(values - truth) <= 4 * stderr)  # 4 se, as the model tests
+    assert report["params"]["type"] == "TendonParams"
+    assert report["params"]["r_a"] == values[0]
+    assert (out / "fit.png").stat().st_size > 1000 and (out / "loss.png").stat().st_size > 1000
+    assert "E_hat" in capsys.readouterr().out
+
+
+def test_cli_bad_file_names_the_line(tmp_path, capsys):
+    path = tmp_path / "bad.csv"
+    path.write_text("strain [-], stress [Pa]\n0.0, 1.0\n0.01, oops\n", encoding="utf-8")
+    rc = main(["calibrate", "tendon", "--data", str(path), "--no-progress", "--no-figures"])
+    assert rc == 2
+    assert "line 3, column 'stress': 'oops' is not a number" in capsys.readouterr().err
+
+
+def test_notebook_04_runs():
+    run_notebook("04_calibration.ipynb")
