@@ -1,8 +1,11 @@
-"""Dynamical-systems analysis for any vector field: Poincaré sections, phase portraits.
+"""Dynamical-systems analysis for any vector field: Poincaré sections, phase portraits,
+Lyapunov spectra, rotation numbers.
 
 See `../shared/spec/MODELS.md` §1 ([P14] Poincaré sections).
 """
 
+from ._lyapunov import LyapunovSpectrum as LyapunovSpectrum
+from ._lyapunov import lyapunov_spectrum as lyapunov_spectrum
 from ._poincare import PhasePortrait as PhasePortrait
 from ._poincare import PoincareSection as PoincareSection
 from ._poincare import count_distinct as count_distinct
@@ -10,8 +13,6 @@ from ._poincare import phase_portrait as phase_portrait
 from ._poincare import poincare_section as poincare_section
 from ._poincare import section_spread as section_spread
 from ._poincare import section_times as section_times
-from ._lyapunov import LyapunovSpectrum as LyapunovSpectrum
-from ._lyapunov import lyapunov_spectrum as lyapunov_spectrum
 from ._rotation import frequency_ratio as frequency_ratio
 from ._rotation import locked_period as locked_period
 from ._rotation import rotation_number as rotation_number
