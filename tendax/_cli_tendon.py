@@ -37,7 +37,8 @@ def run_curves(args: argparse.Namespace) -> int:
     summary = {
         "preset": args.preset,
         "k_lin_N_per_mm": float(data["k_lin"][0]) / 1e3,
-        "initial_over_linear": float(data["E_t"][0, 0] / data["E_t"][0, -1]),
+        "initial_over_linear": float(
+            data["E_t"][0, np.argmin(np.abs(data["eps"]))] / data["E_t"][0, -1]),
         "toe_end": data["toe_end"], "heel_end": data["heel_end"],
         "hysteresis_at_eta_t": data["loop_hysteresis"], "eta_t": data["loop_eta"],
     }

@@ -17,7 +17,8 @@ saved by `tendax tendon curves` as `curves.npz`:
   preset's `eta_t` under `running_force`; `eta_values` (N s/m),
   `eta_hysteresis` (-): hysteresis against `eta_t` over 0--8 N s/m.
 - `toe_end`, `heel_end` (-): strains where `E_t` reaches 10 % and 95 % of
-  `E_t` at the largest strain (toe / heel / linear regions of the reference).
+  `E_t` at the largest strain (toe / heel / linear regions of the reference);
+  `toe_strain` (-): `pi^2 r_a^2` of the reference [M12, eq. 2].
 """
 
 from __future__ import annotations
@@ -89,6 +90,7 @@ def compute_curves(preset: str = "cat_soleus") -> dict:
            "E_t": np.asarray(ss.E_t), "crimp_amplitude": np.asarray(ss.crimp_amplitude),
            "k_lin": np.asarray(linear_stiffness(batch))}
     out["toe_end"], out["heel_end"] = _regions(eps, out["E_t"][0])
+    out["toe_strain"] = float(sets["reference"].toe_strain)
 
     # Fig. 2 sets and the slides' V_f sweep in one force_stiffness call: the slides
     # set has the cat soleus A_t, so one force grid serves both.
@@ -143,7 +145,10 @@ def plot_stress_strain(data, path):
     ax.axvspan(toe, heel, color="tab:orange", alpha=0.12, label="heel")
     ax.axvspan(heel, 10, color="tab:green", alpha=0.12, label="linear (E_t > 95 %)")
     ax.plot(e, s, "k")
-    ax.set(xlabel="eps_t (%)", ylabel="sigma_t (MPa)", xlim=(0, 10), ylim=(0, None),
+    ax.axvline(data["toe_strain"] * 100, color="k", ls=":", lw=0.8,
+               label="pi^2 r_a^2 [M12 eq. 2]")
+    ax.set(xlabel="eps_t (%)", ylabel="sigma_t (MPa)", xlim=(0, 10),
+           ylim=(0, 1.05 * s[e <= 10].max()),
            title="Multiscale tendon law, reference set [M12 §2]")
     ax.legend(fontsize=8, loc="upper left")
     return _save(fig, path)
@@ -210,7 +215,7 @@ def plot_training(data, path):
     ax.plot(e, data["sigma_t"][tr] / 1e6,
             label=f"trained: E_hat {TRAINED['E_hat'] / 1e9:g} GPa, r_a {TRAINED['r_a']}")
     ax.set(xlabel="eps_t (%)", ylabel="sigma_t (MPa)", title="Training [M12 §2.3]",
-           xlim=(0, 10), ylim=(0, None))
+           xlim=(0, 10), ylim=(0, 1.05 * data["sigma_t"][tr][e <= 10].max() / 1e6))
     ax.legend(fontsize=8)
     return _save(fig, path)
 

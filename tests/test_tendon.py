@@ -277,9 +277,9 @@ def test_batched_grid_equals_loop(cat_curve):
             # vmap runs the same solves in lock-step: equal up to rounding (1e-12).
             np.testing.assert_allclose(out.sigma_t[i, j], one.sigma_t, rtol=1e-12, atol=1e-6)
     np.testing.assert_allclose(out.sigma_t[1, 2], cat_curve.sigma_t, rtol=1e-12)
-    # jax.vmap over a params pytree gives the same.
-    vm = jax.vmap(lambda v, r: stress_strain(TendonParams.cat_soleus(V_f=v, r_f=r),
-                                             EPS).sigma_t)(VV.ravel(), RR.ravel())
+    # jax.jit(jax.vmap(...)) over a params pytree gives the same.
+    vm = jax.jit(jax.vmap(lambda v, r: stress_strain(TendonParams.cat_soleus(V_f=v, r_f=r),
+                                                     EPS).sigma_t))(VV.ravel(), RR.ravel())
     np.testing.assert_allclose(vm.reshape(3, 3, -1), out.sigma_t, rtol=1e-12, atol=1e-6)
 
 

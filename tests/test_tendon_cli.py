@@ -21,7 +21,12 @@ def test_files_written(curves):
 
 
 def test_curve_numbers(curves):
-    _, d = curves
+    out, d = curves
+    import json
+
+    summary = json.loads((out / "summary.json").read_text())
+    # MODELS.md §2: initial stiffness about 1/29 of the straight one (+-3 %).
+    np.testing.assert_allclose(1 / summary["initial_over_linear"], 29.0, rtol=0.03)
     # eq. 11 for the cat soleus: 21.84 N/mm (printed digits).
     np.testing.assert_allclose(d["k_lin"][0], 21.84e3, rtol=5e-4)
     k = d["fs_stiffness"]
