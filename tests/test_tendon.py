@@ -155,6 +155,18 @@ def test_force_stiffness_and_x_api(cat, cat_curve):
     np.testing.assert_allclose(k_f, k, rtol=1e-7)
 
 
+def test_force_stiffness_forward_derivative(cat):
+    # d k_t / d r_f at fixed forces (forward mode, as a Gauss-Newton fit uses it)
+    # against central differences: step 1e-4 relative, solver noise ~1e-10/1e-4,
+    # tolerance 1e-5 of the largest derivative.
+    forces = np.linspace(0.0, 10.0, EPS.size)
+    fk = lambda r: force_stiffness(TendonParams.cat_soleus(r_f=r), forces, adjoint="forward")
+    _, dk = jax.jvp(fk, (4e-6,), (1.0,))
+    h = 4e-10
+    fd = (np.asarray(fk(4e-6 + h)) - np.asarray(fk(4e-6 - h))) / (2 * h)
+    np.testing.assert_allclose(dk, fd, rtol=0, atol=1e-5 * np.max(np.abs(fd)))
+
+
 def test_force_with_batched_rest_length(cat_curve):
     # Each set converts x to its own strain (x / x_o - 1): batched x_o equals a loop.
     x_o = np.array([0.05, 0.055])
