@@ -421,7 +421,13 @@ def _file_arrays(axes: dict, meta: dict, res: dict) -> dict:
 
 def _load_matching(path, axes: dict, meta: dict) -> dict:
     """Read the results in `path`, checking it holds the same grid and settings."""
-    old = GridResult.load(path)
+    try:
+        old = GridResult.load(path)
+    except (KeyError, ValueError, OSError) as err:
+        raise ValueError(
+            f"{os.fspath(path)!r} is not a readable sweep_grid file ({err}). Pass "
+            "resume=False (CLI: --restart) to overwrite it, or choose another out."
+        ) from err
     diff = [k for k in meta if old.meta.get(k) != meta[k]]
     if list(old.axes) == list(axes):
         diff += [f"axis {k!r} values" for k in axes if not np.array_equal(old.axes[k],
@@ -429,6 +435,7 @@ def _load_matching(path, axes: dict, meta: dict) -> dict:
     if diff:
         raise ValueError(
             f"{os.fspath(path)!r} holds a different grid or solver settings (differs in: "
-            f"{', '.join(diff)}). Pass resume=False to overwrite it, or choose another out."
+            f"{', '.join(diff)}). Pass resume=False (CLI: --restart) to overwrite it, or "
+            "choose another out."
         )
     return {k: np.array(getattr(old, k)) for k in _RESULT_NAMES}

@@ -124,6 +124,13 @@ def test_resume_with_other_grid_raises(grid, change):
         tendax.sweep_grid(None, change.get("axes", AXES), out=path, **kw)
 
 
+def test_resume_from_foreign_file_raises(tmp_path):
+    path = tmp_path / "other.npz"
+    np.savez(path, x=np.zeros(3))
+    with pytest.raises(ValueError, match="not a readable sweep_grid file"):
+        tendax.sweep_grid(None, AXES, out=path, **KW)
+
+
 @pytest.mark.parametrize("axes, kw, match", [
     ({"E": [1e7]}, {}, "freq"),
     ({"freq": [1.0], "K": [1.0]}, {}, "unknown grid axis"),
