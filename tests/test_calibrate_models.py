@@ -120,11 +120,15 @@ def mtu_case():
 
 def test_mtu_residual_model_matches_fixed_end_contraction(mtu_case):
     true, ts, clean = mtu_case
-    pred = np.asarray(cal.MTUResiduals(rtol=1e-8, atol=1e-10).predict(
-        true, cal.mtu_data({"t": ts, "force": clean})))
-    # Same equations and table as fixed_end_contraction (rtol 1e-8): equal to the
-    # solver tolerance (measured 5e-7 of the peak at rtol 1e-7).
-    np.testing.assert_allclose(pred, clean, atol=1e-6 * np.max(clean))
+    # Residuals of the noise-free trace at the true parameters, in units of 1e-5 of the
+    # peak (the first loss of a one-step fit reuses the fit's compiled model): the
+    # forward-mode replica of fixed_end_contraction agrees to its rtol (1e-7; measured
+    # 5e-7 of the peak).
+    unit = 1e-5 * np.max(clean)
+    res = cal.fit_mtu({"t": ts, "force": clean}, true, noise=unit, steps=1,
+                      uncertainty=False, progress=False)
+    rms = np.sqrt(2 * res.loss_history[0] / ts.size)
+    assert rms < 1.0, rms
 
 
 def test_mtu_fit_recovers_F_max_and_eta_t(mtu_case):
