@@ -57,6 +57,32 @@ def window_periods(freqs, window: float, total_samples: int, min_spp: int = 8):
     return out
 
 
+def section_focus(section):
+    """Least-squares affine map `x_{k+1} = A x_k + b` of a 2-D section: `(p, mu)`.
+
+    `p = (I - A)^-1 b` is the fixed point the section turns about (for a spiral that
+    converges onto a period-1 orbit the points' mean is off it, so this is the centre
+    handed to `rotation_number`), and the eigenvalues `mu` of `A` give the contraction
+    per forcing period: `f log|mu|` (1/s) estimates the exponents of the `X2` pair
+    independently of the tangent integration. Falls back to the mean when the fit is
+    singular (e.g. all points equal).
+    """
+    import numpy as np
+
+    mean, std = section.mean(axis=0), section.std(axis=0)
+    if np.any(std == 0):
+        return mean, np.full(2, np.nan + 0j)
+    z = (section - mean) / std
+    design = np.hstack([z[:-1], np.ones((len(z) - 1, 1))])
+    coef, *_ = np.linalg.lstsq(design, z[1:], rcond=None)
+    a, b = coef[:2].T, coef[2]
+    try:
+        fixed = np.linalg.solve(np.eye(2) - a, b)
+    except np.linalg.LinAlgError:
+        return mean, np.full(2, np.nan + 0j)
+    return mean + std * fixed, np.linalg.eigvals(a)
+
+
 def string_lyapunov_sweep(params, freqs, *, window=400.0, transient=40.0, n_qr=400,
                           saves=64, forcing="additive", solver=None, rtol=1e-8,
                           atol=1e-10, max_steps=200_000):
@@ -107,12 +133,15 @@ def string_lyapunov_sweep(params, freqs, *, window=400.0, transient=40.0, n_qr=4
         # Convergence: the largest change of each estimate over the window's 2nd half.
         spread=np.max(np.abs(running[:, half:] - running[:, -1:]), axis=1),
     )
-    rho, locked, dominant, free, ratio, sections = [], [], [], [], [], []
+    rho, locked, dominant, free, ratio, sections, decay = [], [], [], [], [], [], []
     for i, f in enumerate(freqs):
         spp = total // int(periods[i])
         section = ys[i, spp - 1 :: spp][:, [1, 3]]
         extent = np.ptp(section, axis=0)
-        r = float(rotation_number(section, tol=1e-9 * float(np.max(np.abs(ys[i, :, 1])))))
+        centre, mu = section_focus(section)
+        r = float(rotation_number(section, centre=centre,
+                                  tol=1e-9 * float(np.max(np.abs(ys[i, :, 1])))))
+        decay.append(f * np.log(np.max(np.abs(mu))))
         q = locked_period(section, tol=1e-6 * extent + 1e-300,
                           max_period=min(20, len(section) - 1))
         x2 = ys[i, :, 1]
@@ -125,10 +154,14 @@ def string_lyapunov_sweep(params, freqs, *, window=400.0, transient=40.0, n_qr=4
         free.append(fr / f)
         ratio.append(float(frequency_ratio(r, fr / f)))
         sections.append(section)
-    rows.update(rho=np.array(rho), locked_period=np.array(locked, dtype=int),
+    longest = max(len(x) for x in sections)
+    padded = np.full((len(freqs), longest, 2), np.nan)
+    for i, x in enumerate(sections):
+        padded[i, : len(x)] = x
+    rows.update(section_rate=np.array(decay), sections=padded, rho=np.array(rho),
+                locked_period=np.array(locked, dtype=int),
                 dominant_ratio=np.array(dominant), free_ratio=np.array(ratio),
                 free_peak_ratio=np.array(free))
-    rows["sections"] = sections
     return rows
 
 
@@ -141,8 +174,9 @@ def verdict(lam1, spread, window):
 def table(rows, beta) -> list[str]:
     """Markdown table of a sweep."""
     head = ("| f (Hz) | window (s) | λ1 (1/s) | ±conv. | λ2 (1/s) | λ3 (1/s) | λ4 + β (1/s) "
-            "| λ1/f | ρ = frac(f_free/f) | locked q | f_free/f | f_X2,peak/f | verdict |")
-    lines = [head, "|" + "---|" * 13]
+            "| λ1/f | f ln‖μ‖ (1/s) | ρ = frac(f_free/f) | locked q | f_free/f "
+            "| f_X2,peak/f | verdict |")
+    lines = [head, "|" + "---|" * 14]
     for i, f in enumerate(rows["freqs"]):
         lam = rows["exponents"][i]
         q = int(rows["locked_period"][i])
@@ -150,6 +184,7 @@ def table(rows, beta) -> list[str]:
         lines.append(
             f"| {f:.3f} | {rows['window'][i]:.0f} | {lam[0]:+.4f} | {rows['spread'][i][0]:.4f} "
             f"| {lam[1]:+.4f} | {lam[2]:+.4f} | {lam[3] + beta:+.4f} | {lam[0] / f:+.4f} "
+            f"| {rows['section_rate'][i]:+.4f} "
             f"| {rows['rho'][i]:.4f} | {lock} | {rows['free_ratio'][i]:.4f} "
             f"| {rows['dominant_ratio'][i]:.3f} "
             f"| {verdict(lam[0], rows['spread'][i][0], rows['window'][i])} |"
@@ -188,7 +223,9 @@ def run_lyapunov(args: argparse.Namespace) -> int:
     estimates at `ts_qr` (F, n_qr) s; `spread` (F, 4) convergence band; `mean_trace`
     (F,) 1/s; `rho` (F,) rotation number of the (X2, X2') section; `locked_period`
     (F,) (0: not locked up to 20); `free_ratio` (F,) f_free/f; `dominant_ratio` (F,)
-    largest X2 spectral peak / f; `num_steps` (F,).
+    largest X2 spectral peak / f; `free_peak_ratio` (F,) X2 peak off the forcing
+    harmonics / f; `section_rate` (F,) `f log|mu|` of the section's affine fit (1/s);
+    `sections` (F, K, 2) the (X2, X2') section, NaN-padded; `num_steps` (F,).
     """
     import numpy as np
 
@@ -218,8 +255,7 @@ def run_lyapunov(args: argparse.Namespace) -> int:
     print("\n".join(lines))
     print(f"beta = {beta:.6e} 1/s; wall time {wall:.1f} s; solver steps "
           f"{int(rows['num_steps'].max())} (largest member)")
-    arrays = {k: v for k, v in rows.items() if k != "sections"}
-    np.savez(out / "lyapunov.npz", **arrays)
+    np.savez(out / "lyapunov.npz", **rows)
     settings = dict(window=args.window, transient=args.transient, intervals=args.intervals,
                     saves=args.saves, forcing=args.forcing, solver=args.solver or
                     "kvaerno5+newton", rtol=args.rtol, atol=args.atol, wall_s=wall)
@@ -228,6 +264,7 @@ def run_lyapunov(args: argparse.Namespace) -> int:
              periods=int(rows["periods"][i]),
              exponents=[float(x) for x in rows["exponents"][i]],
              spread=[float(x) for x in rows["spread"][i]],
+             section_rate=float(rows["section_rate"][i]),
              rho=float(rows["rho"][i]), locked_period=int(rows["locked_period"][i]),
              free_ratio=float(rows["free_ratio"][i]),
              dominant_ratio=float(rows["dominant_ratio"][i]),
