@@ -196,7 +196,7 @@ def _iterate(ev, init, step, z, ctx, data, *, steps, gtol, ftol, se_tol, progres
             done |= new | (stalls >= 3) | ~np.isfinite(v)
             history.append(v)
             bar.update(1)
-            bar.set_postfix(loss=f"{float(np.min(v)):.4e}")
+            bar.set_postfix(loss=f"{float(np.min(v)) * float(ctx[2]):.6e}")
             if np.all(done):
                 break
     return z, np.stack(history, axis=-1), converged, n
@@ -263,8 +263,8 @@ def fit(
         ev, init, step, z0, ctx, data, steps=steps, gtol=gtol, ftol=ftol, se_tol=se_tol,
         progress=progress, desc="fit",
     )
-    return _result(residuals, spec, params0, scales, data, z, history * float(norm),
-                   bool(converged), n, uncertainty, jac_mode)
+    return _result(ev, spec, params0, scales, data, z, history * float(norm),
+                   bool(converged), n, uncertainty)
 
 
 def _start_norm(ev, params0, scales, data, z0, batched=False):
@@ -280,14 +280,13 @@ def _start_norm(ev, params0, scales, data, z0, batched=False):
     return jnp.asarray(value if value > 0 else 1.0)
 
 
-def _result(residuals, spec, params0, scales, data, z, history, converged, n, want_unc,
-            jac_mode, **extra):
+def _result(ev, spec, params0, scales, data, z, history, converged, n, want_unc, **extra):
     params = unpack(z, params0, spec, scales)
     unc = None
-    r_shape = jax.eval_shape(residuals, params, data).shape
-    if want_unc and len(r_shape) > 0:
-        unc = covariance(residuals, params, data, free=spec.names,
-                         kinds=dict(zip(spec.names, spec.kinds, strict=True)), jac_mode=jac_mode)
+    if want_unc and not ev.scalar_loss:
+        unc = covariance(ev.residuals, params, data, free=spec.names,
+                         kinds=dict(zip(spec.names, spec.kinds, strict=True)),
+                         jac_mode=ev.jac_mode)
     return FitResult(
         params=params, loss_history=np.asarray(history), converged=converged, n_steps=n,
         free=spec.names, values=np.asarray(natural_values(z, spec, scales)),
@@ -353,9 +352,9 @@ def multistart(
     )
     final = np.where(np.isfinite(history[:, -1]), history[:, -1], np.inf)
     best = int(np.argmin(final))
-    return _result(residuals, spec, params0, scales, data, z[best],
-                   history[best] * float(norm), bool(converged[best]), n, uncertainty,
-                   jac_mode, start_losses=final * float(norm), best_start=best)
+    return _result(ev, spec, params0, scales, data, z[best], history[best] * float(norm),
+                   bool(converged[best]), n, uncertainty, start_losses=final * float(norm),
+                   best_start=best)
 
 
 def _batched_starts(starts, spec):

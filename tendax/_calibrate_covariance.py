@@ -136,6 +136,7 @@ class Evaluator:
     """
 
     def __init__(self, residuals, spec, jac_mode):
+        self.residuals, self.jac_mode = residuals, jac_mode
         def rj(z, ctx, data):
             params0, scales = ctx[0], ctx[1]
 
@@ -158,6 +159,7 @@ class Evaluator:
         self._jits = (jax.jit(rj), jax.jit(jax.vmap(rj)))
         self._compiled = {}
         self._recent = collections.deque(maxlen=64)
+        self.scalar_loss = None  # known after the first evaluation
 
     def rj(self, z, ctx, data, *, batched=False):
         """`(r, J)` from the executable compiled for these shapes (ahead of time, so
@@ -175,7 +177,8 @@ class Evaluator:
         `ctx` and `data` carry the batch axis too); a non-finite loss gives `(inf, 0)`."""
         r, jac = (np.asarray(a) for a in self.rj(z, ctx, data, batched=np.ndim(z) == 2))
         norm = np.asarray(ctx[2])
-        if jac.ndim == np.ndim(z):  # a scalar loss and its gradient
+        self.scalar_loss = jac.ndim == np.ndim(z)
+        if self.scalar_loss:  # a scalar loss and its gradient
             value, grad = r, jac
         else:
             value = 0.5 * np.sum(np.square(r), axis=-1)
