@@ -273,19 +273,15 @@ class MTUResiduals:
 
         from . import _mtu
         from ._activation import tetanus
-        from ._tendon import stress_strain
+        from ._tendon_force import force_table
 
         muscle, tendon = params.muscle, params.tendon
         if self.tendon_model == "linear":
-            table = _mtu.linear_tendon_table(tendon)
+            table = _mtu.tendon_table(tendon, "linear")
         else:
-            # multiscale_tendon_table, with the strain ODE in forward mode too.
-            eps = jnp.linspace(0.0, _mtu.EPS_TABLE_MAX, _mtu.N_TABLE)
-            res = stress_strain(tendon, eps, adjoint="forward", throw=False)
-            table = _mtu.TendonForceTable(
-                force=tendon.A_t * res.sigma_t, slope=tendon.A_t * res.E_t,
-                eps_max=jnp.asarray(_mtu.EPS_TABLE_MAX),
-            )
+            # _mtu.tendon_table, with the strain ODE in forward mode too.
+            table = force_table(tendon, _mtu.EPS_TABLE_MAX, _mtu.N_TABLE, adjoint="forward",
+                                throw=False)
         u_fn = tetanus()
         x_o, eta_t = tendon.x_o, tendon.eta_t
         ys = _forward_solve(
@@ -296,7 +292,7 @@ class MTUResiduals:
         eps_t, n_a = ys[:, 0], ys[:, 2]
         v = jax.vmap(lambda a, e: _mtu.muscle_velocity(muscle, table, x_o, eta_t, a, e))(
             n_a, eps_t)
-        return table(eps_t)[0] - eta_t * v
+        return _mtu.elastic_force(table, eps_t) - eta_t * v
 
     def __call__(self, params, data):
         return (self.predict(params, data) - data["force"]) / data["scale"]

@@ -31,6 +31,7 @@ from ._activation import Command, Samples, _check_ts, activation_rate, tetanus
 from ._errors import raise_if_failed
 from ._muscle import MuscleParams, force_length, passive_force, solve_velocity
 from ._solvers import SmallDenseSolver, integrate, make_solver
+from ._tendon_force import TendonTable, force_table, linear_force_table
 from ._validate import check_choice, check_nonnegative, check_positive, is_concrete
 
 TENDON_MODELS = ("multiscale", "linear")
@@ -56,96 +57,10 @@ DEFAULT_SOLVER = diffrax.Kvaerno5(
 )
 
 
-class TendonForceTable(eqx.Module):
-    """Elastic tendon force `F_kt(eps_t)` as a C1 cubic Hermite table [M12, eq. 10].
-
-    Nodes are uniform in strain on `[0, eps_max]` and carry the force and its exact
-    strain derivative `dF_kt/deps = k_t x_o` [M12, eq. 1], so the interpolant is C1
-    with a fourth-order error. Outside the nodes it continues linearly with the end
-    slopes (compression, `eps < 0`, uses the initial stiffness: it only occurs by a
-    rounding-sized overshoot after relaxation). Built once per tendon parameter set.
-    """
-
-    force: Array
-    """`F_kt` at the nodes (N), shape `(N,)`."""
-    slope: Array
-    """`dF_kt/deps_t = k_t x_o` at the nodes (N), shape `(N,)`."""
-    eps_max: Array
-    """Strain of the last node (-)."""
-
-    def __call__(self, eps):
-        """`(F_kt, dF_kt/deps)` at tendon strain `eps` (any shape)."""
-        n = self.force.shape[-1]
-        h = self.eps_max / (n - 1)
-        s = jnp.clip(eps, 0.0, self.eps_max) / h
-        k = jnp.clip(jnp.floor(s).astype(int), 0, n - 2)
-        tau = s - k
-        f0, f1 = self.force[k], self.force[k + 1]
-        d0, d1 = self.slope[k] * h, self.slope[k + 1] * h
-        t2, t3 = tau * tau, tau * tau * tau
-        inner = ((2 * t3 - 3 * t2 + 1) * f0 + (t3 - 2 * t2 + tau) * d0
-                 + (-2 * t3 + 3 * t2) * f1 + (t3 - t2) * d1)
-        dinner = ((6 * t2 - 6 * tau) * (f0 - f1) + (3 * t2 - 4 * tau + 1) * d0
-                  + (3 * t2 - 2 * tau) * d1) / h
-        below = self.force[0] + self.slope[0] * eps
-        above = self.force[-1] + self.slope[-1] * (eps - self.eps_max)
-        F = jnp.where(eps < 0, below, jnp.where(eps > self.eps_max, above, inner))
-        dF = jnp.where(eps < 0, self.slope[0],
-                       jnp.where(eps > self.eps_max, self.slope[-1], dinner))
-        return F, dF
-
-
-def linear_tendon_stiffness(tendon):
-    """`k_t^lin = A_t/x_o [V_f E_hat + (1 - V_f) E_m]` (N/m) [M12, eq. 11].
-
-    The upper-bound (straight-fiber) stiffness; 21.84 N/mm for the cat soleus.
-    """
-    E = tendon.V_f * tendon.E_hat + (1 - tendon.V_f) * tendon.E_m
-    return tendon.A_t / tendon.x_o * E
-
-
-def _grid(n):
-    return jnp.linspace(0.0, EPS_TABLE_MAX, n)
-
-
-def linear_tendon_table(tendon, *, n: int = N_TABLE) -> TendonForceTable:
-    """The linear tendon [M12, eq. 11] as a `TendonForceTable` (exact: F is linear)."""
-    k = linear_tendon_stiffness(tendon) * tendon.x_o
-    eps = _grid(n)
-    return TendonForceTable(force=k * eps, slope=k * jnp.ones_like(eps),
-                            eps_max=jnp.asarray(EPS_TABLE_MAX))
-
-
-def multiscale_tendon_table(tendon, *, n: int = N_TABLE) -> TendonForceTable:
-    """The multiscale tendon law [M12 §2, eqs. 1-3, 10] tabulated once on a strain grid.
-
-    Uses `tendax.tendon.stress_strain` (tissue stress `sigma_t` and tangent modulus
-    `E_t`) at `n` strains in `[0, EPS_TABLE_MAX]`: `F_kt = A_t sigma_t`,
-    `dF_kt/deps = A_t E_t`. Differentiable with respect to the tendon parameters.
-    """
-    from . import tendon as tendon_ns
-
-    eps = _grid(n)
-    res = tendon_ns.stress_strain(tendon, eps)
-    return TendonForceTable(force=tendon.A_t * res.sigma_t,
-                            slope=tendon.A_t * _tangent_modulus(tendon, res, eps),
-                            eps_max=jnp.asarray(EPS_TABLE_MAX))
-
-
-def _tangent_modulus(tendon, res, eps):
-    """`E_t = d sigma_t / d eps_t` from a `stress_strain` result."""
-    for name in ("E_t", "tangent_modulus", "modulus"):
-        if hasattr(res, name):
-            return getattr(res, name)
-    from . import tendon as tendon_ns
-
-    return tendon_ns.stiffness(tendon, tendon.x_o * (1 + eps)) * tendon.x_o / tendon.A_t
-
-
 def muscle_velocity(muscle, table, x_o, eta_t, n_a, eps):
     """`l'` (m/s) at tendon strain `eps` and activation `n_a` [M12, eqs. 21-22]."""
     l = muscle.l_o - x_o * eps
-    F_kt, _ = table(eps)
+    F_kt = elastic_force(table, eps)
     A = muscle.F_max * n_a * force_length(muscle, l)
     G = passive_force(muscle, l) - F_kt
     return solve_velocity(A, G, muscle.eta_m + eta_t, muscle)
@@ -211,7 +126,7 @@ def _fec_core(muscle, table, x_o, eta_t, u_fn, ts, t1, jump_ts, *, solver, rtol,
     )
     eps, n_e, n_a = ys[:, 0], ys[:, 1], ys[:, 2]
     v = jax.vmap(lambda a, e: muscle_velocity(muscle, table, x_o, eta_t, a, e))(n_a, eps)
-    F_kt, _ = table(eps)
+    F_kt = elastic_force(table, eps)
     return FECResult(
         ts=ts, force=F_kt - eta_t * v, elastic_force=F_kt,
         muscle_length=muscle.l_o - x_o * eps, muscle_velocity=v, n_e=n_e, n_a=n_a,
@@ -226,15 +141,33 @@ _fec_jit = jax.jit(
 
 @functools.partial(jax.jit, static_argnames=("n",))
 def _multiscale_table_jit(tendon, n):
-    return multiscale_tendon_table(tendon, n=n)
+    return force_table(tendon, EPS_TABLE_MAX, n)
 
 
-def tendon_table(tendon, tendon_model: str = "multiscale", *, n: int = N_TABLE):
-    """The tendon force table for `tendon_model` (`"multiscale"` or `"linear"`)."""
+def tendon_table(tendon, tendon_model: str = "multiscale", *, n: int = N_TABLE) -> TendonTable:
+    """The tendon force table of the FEC for `tendon_model` (`"multiscale"` or `"linear"`).
+
+    A `tendax.tendon.TendonTable` on `[0, EPS_TABLE_MAX]` with `n` nodes: the multiscale
+    law [M12 §2, eqs. 1-3, 10] from `tendax.tendon.force_table`, or the linear bound
+    [M12, eq. 11] from `tendax.tendon.linear_force_table` (exact with any `n`; built
+    with the same `n` so that both models share one compiled FEC solve). In
+    compression it is the matrix-only branch; the FEC reaches `eps_t < 0` only by a
+    rounding-sized overshoot after relaxation. Differentiable with respect to the
+    tendon parameters.
+    """
     check_choice("tendon_model", tendon_model, TENDON_MODELS)
     if tendon_model == "linear":
-        return linear_tendon_table(tendon, n=n)
+        return linear_force_table(tendon, EPS_TABLE_MAX, n)
     return _multiscale_table_jit(tendon, n)
+
+
+def elastic_force(table: TendonTable, eps):
+    """`F_kt = A_t sigma_t(eps_t)` (N) from a `TendonTable` [M12, eq. 10].
+
+    At the strain itself rather than `table.force(x)`, which would recompute it
+    from `x = x_o (1 + eps_t)` with a rounding error.
+    """
+    return table.A_t * table.stress(eps)
 
 
 def _as_command(u):

@@ -10,6 +10,17 @@ import numpy as np
 from ._muscle import force_length, force_velocity, passive_force
 
 
+def _finish(fig, axes, path):
+    """Grid and legend on `axes`, tight layout, save to `path` unless None."""
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    if path is not None:
+        fig.savefig(path, dpi=120)
+    return fig
+
+
 def plot_fec(results: dict, path=None, *, title: str = ""):
     """Force, muscle length, muscle velocity and activation against time.
 
@@ -40,14 +51,8 @@ def plot_fec(results: dict, path=None, *, title: str = ""):
     ax_a.set_ylabel("activation (-)")
     for ax in (ax_v, ax_a):
         ax.set_xlabel("time t (s)")
-    for ax in axes.ravel():
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
     fig.suptitle(title or "Fixed-end contraction, tetanus h(t) - h(t - 0.5) [M12 §3.3]")
-    fig.tight_layout()
-    if path is not None:
-        fig.savefig(path, dpi=120)
-    return fig
+    return _finish(fig, axes.ravel(), path)
 
 
 def plot_muscle_curves(muscle, path=None):
@@ -76,17 +81,11 @@ def plot_muscle_curves(muscle, path=None):
     ax_l.set_xlabel("$l / l_{opt}$ (-)")
     ax_l.set_ylabel("normalised force (-)")
     ax_l.set_title("force-length")
-    for ax in (ax_v, ax_l):
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-    fig.tight_layout()
-    if path is not None:
-        fig.savefig(path, dpi=120)
-    return fig
+    return _finish(fig, (ax_v, ax_l), path)
 
 
 def plot_tendon_tables(tables: dict, x_o: float, path=None):
-    """Tendon force against elongation for each `TendonForceTable` in `tables`.
+    """Tendon force against elongation for each `tendax.tendon.TendonTable` in `tables`.
 
     **Arguments:** `tables` label -> table; `x_o` rest length (m); `path` or None.
 
@@ -97,16 +96,11 @@ def plot_tendon_tables(tables: dict, x_o: float, path=None):
     eps = np.linspace(0.0, 0.12, 601)
     fig, ax = plt.subplots(figsize=(5, 4))
     for label, table in tables.items():
-        F, _ = table(eps)
+        F = table.A_t * table.stress(eps)
         ax.plot(1e3 * x_o * eps, np.asarray(F), label=label)
     ax.set_xlim(0, 1e3 * x_o * eps[-1])
     ax.set_ylim(0, 40)
     ax.set_xlabel("tendon elongation x - x_o (mm)")
     ax.set_ylabel("$F_{kt}$ (N)")
     ax.set_title("tendon force [M12, eqs. 10-11]")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    if path is not None:
-        fig.savefig(path, dpi=120)
-    return fig
+    return _finish(fig, (ax,), path)

@@ -4,7 +4,8 @@
 tissue stress as the independent variable (`d/d sigma_t = (1/E_t) d/d eps`), so
 stiffness at given forces [M12, Fig. 2] needs no root finding. `force_table`
 tabulates `sigma_t(eps)` and `E_t(eps)` once and returns a cubic-Hermite
-interpolant (`TendonTable`), cheap enough for another ODE's right-hand side (the
+interpolant (`TendonTable`; `linear_force_table` gives the same type for the
+linear bound [M12, eq. 11]), cheap enough for another ODE's right-hand side (the
 Kelvin--Voigt cycle here, the muscle--tendon unit of MODELS.md §3).
 """
 
@@ -22,6 +23,7 @@ from ._tendon import (
     TendonParams,
     _prepare,
     _solve,
+    as_arrays,
     batch_shape,
     initial_state,
     map_over_batch,
@@ -216,6 +218,19 @@ def force_table(
 
     **Raises:** `ValueError` for bad parameters, `eps_max <= 0` or `n < 2`.
     """
+    def law(q, grid):
+        ss = stress_strain(q, grid, **kwargs)
+        h = grid[-1] / (n - 1)
+        s, m = ss.sigma_t, ss.E_t
+        seg = h * (s[:-1] + s[1:]) / 2 + h**2 * (m[:-1] - m[1:]) / 12
+        return s, m, jnp.concatenate([jnp.zeros(1), jnp.cumsum(seg)])
+
+    return _tabulate(params, eps_max, n, law)
+
+
+def _tabulate(params, eps_max, n, law):
+    """Checks, grid and batching shared by `force_table` and `linear_force_table`:
+    `law(q, grid) -> (sigma_t, E_t, energy density)` at the nodes of one parameter set."""
     if n < 2:
         raise ValueError(f"n must be >= 2 nodes, got {n}.")
     params.check()
@@ -224,17 +239,41 @@ def force_table(
 
     def one(q):
         e_max = default_eps_max(q) if eps_max is None else jnp.asarray(eps_max, dtype=float)
-        grid = e_max * jnp.linspace(0.0, 1.0, n)
-        ss = stress_strain(q, grid, **kwargs)
-        h = e_max / (n - 1)
-        s, m = ss.sigma_t, ss.E_t
-        seg = h * (s[:-1] + s[1:]) / 2 + h**2 * (m[:-1] - m[1:]) / 12
-        energy = jnp.concatenate([jnp.zeros(1), jnp.cumsum(seg)])
+        sigma, slope, energy = law(q, e_max * jnp.linspace(0.0, 1.0, n))
         return TendonTable(
-            eps_max=e_max, sigma=s, slope=m, energy=energy,
+            eps_max=e_max, sigma=sigma, slope=slope, energy=energy,
             matrix_modulus=(1 - q.V_f) * q.E_m, x_o=q.x_o, A_t=q.A_t,
         )
 
-    from ._tendon import as_arrays
-
     return map_over_batch(one, as_arrays(params))
+
+
+def linear_force_table(
+    params: TendonParams, eps_max: ArrayLike | None = None, n: int = 2
+) -> TendonTable:
+    """The linear (straight-fiber) tendon [M12, eq. 11] as a `TendonTable`.
+
+        sigma_t = E_lin eps_t,   E_lin = V_f Ê + (1 - V_f) E_m
+
+    so that `stiffness` is `k_t^lin = E_lin A_t / x_o` (`linear_stiffness`). The cubic
+    Hermite interpolant of a linear law is exact, so two nodes suffice; more nodes
+    only give the table the array shapes of a `force_table` with that `n` (one
+    compile for code that takes either). In compression, like every `TendonTable`,
+    it is the matrix-only branch `(1 - V_f) E_m eps_t` (fibers carry no compression).
+
+    **Arguments:**
+
+    - `params`: a `TendonParams` (uses `V_f`, `E_hat`, `E_m`, `x_o`, `A_t`).
+    - `eps_max`: end of the table (-); default as `force_table`. Beyond it the table
+      continues with the same slope, so it changes no value.
+    - `n`: number of nodes (static), >= 2.
+
+    **Returns:** a `TendonTable`.
+
+    **Raises:** `ValueError` for bad parameters, `eps_max <= 0` or `n < 2`.
+    """
+    def law(q, grid):
+        E_lin = q.V_f * q.E_hat + (1 - q.V_f) * q.E_m
+        return E_lin * grid, jnp.full(n, E_lin), E_lin * grid**2 / 2
+
+    return _tabulate(params, eps_max, n, law)

@@ -23,6 +23,7 @@ from ._tendon import stress_strain as stress_strain
 from ._tendon_force import TendonTable as TendonTable
 from ._tendon_force import force_stiffness as force_stiffness
 from ._tendon_force import force_table as force_table
+from ._tendon_force import linear_force_table as linear_force_table
 from ._viscoelastic import LoadCycle as LoadCycle
 from ._viscoelastic import hysteresis as hysteresis
 from ._viscoelastic import load_cycle as load_cycle

@@ -227,12 +227,22 @@ def test_long_tetanus_equilibrium_multiscale(params, law):
     np.testing.assert_allclose(res.force[-1], F_kt, rtol=1e-8)
 
 
-def test_linear_stiffness_matches_tendon_module(params):
-    # k_t^lin = 21.84 N/mm [M12, eq. 11]; both implementations agree to round-off.
+def test_linear_table_is_eq_11(params):
+    # The FEC's linear tendon: k_t^lin = 21.84 N/mm [M12, eq. 11] at every length in
+    # tension (also beyond the table) and F_kt = k_t^lin (x - x_o), to round-off (1e-12);
+    # compression is the matrix-only branch (1 - V_f) E_m A_t / x_o of every TendonTable.
     _, tendon = params
-    k = tendax.mtu.linear_tendon_stiffness(tendon)
-    np.testing.assert_allclose(k, 21840.0, rtol=1e-12)
-    np.testing.assert_allclose(k, tendax.tendon.linear_stiffness(tendon), rtol=1e-12)
+    table = tendax.mtu.tendon_table(tendon, "linear")
+    eps = jnp.linspace(0.0, 0.3, 61)
+    x = tendon.x_o * (1 + eps)
+    np.testing.assert_allclose(table.stiffness(x), 21840.0, rtol=1e-12)
+    np.testing.assert_allclose(tendax.mtu.elastic_force(table, eps),
+                               21840.0 * tendon.x_o * eps, rtol=1e-12, atol=1e-12)
+    # Energy of the linear spring, k x_o^2 eps^2 / 2 (the Hermite integral is exact).
+    np.testing.assert_allclose(table.strain_energy(x), 21840.0 * (tendon.x_o * eps) ** 2 / 2,
+                               rtol=1e-12, atol=1e-18)
+    k_matrix = (1 - tendon.V_f) * tendon.E_m * tendon.A_t / tendon.x_o
+    np.testing.assert_allclose(table.stiffness(0.99 * tendon.x_o), k_matrix, rtol=1e-12)
 
 
 def test_force_table_against_tendon_law(params, law):
@@ -242,7 +252,7 @@ def test_force_table_against_tendon_law(params, law):
     _, tendon = params
     table = tendax.mtu.tendon_table(tendon, "multiscale")
     eps, ss = jnp.asarray(LAW_EPS), law.ss
-    F, dF = table(eps)
+    F, dF = tendax.mtu.elastic_force(table, eps), tendon.A_t * table.modulus(eps)
     F_ref, dF_ref = tendon.A_t * ss.sigma_t, tendon.A_t * ss.E_t
     np.testing.assert_allclose(F, F_ref, rtol=0, atol=1e-8 * float(jnp.max(F_ref)))
     np.testing.assert_allclose(dF, dF_ref, rtol=0, atol=5e-6 * float(jnp.max(dF_ref)))
