@@ -40,8 +40,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     sw.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     sw.set_defaults(func=run_sweep)
     from ._cli_grid import add_grid_parser
+    from ._cli_lyapunov import add_lyapunov_parser
 
     add_grid_parser(actions)
+    add_lyapunov_parser(actions)
 
 
 def run_sweep(args: argparse.Namespace) -> int:
