@@ -27,6 +27,8 @@ from typing import ClassVar
 import diffrax
 import equinox as eqx
 import equinox.internal as eqxi
+import jax
+import jax.flatten_util
 import jax.numpy as jnp
 import lineax as lx
 import lineax.internal as lxi
@@ -176,6 +178,76 @@ def default_root_finder(kappa: float = 1e-2) -> optx.AbstractRootFinder:
     )
 
 
+class StiffErrorFilter(diffrax.AbstractImplicitSolver):
+    """An ESDIRK whose error estimate is filtered by `(I - gamma h J)^-1`.
+
+    The embedded solutions of the Kvaerno and TR-BDF2 pairs are not L-stable, so on
+    stiff components (`h |lambda| >> 1`) their error estimate does not vanish: it
+    passes on Newton and round-off noise of the stiff, slaved variables at the size
+    of the tolerance whatever the step. On the string model ([P14], `beta ~ 1.3e7
+    1/s`) that can pin the step near `1/beta` in the start-up layer for 1e5+ steps
+    (seen with the PI controller at 0.75 Hz). Multiplying the estimate by
+    `(I - gamma h J(t0, y0))^-1` damps those components by `1/(1 + gamma h |lambda|)`
+    and leaves non-stiff ones unchanged to `O(h)` -- the filter of Hairer & Wanner,
+    *Solving ODEs II*, IV.8 (eq. 8.19) and Shampine (1980), used by Radau5.
+
+    Costs one Jacobian and one unrolled LU per step (~10%).
+
+    **Arguments:**
+
+    - `solver`: a diffrax ESDIRK/SDIRK solver (`Kvaerno3/4/5`, `TRBDF2`).
+    """
+
+    solver: diffrax.AbstractImplicitSolver
+
+    @property
+    def term_structure(self):
+        return self.solver.term_structure
+
+    @property
+    def interpolation_cls(self):
+        return self.solver.interpolation_cls
+
+    @property
+    def root_finder(self):
+        return self.solver.root_finder
+
+    @property
+    def root_find_max_steps(self):
+        return self.solver.root_find_max_steps
+
+    def order(self, terms):
+        return self.solver.order(terms)
+
+    def error_order(self, terms):
+        return self.solver.error_order(terms)
+
+    def init(self, terms, t0, t1, y0, args):
+        return self.solver.init(terms, t0, t1, y0, args)
+
+    def func(self, terms, t0, y0, args):
+        return self.solver.func(terms, t0, y0, args)
+
+    def step(self, terms, t0, t1, y0, args, solver_state, made_jump):
+        y1, y_error, dense_info, solver_state, result = self.solver.step(
+            terms, t0, t1, y0, args, solver_state, made_jump
+        )
+        gamma = float(np.max(self.solver.tableau.a_diagonal))
+        flat, unflatten = jax.flatten_util.ravel_pytree(y0)
+        jac = jax.jacfwd(lambda y: jax.flatten_util.ravel_pytree(
+            terms.vf(t0, unflatten(y), args))[0])(flat)
+        jac = jax.lax.stop_gradient(jac)
+        matrix = jnp.eye(flat.size, dtype=flat.dtype) - gamma * (t1 - t0) * jac
+        err_flat = jax.flatten_util.ravel_pytree(y_error)[0]
+        if flat.size <= SmallDenseSolver().max_size:
+            filtered = small_lu_solve(*small_lu(matrix), err_flat)
+        else:
+            filtered = jnp.linalg.solve(matrix, err_flat)
+        # A failed step keeps its infinite error (diffrax then rejects it).
+        filtered = jnp.where(jnp.isfinite(err_flat), filtered, err_flat)
+        return y1, unflatten(filtered), dense_info, solver_state, result
+
+
 # TR-BDF2 (Bank et al. 1985; Hosea & Shampine, Appl. Numer. Math. 20 (1996) 21-37),
 # written as a three-stage ESDIRK: a trapezoidal stage to t0 + gamma h, then a BDF2
 # stage to t0 + h. gamma = 2 - sqrt(2) makes both stages share the diagonal d and
@@ -263,6 +335,14 @@ def make_solver(solver) -> diffrax.AbstractSolver:
     return solver
 
 
+def _is_diagonally_implicit(solver) -> bool:
+    tableau = getattr(solver, "tableau", None)
+    return (isinstance(solver, diffrax.AbstractImplicitSolver)
+            and not isinstance(solver, StiffErrorFilter)
+            and tableau is not None and hasattr(tableau, "a_diagonal")
+            and tableau.a_diagonal is not None and float(np.max(tableau.a_diagonal)) > 0)
+
+
 def integrate(
     vector_field,
     y0,
@@ -283,6 +363,7 @@ def integrate(
     icoeff: float = ICOEFF,
     dcoeff: float = 0.0,
     norm=None,
+    filter_error: bool = True,
 ):
     """Integrate `y' = vector_field(t, y, args)` from `t0` to `t1`, saving at `ts`.
 
@@ -303,6 +384,8 @@ def integrate(
     - `pcoeff`, `icoeff`, `dcoeff`: PID coefficients of the step-size controller
       (default PI 0.3/0.3, see `PCOEFF`; `0, 1, 0` is diffrax's I controller).
     - `norm`: norm of the scaled error estimate (default diffrax's RMS norm).
+    - `filter_error`: wrap a diagonally implicit RK solver in `StiffErrorFilter`
+      (filtered error estimate on stiff components).
 
     **Returns:** `(ys, num_steps, result)`.
     """
@@ -310,6 +393,8 @@ def integrate(
         rtol=rtol, atol=atol, jump_ts=jump_ts, pcoeff=pcoeff, icoeff=icoeff,
         dcoeff=dcoeff, **({} if norm is None else {"norm": norm}),
     )
+    if filter_error and _is_diagonally_implicit(solver):
+        solver = StiffErrorFilter(solver)
     sol = diffrax.diffeqsolve(
         diffrax.ODETerm(vector_field),
         solver,
