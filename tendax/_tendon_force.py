@@ -129,19 +129,22 @@ class TendonTable(eqx.Module):
     A_t: Array
     """Cross-section (m^2)."""
 
-    def _locate(self, eps):
+    def _segment(self, eps):
+        """Node interval of `eps` (clipped to the table): index `i`, step `h`, local
+        coordinate `t`, end values `p0, p1` and step-scaled end slopes `m0, m1`."""
         n = self.sigma.shape[-1]
         h = self.eps_max / (n - 1)
-        i = jnp.clip(jnp.floor(eps / h), 0, n - 2).astype(int)
-        return i, h, eps / h - i
+        e = jnp.clip(eps, 0.0, self.eps_max)
+        i = jnp.clip(jnp.floor(e / h), 0, n - 2).astype(int)
+        p0, p1 = self.sigma[i], self.sigma[i + 1]
+        m0, m1 = self.slope[i] * h, self.slope[i + 1] * h
+        return i, h, e / h - i, p0, p1, m0, m1
 
     @eqx.filter_jit
     def stress(self, eps: ArrayLike):
         """`sigma_t(eps_t)` (Pa)."""
         eps = jnp.asarray(eps, dtype=float)
-        i, h, t = self._locate(jnp.clip(eps, 0.0, self.eps_max))
-        p0, p1 = self.sigma[i], self.sigma[i + 1]
-        m0, m1 = self.slope[i] * h, self.slope[i + 1] * h
+        _, h, t, p0, p1, m0, m1 = self._segment(eps)
         inside = ((2 * t - 3) * t**2 + 1) * p0 + ((t - 2) * t + 1) * t * m0
         inside = inside + (3 - 2 * t) * t**2 * p1 + (t - 1) * t**2 * m1
         beyond = self.sigma[-1] + self.slope[-1] * (eps - self.eps_max)
@@ -152,9 +155,7 @@ class TendonTable(eqx.Module):
     def modulus(self, eps: ArrayLike):
         """`E_t = d sigma_t / d eps_t` (Pa), the derivative of `stress`."""
         eps = jnp.asarray(eps, dtype=float)
-        i, h, t = self._locate(jnp.clip(eps, 0.0, self.eps_max))
-        p0, p1 = self.sigma[i], self.sigma[i + 1]
-        m0, m1 = self.slope[i] * h, self.slope[i + 1] * h
+        _, h, t, p0, p1, m0, m1 = self._segment(eps)
         d = 6 * t * (t - 1) * (p0 - p1) + (3 * t - 1) * (t - 1) * m0 + (3 * t - 2) * t * m1
         out = jnp.where(eps > self.eps_max, self.slope[-1], d / h)
         return jnp.where(eps < 0, self.matrix_modulus, out)
@@ -163,9 +164,7 @@ class TendonTable(eqx.Module):
     def energy_density(self, eps: ArrayLike):
         """Strain energy density `int_0^eps sigma_t d eps` (J/m^3), exact for the cubic."""
         eps = jnp.asarray(eps, dtype=float)
-        i, h, t = self._locate(jnp.clip(eps, 0.0, self.eps_max))
-        p0, p1 = self.sigma[i], self.sigma[i + 1]
-        m0, m1 = self.slope[i] * h, self.slope[i + 1] * h
+        i, h, t, p0, p1, m0, m1 = self._segment(eps)
         t2, t3, t4 = t**2, t**3, t**4
         part = p0 * (t4 / 2 - t3 + t) + m0 * (t4 / 4 - 2 * t3 / 3 + t2 / 2)
         part = part + p1 * (t3 - t4 / 2) + m1 * (t4 / 4 - t3 / 3)
