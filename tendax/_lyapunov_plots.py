@@ -36,7 +36,7 @@ def plot_lyapunov_sweep(rows, params, path) -> None:
     ax2.plot(fine, np.mod(fn / fine, 1.0), ":", color="0.5", lw=0.8,
              label="frac(f_n / f), linear X2 oscillator")
     locked = rows["locked_period"] > 0
-    ax2.plot(f[~locked], rows["rho"][~locked], "o", label="ρ, quasi-periodic")
+    ax2.plot(f[~locked], rows["rho"][~locked], "o", label="ρ, not locked (q ≤ 20)")
     ax2.plot(f[locked], rows["rho"][locked], "s", color="C3", label="ρ, locked")
     ax2.set_xlabel("forcing frequency f (Hz)")
     ax2.set_ylabel("rotation number ρ of X2 section")
