@@ -184,11 +184,11 @@ def _iterate(ev, init, step, z, ctx, data, *, steps, gtol, ftol, se_tol, progres
                 np.asarray, step(z, state, value, grad, ctx, data, done))
             v = np.asarray(value)
             g = np.max(np.abs(np.asarray(grad)), axis=-1)
-            decrease = old - v
+            with np.errstate(invalid="ignore"):  # inf - inf for a start that failed
+                decrease = old - v
+                ok_se = ev.distance_se(z) <= se_tol
             ok_grad = g <= gtol * np.maximum(v, 1e-300)
             ok_f = (decrease > 0) & (decrease <= ftol * np.maximum(np.abs(old), 1e-300))
-            with np.errstate(invalid="ignore"):
-                ok_se = ev.distance_se(z) <= se_tol
             # Three steps without any change (a line search that found nothing) end it.
             stalls = np.where(decrease == 0, stalls + 1, 0)
             new = ~done & (ok_grad | ok_f | ok_se | (v == 0))

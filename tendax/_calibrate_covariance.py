@@ -10,6 +10,7 @@ from __future__ import annotations
 import collections
 import dataclasses
 import functools
+import logging
 
 import jax
 import jax.numpy as jnp
@@ -172,10 +173,32 @@ class Evaluator:
             exe = self._compiled[key] = self._jits[batched].lower(*args).compile()
         return exe(*args)
 
+    def _safe_rj(self, z, ctx, data):
+        """`rj`, where a model that raises at run time (e.g. a Newton solve inside the ODE
+        solver meeting NaN at an extreme trial point) reads as NaN residuals: the line
+        search then rejects the point and shrinks the step. A failing batch is redone
+        member by member so one bad start does not stall the others."""
+        batched = np.ndim(z) == 2
+        # equinox raises through jax.pure_callback, which logs every failure in full.
+        log = logging.getLogger("jax._src.callback")
+        level = log.level
+        log.setLevel(logging.CRITICAL)
+        try:
+            return tuple(np.asarray(a) for a in self.rj(z, ctx, data, batched=batched))
+        except Exception:  # noqa: BLE001 - any runtime failure of the model
+            if not batched:
+                shape = jax.eval_shape(self._jits[0], *host_arrays((z, ctx, data)))
+                return tuple(np.full(s.shape, np.nan) for s in shape)
+        finally:
+            log.setLevel(level)
+        members = [self._safe_rj(*jax.tree.map(lambda x, i=i: x[i], (z, ctx, data)))
+                   for i in range(np.shape(z)[0])]
+        return tuple(np.stack(a) for a in zip(*members, strict=True))
+
     def value_and_grad(self, z, ctx, data):
         """Host-side `(loss / norm, grad)` for `z` `(p,)` or a batch `(B, p)` (then
         `ctx` and `data` carry the batch axis too); a non-finite loss gives `(inf, 0)`."""
-        r, jac = (np.asarray(a) for a in self.rj(z, ctx, data, batched=np.ndim(z) == 2))
+        r, jac = self._safe_rj(z, ctx, data)
         norm = np.asarray(ctx[2])
         self.scalar_loss = jac.ndim == np.ndim(z)
         if self.scalar_loss:  # a scalar loss and its gradient

@@ -189,3 +189,20 @@ def test_bad_arguments():
     with pytest.raises(ValueError, match="not finite"):
         cal.fit(damped_cosine, TRUE, {"t": T, "y": CLEAN * np.nan}, free=("A",),
                 progress=False)
+
+
+def fragile(p, d):
+    """A model that raises at run time beyond A = 2.5 (like a solver meeting NaN)."""
+    return eqx.error_if(damped_cosine(p, d), p.A > 2.5, "model blew up")
+
+
+def test_model_failing_at_run_time():
+    data = {"t": T, "y": CLEAN}
+    # At the start: a clear ValueError, not a crash inside the optimiser.
+    with pytest.raises(ValueError, match="loss at the start is not finite"):
+        cal.fit(fragile, Decay(A=3.0), data, free=("A",), progress=False)
+    # Trial points beyond 2.5 read as +inf: the line search backs off and the fit still
+    # reaches the exact optimum A = 2 (noise-free data).
+    res = cal.multistart(fragile, Decay(A=1.0), data, free=("A",), n_starts=4, spread=1.5,
+                         seed=1, progress=False)
+    assert float(res.params.A) == pytest.approx(2.0, rel=1e-6)
