@@ -172,7 +172,7 @@ def lever_solvers():
 
     from tendax._solvers import default_root_finder
 
-    lu_chord = with_stepsize_controller_tols(VeryChord)()  # diffrax default: lineax LU
+    lu_chord = with_stepsize_controller_tols(VeryChord)()  # diffrax default: LU, kappa 0.01
     return [
         ("Kvaerno5, lineax LU, I controller (old default)", diffrax.Kvaerno5(root_finder=lu_chord),
          dict(pcoeff=0.0, icoeff=1.0)),
@@ -180,11 +180,11 @@ def lever_solvers():
          dict(pcoeff=0.3, icoeff=0.3)),
         ("Kvaerno5, small LU, I controller", make_solver("kvaerno5"),
          dict(pcoeff=0.0, icoeff=1.0)),
-        ("Kvaerno5, small LU, PI 0.3/0.3 (default)", make_solver("kvaerno5"), {}),
+        ("Kvaerno5, small LU, PI 0.3/0.3, kappa 0.1 (default)", make_solver("kvaerno5"), {}),
         ("Kvaerno5, small LU, PI 0.4/0.3", make_solver("kvaerno5"),
          dict(pcoeff=0.4, icoeff=0.3)),
-        ("Kvaerno5, small LU, PI, Newton kappa 0.1",
-         diffrax.Kvaerno5(root_finder=default_root_finder(kappa=0.1)), {}),
+        ("Kvaerno5, small LU, PI, Newton kappa 0.01 (diffrax's)",
+         diffrax.Kvaerno5(root_finder=default_root_finder(kappa=0.01)), {}),
         ("Kvaerno4, small LU, PI 0.3/0.3", make_solver("kvaerno4"), {}),
         ("Kvaerno3, small LU, PI 0.3/0.3", make_solver("kvaerno3"), {}),
         ("TRBDF2, small LU, PI 0.3/0.3", make_solver("trbdf2"), {}),

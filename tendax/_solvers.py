@@ -168,10 +168,19 @@ class SmallDenseSolver(lx.AbstractLinearSolver):
         return True
 
 
-def default_root_finder(kappa: float = 1e-2) -> optx.AbstractRootFinder:
+#: Newton stopping constant of `default_root_finder` (diffrax's default is 0.01).
+#: Measured on the string sweep (12 frequencies x 10 s, rtol 1e-8): 0.1 halves the
+#: lock-step steps (6.8k vs 12.3k) -- at 0.01 the chord iteration often runs out of
+#: iterations and the step is rejected -- at an error of 1.1e-6 vs 5e-7 of the
+#: amplitude (Radau at rtol 1e-11).
+NEWTON_KAPPA = 0.1
+
+
+def default_root_finder(kappa: float = NEWTON_KAPPA) -> optx.AbstractRootFinder:
     """diffrax's `VeryChord` (one Jacobian per step) with `SmallDenseSolver`.
 
-    Its tolerances are those of the step-size controller.
+    Its tolerances are those of the step-size controller; `kappa` is the
+    convergence constant (`NEWTON_KAPPA`).
     """
     return with_stepsize_controller_tols(VeryChord)(
         kappa=kappa, linear_solver=SmallDenseSolver()
