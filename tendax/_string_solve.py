@@ -187,7 +187,9 @@ def _sweep_solve(params, freqs, y0, *, n_transient, n_periods, spp, forcing, sol
 
     over_f = jax.vmap(one, in_axes=(None, 0))
     if batched_params:
-        return jax.vmap(over_f, in_axes=(0, None))(params, freqs)
+        # Map the fields that carry the batch axis; scalar fields are shared.
+        axes = jax.tree_util.tree_map(lambda x: 0 if jnp.ndim(x) else None, params)
+        return jax.vmap(over_f, in_axes=(axes, None))(params, freqs)
     return over_f(params, freqs)
 
 
