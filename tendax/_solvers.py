@@ -34,7 +34,7 @@ import lineax as lx
 import lineax.internal as lxi
 import numpy as np
 import optimistix as optx
-from diffrax._root_finder import VeryChord, with_stepsize_controller_tols
+from diffrax._root_finder import VeryChord, use_stepsize_tol, with_stepsize_controller_tols
 from diffrax._solver.runge_kutta import AbstractESDIRK, ButcherTableau
 
 #: Default PI coefficients of the step-size controller (Hairer & Wanner II, IV.2;
@@ -344,6 +344,30 @@ def make_solver(solver) -> diffrax.AbstractSolver:
     return solver
 
 
+#: Floors of the Newton (stage-equation) tolerances. By default the root finder takes
+#: the step-size controller's tolerances, but below ~1e-8 relative the residual of the
+#: stiff stage equations ([P14]: `beta h ~ 1e4`) sits at round-off and Newton never
+#: converges: on the string model (2 s at 1.75 Hz) at rtol 1e-10 with atol 1e-12 or
+#: 1e-13 every step was rejected until `max_steps`; floors of 1e-9/1e-11 still failed
+#: at atol 1e-12. With these floors it takes 1275-2037 steps and lands 5e-9 of the
+#: amplitude from Radau at rtol 1e-11; at rtol >= 1e-8, atol >= 1e-10 nothing
+#: changes. (Hairer & Wanner's RADAU5 bounds its Newton tolerance the same way.)
+NEWTON_RTOL_MIN = 1e-8
+NEWTON_ATOL_MIN = 1e-10
+
+
+def _with_newton_floors(solver, rtol: float, atol: float, norm):
+    """Give a controller-tolerance root finder concrete, floored tolerances."""
+    finder = getattr(solver, "root_finder", None)
+    if finder is None or getattr(finder, "rtol", None) is not use_stepsize_tol:
+        return solver
+    return eqx.tree_at(
+        lambda s: (s.root_finder.rtol, s.root_finder.atol, s.root_finder.norm),
+        solver,
+        (max(rtol, NEWTON_RTOL_MIN), max(atol, NEWTON_ATOL_MIN), norm),
+    )
+
+
 def _is_diagonally_implicit(solver) -> bool:
     tableau = getattr(solver, "tableau", None)
     return (isinstance(solver, diffrax.AbstractImplicitSolver)
@@ -402,6 +426,7 @@ def integrate(
         rtol=rtol, atol=atol, jump_ts=jump_ts, pcoeff=pcoeff, icoeff=icoeff,
         dcoeff=dcoeff, **({} if norm is None else {"norm": norm}),
     )
+    solver = _with_newton_floors(solver, rtol, atol, norm or optx.rms_norm)
     if filter_error and _is_diagonally_implicit(solver):
         solver = StiffErrorFilter(solver)
     sol = diffrax.diffeqsolve(

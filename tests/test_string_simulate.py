@@ -92,7 +92,9 @@ def test_sweep_params_batch_axis(params):
 
 def _mean_x2(params, freq, t1=2.0):
     ts = jnp.linspace(t1 / 2, t1, 41)
-    sol = simulate(params, freq, t1, ts=ts, rtol=1e-10, atol=1e-13)
+    # rtol 1e-9: tighter requests stall in the beta ~ 1e7 1/s start-up layer (see
+    # tendax._solvers.NEWTON_RTOL_MIN); FD noise ~ 1e-9 / 1e-4 = 1e-5 relative.
+    sol = simulate(params, freq, t1, ts=ts, rtol=1e-9, atol=1e-12)
     return jnp.mean(sol.ys[:, 1])
 
 
@@ -106,7 +108,7 @@ def test_gradient_wrt_params_matches_finite_difference(params, field):
         return float(_mean_x2(StringParams(**{field: x}), 1.75))
 
     fd = central_difference(fn, x0, rel_step=1e-4)
-    # Adaptive-step noise at rtol 1e-10 over a 1e-4 step: ~1e-6; allow 1e-4 relative.
+    # Adaptive-step noise at rtol 1e-9 over a 1e-4 step: ~1e-5; allow 1e-4 relative.
     np.testing.assert_allclose(g, fd, rtol=1e-4)
 
 
@@ -174,3 +176,15 @@ def test_sweep_bad_input(params, kwargs, match):
 def test_sweep_inconsistent_param_shapes(params):
     with pytest.raises(ValueError, match="batch length"):
         sweep(StringParams(E=jnp.ones(2) * 2e7, eta=jnp.ones(3) * 2e8), [1.0], n_periods=1)
+
+
+@pytest.mark.parametrize("atol", [1e-12, 1e-13])
+def test_tight_tolerances_converge(params, atol):
+    # Regression: at rtol 1e-10 the stiff stage equations' residual sits at round-off;
+    # the Newton tolerance floors (tendax._solvers.NEWTON_RTOL_MIN) keep the solve going.
+    # Accuracy then follows rtol: within 1e-7 of the amplitude (measured ~5e-9).
+    ts = np.linspace(1.0, 2.0, 21)
+    ref = string_reference(params, 1.75, 2.0, ts)
+    sol = simulate(params, 1.75, 2.0, ts=ts, rtol=1e-10, atol=atol, max_steps=20_000)
+    err = np.max(np.abs(np.asarray(sol.ys) - ref), axis=0) / np.max(np.abs(ref), axis=0)
+    assert np.all(err[:2] <= 1e-7), err
