@@ -51,23 +51,26 @@ def _forward_solve(vector_field, y0, t1, ts, args, *, solver, rtol, atol, max_st
                    jump_ts=None):
     """`tendax._solvers.integrate` with `diffrax.ForwardMode()` as the adjoint.
 
-    `integrate` (the one place models call diffrax) has no adjoint argument, and the
-    Gauss--Newton Jacobian of a few parameters wants forward mode: on the string model
-    it compiles in half the time of the reverse-mode Jacobian and runs 4x faster. Same
-    solver, PI controller coefficients and save points as `integrate`.
+    The Gauss--Newton Jacobian of a few parameters wants forward mode: on the string
+    model it compiles in half the time of the reverse-mode Jacobian and runs 4x faster.
     """
     import diffrax
 
-    from ._solvers import ICOEFF, PCOEFF, make_solver
+    from ._solvers import default_root_finder, integrate, make_solver
 
-    controller = diffrax.PIDController(rtol=rtol, atol=atol, jump_ts=jump_ts, pcoeff=PCOEFF,
-                                       icoeff=ICOEFF)
-    sol = diffrax.diffeqsolve(
-        diffrax.ODETerm(vector_field), make_solver(solver), t0=0.0, t1=t1, dt0=dt0, y0=y0,
-        args=args, saveat=diffrax.SaveAt(ts=ts), stepsize_controller=controller,
-        max_steps=max_steps, throw=False, adjoint=diffrax.ForwardMode(),
+    if solver is None:
+        # diffrax's Newton constant 0.01, not the speed default 0.1: a fit's line search
+        # needs a loss smooth in the parameters, and the looser Newton stop leaves
+        # solver noise that stalled the string fit (measured: no convergence at 0.1).
+        solver = diffrax.Kvaerno5(root_finder=default_root_finder(kappa=0.01))
+    ys, _, _ = integrate(
+        vector_field, y0, t1, ts, args, solver=make_solver(solver), rtol=rtol, atol=atol,
+        max_steps=max_steps, dt0=dt0, jump_ts=jump_ts, adjoint=diffrax.ForwardMode(),
+        # StiffErrorFilter's linear solve is custom_vjp, which forward mode cannot
+        # differentiate; these short fits do not need it.
+        filter_error=False,
     )
-    return sol.ys
+    return ys
 
 
 def _run(residuals, params0, data, free, n_starts, kwargs):

@@ -397,6 +397,7 @@ def integrate(
     dcoeff: float = 0.0,
     norm=None,
     filter_error: bool = True,
+    adjoint=None,
 ):
     """Integrate `y' = vector_field(t, y, args)` from `t0` to `t1`, saving at `ts`.
 
@@ -419,6 +420,8 @@ def integrate(
     - `norm`: norm of the scaled error estimate (default diffrax's RMS norm).
     - `filter_error`: wrap a diagonally implicit RK solver in `StiffErrorFilter`
       (filtered error estimate on stiff components).
+    - `adjoint`: a diffrax adjoint; default `RecursiveCheckpointAdjoint` (reverse
+      mode). `diffrax.ForwardMode()` makes forward-mode Jacobians (calibration) cheap.
 
     **Returns:** `(ys, num_steps, result)`.
     """
@@ -441,6 +444,7 @@ def integrate(
         stepsize_controller=controller,
         max_steps=max_steps,
         throw=throw,
+        **({} if adjoint is None else {"adjoint": adjoint}),
         progress_meter=(
             diffrax.TqdmProgressMeter() if progress else diffrax.NoProgressMeter()
         ),
