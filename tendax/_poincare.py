@@ -133,11 +133,3 @@ def count_distinct(points, tol) -> int | np.ndarray:
             seeds.append(p)
     return len(seeds)
 
-
-def phase_portrait(ts, ys, i: int, j: int) -> tuple[Array, Array]:
-    """Pairs `(y_i, y_j)` of a trajectory for a phase diagram (e.g. `X1`, `X1'`)."""
-    del ts
-    ys = jnp.asarray(ys)
-    return ys[..., i], ys[..., j]
-
-

@@ -65,11 +65,12 @@ def _default_y0(params: StringParams, forcing: str):
     return jnp.zeros(4)
 
 
-def _solve(params, freq, t1, ts, y0, *, forcing, solver, rtol, atol, max_steps, throw):
+def _solve(params, freq, t1, ts, y0, *, forcing, solver, rtol, atol, max_steps, throw,
+           progress=False):
     """Jittable core: integrate [P14, eq. 17] from 0 to `t1`, saving at `ts`."""
     ys, num_steps, result = integrate(
         vector_field, y0, t1, ts, (params, freq, forcing), solver=solver, rtol=rtol,
-        atol=atol, max_steps=max_steps, dt0=1e-4 / freq, throw=throw,
+        atol=atol, max_steps=max_steps, dt0=1e-4 / freq, throw=throw, progress=progress,
     )
     return StringSolution(ts=ts, ys=ys, num_steps=num_steps, result=result)
 
@@ -179,11 +180,9 @@ def _sweep_solve(params, freqs, y0, *, n_transient, n_periods, spp, forcing, sol
         ts = k / (spp * f)
         # t1 is the last save time itself, so rounding cannot put a save time past t1.
         t1 = ts[-1]
-        ys, num_steps, result = integrate(
-            vector_field, y0, t1, ts, (p, f, forcing), solver=solver, rtol=rtol,
-            atol=atol, max_steps=max_steps, dt0=1e-4 / f, progress=progress,
-        )
-        return ts, ys, num_steps, result
+        sol = _solve(p, f, t1, ts, y0, forcing=forcing, solver=solver, rtol=rtol,
+                     atol=atol, max_steps=max_steps, throw=False, progress=progress)
+        return ts, sol.ys, sol.num_steps, sol.result
 
     over_f = jax.vmap(one, in_axes=(None, 0))
     if batched_params:

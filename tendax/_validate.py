@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import equinox as eqx
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 
@@ -91,7 +90,3 @@ def check_module_fields(module: eqx.Module, rules: dict[str, str]) -> None:
         else:  # pragma: no cover - programming error
             raise AssertionError(rule)
 
-
-def error_if_nonfinite(x, msg: str):
-    """Inside jit: raise at runtime if any entry of `x` is not finite."""
-    return eqx.error_if(x, ~jnp.all(jnp.isfinite(x)), msg)

@@ -9,7 +9,6 @@ from ._lyapunov import lyapunov_spectrum as lyapunov_spectrum
 from ._poincare import PhasePortrait as PhasePortrait
 from ._poincare import PoincareSection as PoincareSection
 from ._poincare import count_distinct as count_distinct
-from ._poincare import phase_portrait as phase_portrait
 from ._poincare import poincare_section as poincare_section
 from ._poincare import section_spread as section_spread
 from ._poincare import section_times as section_times
