@@ -47,8 +47,8 @@ from _common import current_rss_mb, markdown_table, write_results  # noqa: E402
 from jax.sharding import Mesh, NamedSharding, PartitionSpec  # noqa: E402
 
 import tendax  # noqa: E402
-from tendax._grid import PARAM_FIELDS, _chunk_runner  # noqa: E402
-from tendax._solvers import make_solver  # noqa: E402
+from tendax.grid._string_grid import PARAM_FIELDS, _chunk_runner  # noqa: E402
+from tendax.solvers._solvers import make_solver  # noqa: E402
 
 SETTINGS = dict(n_transient=1, n_periods=1, samples_per_period=4, rtol=1e-6, atol=1e-9)
 SHAPES = {100: (4, 5, 5), 1000: (10, 10, 10), 10_000: (25, 20, 20)}

@@ -4,7 +4,7 @@ The workload of `../shared/spec/PERFORMANCE.md`: additive forcing at 0.25, 0.5, 
 3 Hz, 60 s simulated per frequency, rtol 1e-8, atol 1e-10, X(0) = 0, float64, saved
 every 0.1 s. Run in one process by
 
-- (i) tendax batched: one jitted `jax.vmap` of `tendax._string_solve._solve` (the
+- (i) tendax batched: one jitted `jax.vmap` of `tendax.string._solve._solve` (the
   core of `tendax.string.simulate`) over the frequencies;
 - (ii) a loop of scipy `Radau` (analytic Jacobian, same tolerances);
 - (iii) a Python loop of per-frequency tendax solves, compiled once.
@@ -43,9 +43,9 @@ from _common import (  # noqa: E402
 )
 
 import tendax  # noqa: E402, F401  (enables float64)
-from tendax._solvers import make_solver  # noqa: E402
-from tendax._string import StringParams, vector_field  # noqa: E402
-from tendax._string_solve import _solve  # noqa: E402
+from tendax.solvers._solvers import make_solver  # noqa: E402
+from tendax.string._model import StringParams, vector_field  # noqa: E402
+from tendax.string._solve import _solve  # noqa: E402
 
 RTOL, ATOL = 1e-8, 1e-10
 REF_RTOL, REF_ATOL = 1e-11, 1e-13
@@ -170,7 +170,7 @@ def lever_solvers():
     """Solver settings measured one at a time (PERFORMANCE.md's levers)."""
     from diffrax._root_finder import VeryChord, with_stepsize_controller_tols
 
-    from tendax._solvers import default_root_finder
+    from tendax.solvers._solvers import default_root_finder
 
     lu_chord = with_stepsize_controller_tols(VeryChord)()  # diffrax default: LU, kappa 0.01
     return [
@@ -192,7 +192,7 @@ def lever_solvers():
 
 
 def run_levers(params, t1, ts, reps):
-    from tendax._solvers import integrate
+    from tendax.solvers._solvers import integrate
 
     ref, _ = reference_short(params, t1, ts)
     rows = []

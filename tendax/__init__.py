@@ -20,13 +20,13 @@ from . import mtu as mtu  # noqa: E402
 from . import muscle as muscle  # noqa: E402
 from . import string as string  # noqa: E402
 from . import tendon as tendon  # noqa: E402
-from ._errors import SolverError as SolverError  # noqa: E402
-from ._grid import GridResult as GridResult  # noqa: E402
-from ._grid import sweep_grid as sweep_grid  # noqa: E402
-from ._muscle import MuscleParams as MuscleParams  # noqa: E402
-from ._solvers import TRBDF2 as TRBDF2  # noqa: E402
-from ._string import StringParams as StringParams  # noqa: E402
-from ._tendon import TendonParams as TendonParams  # noqa: E402
+from ._internal._errors import SolverError as SolverError  # noqa: E402
+from .grid._string_grid import GridResult as GridResult  # noqa: E402
+from .grid._string_grid import sweep_grid as sweep_grid  # noqa: E402
+from .muscle._hill import MuscleParams as MuscleParams  # noqa: E402
+from .solvers._solvers import TRBDF2 as TRBDF2  # noqa: E402
+from .string._model import StringParams as StringParams  # noqa: E402
+from .tendon._stress_strain import TendonParams as TendonParams  # noqa: E402
 
 try:
     __version__ = importlib.metadata.version("tendax")

@@ -6,8 +6,8 @@ import numpy as np
 from helpers import run_notebook
 
 import tendax
-from tendax._cli import main
 from tendax.calibrate import save_curve
+from tendax.cli import main
 
 
 def test_cli_tendon_fit_writes_params_and_figures(tmp_path, capsys):

@@ -10,8 +10,8 @@ import pytest
 from helpers import ROOT, string_reference
 
 import tendax
-from tendax._cli_grid import add_grid_parser
-from tendax._grid import STAT_NAMES
+from tendax.cli._grid import add_grid_parser
+from tendax.grid._string_grid import STAT_NAMES
 from tendax.string import StringParams
 
 # Short trajectories (t1 = 3 periods - 1 sample, 0.7-1.4 s) keep the module fast.

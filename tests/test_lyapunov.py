@@ -189,7 +189,7 @@ def test_cli_lyapunov_table_and_files(tmp_path):
     import argparse
     import json
 
-    from tendax._cli_lyapunov import add_lyapunov_parser
+    from tendax.cli._lyapunov import add_lyapunov_parser
 
     parser = argparse.ArgumentParser()
     string = parser.add_subparsers().add_parser("string")

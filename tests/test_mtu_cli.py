@@ -5,7 +5,7 @@ import json
 import numpy as np
 from helpers import run_notebook
 
-from tendax._cli import main
+from tendax.cli import main
 
 
 def test_fec_command_writes_outputs(tmp_path, capsys):

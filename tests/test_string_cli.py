@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from helpers import run_notebook
 
-from tendax._cli import main
-from tendax._cli_string import parse_range
+from tendax.cli import main
+from tendax.cli._string import parse_range
 from tendax.string import load_sweep
 
 

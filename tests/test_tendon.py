@@ -226,7 +226,7 @@ def objective(p, **kwargs):
 
 @pytest.fixture(scope="module")
 def cat_grad(cat):
-    return jax.grad(objective)(tendax._tendon.as_arrays(cat))
+    return jax.grad(objective)(tendax.tendon._stress_strain.as_arrays(cat))
 
 
 @pytest.mark.parametrize("name", FIELDS)
@@ -262,7 +262,7 @@ def test_worm_like_chain_gradients():
 
 def test_forward_mode_adjoint(cat, cat_grad):
     # jvp with adjoint="forward" along V_f equals the reverse-mode gradient (1e-9).
-    p = tendax._tendon.as_arrays(cat)
+    p = tendax.tendon._stress_strain.as_arrays(cat)
     tangent = jax.tree.map(jnp.zeros_like, p)
     tangent = eqx_set(tangent, "V_f", 1.0)
     _, dv = jax.jvp(lambda q: objective(q, adjoint="forward"), (p,), (tangent,))

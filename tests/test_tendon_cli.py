@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from tendax._cli import main
+from tendax.cli import main
 
 
 @pytest.fixture(scope="module")

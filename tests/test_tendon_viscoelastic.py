@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy import integrate
 
-from tendax._tendon_plots import ETAS, T_LOOP
+from tendax.plot._tendon import ETAS, T_LOOP
 from tendax.tendon import TendonParams, force_table, hysteresis, load_cycle, running_force
 
 # The CLI's cycle (0.35 s, 701 samples) and eta grid, so the compiled solves are shared.

@@ -1,0 +1,34 @@
+"""Calibration: fit tendax parameters to measured curves, with uncertainty.
+
+Public namespace. The generic machinery (`fit`, `multistart`, `fit_batch`,
+`covariance`) works with any residual function and params Module; the ready-made
+fits (`fit_string`, `fit_tendon`, `fit_mtu`) wrap the models of
+`../shared/spec/MODELS.md` §§1-3; `load_curve`/`save_curve` read and write the CSV
+data files.
+"""
+
+from ._covariance import Uncertainty as Uncertainty
+from ._covariance import covariance as covariance
+from ._covariance import covariance_from_jacobian as covariance_from_jacobian
+from ._data import UNITS as UNITS
+from ._data import Curve as Curve
+from ._data import load_curve as load_curve
+from ._data import save_curve as save_curve
+from ._fit import FitResult as FitResult
+from ._fit import default_optimizer as default_optimizer
+from ._fit import fit as fit
+from ._fit import fit_batch as fit_batch
+from ._fit import multistart as multistart
+from ._models import MTUParams as MTUParams
+from ._models import MTUResiduals as MTUResiduals
+from ._models import StringResiduals as StringResiduals
+from ._models import TendonResiduals as TendonResiduals
+from ._models import fit_mtu as fit_mtu
+from ._models import fit_string as fit_string
+from ._models import fit_tendon as fit_tendon
+from ._models import mtu_data as mtu_data
+from ._models import string_data as string_data
+from ._models import tendon_data as tendon_data
+from ._transforms import DEFAULT_KINDS as DEFAULT_KINDS
+from ._transforms import to_natural as to_natural
+from ._transforms import to_unconstrained as to_unconstrained

@@ -1,0 +1,300 @@
+"""Gauss--Newton (Laplace) covariance of fitted parameters for `tendax.calibrate`.
+
+Near a least-squares optimum `r(z) ~ r(z*) + J dz`, so the estimate is Gaussian with
+`Cov_z = sigma^2 (J^T J)^-1` (e.g. Bates & Watts, *Nonlinear Regression Analysis*,
+1988, §2.3); the delta method carries it to natural units.
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+import functools
+import logging
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ._transforms import make_spec, natural_values, pack, real_scales, unpack
+
+
+@dataclasses.dataclass(frozen=True)
+class Uncertainty:
+    """Gauss--Newton (Laplace) uncertainty of fitted parameters, natural units."""
+
+    names: list
+    """One label per scalar free parameter."""
+    values: np.ndarray
+    """Fitted values `(p,)`."""
+    stderr: np.ndarray
+    """Standard errors `(p,)` (inf where the data do not constrain the parameter)."""
+    cov: np.ndarray
+    """Covariance `(p, p)`."""
+    corr: np.ndarray
+    """Correlation matrix `(p, p)`."""
+    sigma2: float
+    """Residual variance used (RSS / (n - p) unless given)."""
+    n: int
+    """Number of residuals."""
+    dof: int
+    """Degrees of freedom `n - p`."""
+    singular_values: np.ndarray
+    """Singular values of `J` in the unconstrained coordinates, descending."""
+    rel_stderr: np.ndarray
+    """Standard error of `log|x|` for positive/negative kinds (relative error), NaN
+    for the others."""
+
+    @property
+    def condition(self) -> float:
+        """`s_max / s_min` of the Jacobian: large means a poorly identified direction."""
+        s = self.singular_values
+        return float(s[0] / s[-1]) if s[-1] > 0 else float("inf")
+
+    def unidentified(self, rel: float = 1.0) -> list:
+        """Names whose relative standard error exceeds `rel` (100 % by default), or
+        whose |correlation| with another parameter exceeds 0.99."""
+        out = []
+        for i, name in enumerate(self.names):
+            big = self.rel_stderr[i] > rel if np.isfinite(self.rel_stderr[i]) else False
+            others = np.delete(np.abs(self.corr[i]), i)
+            if big or not np.isfinite(self.stderr[i]) or np.any(others > 0.99):
+                out.append(name)
+        return out
+
+    def summary(self) -> str:
+        """A text table: value, standard error, relative error, correlations."""
+        head = f"{'parameter':>12} {'value':>13} {'std err':>11} {'rel':>8}  corr"
+        lines = [head]
+        for i, name in enumerate(self.names):
+            rel = abs(self.stderr[i] / self.values[i]) if self.values[i] else np.nan
+            corr = " ".join(f"{c:+.2f}" for c in self.corr[i])
+            lines.append(f"{name:>12} {self.values[i]:13.6g} {self.stderr[i]:11.3g} "
+                         f"{rel:8.2%}  {corr}")
+        lines.append(f"sigma^2 = {self.sigma2:.4g}, n = {self.n}, dof = {self.dof}, "
+                     f"cond(J) = {self.condition:.3g}")
+        return "\n".join(lines)
+
+    def to_dict(self) -> dict:
+        """JSON-ready dictionary."""
+        return {
+            "names": list(self.names), "values": self.values.tolist(),
+            "stderr": [float(v) if np.isfinite(v) else None for v in self.stderr],
+            "corr": np.where(np.isfinite(self.corr), self.corr, 0.0).tolist(),
+            "sigma2": self.sigma2, "n": self.n, "dof": self.dof,
+            "condition": self.condition if np.isfinite(self.condition) else None,
+            "unidentified": self.unidentified(),
+        }
+
+
+def covariance_from_jacobian(r, jac_z, dxdz, values, names, *, log_scale, sigma2=None):
+    """`Uncertainty` from residuals `r (n,)`, `J = dr/dz (n, p)` and `dx/dz (p,)`.
+
+    `Cov_z = sigma^2 V diag(1/s^2) V^T` from the SVD `J = U S V^T`; a singular value
+    below `p * eps * s_max` is a direction the data do not see, and every parameter
+    with weight on it gets an infinite standard error. Delta method:
+    `Cov_x = D Cov_z D`, `D = diag(dx/dz)`.
+    """
+    n, p = jac_z.shape
+    if n <= p:
+        raise ValueError(f"need more residuals than free parameters, got n={n}, p={p}.")
+    rss = float(np.sum(np.square(r)))
+    s2 = rss / (n - p) if sigma2 is None else float(sigma2)
+    _, s, vt = np.linalg.svd(jac_z, full_matrices=False)
+    null = s <= p * np.finfo(float).eps * max(s[0], 1e-300)
+    inv_s2 = np.where(null, 0.0, 1.0 / np.where(null, 1.0, s) ** 2)
+    cov_z = s2 * (vt.T * inv_s2) @ vt
+    lost = np.any(np.abs(vt[null]) > 1e-8, axis=0) if np.any(null) else np.zeros(p, bool)
+    var_z = np.where(lost, np.inf, np.diag(cov_z))
+    cov = cov_z * np.outer(dxdz, dxdz)
+    stderr = np.where(lost, np.inf, np.sqrt(np.abs(np.diag(cov))))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        sd_z = np.sqrt(np.abs(np.diag(cov_z)))
+        corr = np.where(np.outer(lost, lost) | lost[:, None] | lost[None, :], np.nan,
+                        cov_z / np.outer(sd_z, sd_z))
+    rel = np.where(np.asarray(log_scale), np.sqrt(var_z), np.nan)
+    return Uncertainty(
+        names=list(names), values=np.asarray(values, dtype=float), stderr=stderr,
+        cov=cov, corr=corr, sigma2=s2, n=n, dof=n - p, singular_values=s,
+        rel_stderr=rel,
+    )
+
+
+def host_arrays(tree):
+    """Every leaf as a NumPy array: the callbacks hand NumPy arrays to the compiled
+    model, so direct calls must too, or weak-typed JAX scalars would recompile it."""
+    return jax.tree.map(np.asarray, tree)
+
+
+class Evaluator:
+    """The compiled residuals and Jacobian of one problem, shared by fit and covariance.
+
+    `rj(z, ctx, data) -> (r, J)`: residuals `(n,)` and `J = dr/dz` `(n, p)` in one
+    trace of the model (`jax.vjp` rows for `"reverse"`, `jax.linearize` columns for
+    `"forward"`); for a scalar loss `r` is the loss `()` and `J` its gradient `(p,)`.
+    The optimiser's line search calls it through a host callback, so each model is
+    traced and compiled once per problem however many places need it.
+    """
+
+    def __init__(self, residuals, spec, jac_mode):
+        self.residuals, self.jac_mode = residuals, jac_mode
+        def rj(z, ctx, data):
+            params0, scales = ctx[0], ctx[1]
+
+            def f(zz):
+                return residuals(unpack(zz, params0, spec, scales), data)
+
+            if jac_mode == "forward":
+                r, lin = jax.linearize(f, z)
+                jac = jax.vmap(lin, out_axes=-1)(jnp.eye(z.size))
+            else:
+                r, vjp = jax.vjp(f, z)
+                if r.ndim == 0:
+                    return r, vjp(jnp.ones_like(r))[0]
+                basis = jnp.eye(r.size).reshape((r.size,) + r.shape)
+                jac = jax.vmap(lambda c: vjp(c)[0])(basis)
+            if r.ndim == 0:
+                return r, jac
+            return r.reshape(-1), jac.reshape(r.size, z.size)
+
+        self._jits = (jax.jit(rj), jax.jit(jax.vmap(rj)))
+        self._compiled = {}
+        self._recent = collections.deque(maxlen=64)
+        self.scalar_loss = None  # known after the first evaluation
+
+    def rj(self, z, ctx, data, *, batched=False):
+        """`(r, J)` from the executable compiled for these shapes (ahead of time, so
+        host callbacks, which run on another thread and miss jit's cache, reuse it)."""
+        args = host_arrays((z, ctx, data))
+        leaves, treedef = jax.tree.flatten(args)
+        key = (batched, treedef, tuple((x.shape, x.dtype) for x in leaves))
+        exe = self._compiled.get(key)
+        if exe is None:
+            exe = self._compiled[key] = self._jits[batched].lower(*args).compile()
+        return exe(*args)
+
+    def _safe_rj(self, z, ctx, data):
+        """`rj`, where a model that raises at run time (e.g. a Newton solve inside the ODE
+        solver meeting NaN at an extreme trial point) reads as NaN residuals: the line
+        search then rejects the point and shrinks the step. A failing batch is redone
+        member by member so one bad start does not stall the others."""
+        batched = np.ndim(z) == 2
+        # equinox raises through jax.pure_callback, which logs every failure in full.
+        log = logging.getLogger("jax._src.callback")
+        level = log.level
+        log.setLevel(logging.CRITICAL)
+        try:
+            return tuple(np.asarray(a) for a in self.rj(z, ctx, data, batched=batched))
+        except Exception:  # noqa: BLE001 - any runtime failure of the model
+            if not batched:
+                shape = jax.eval_shape(self._jits[0], *host_arrays((z, ctx, data)))
+                return tuple(np.full(s.shape, np.nan) for s in shape)
+        finally:
+            log.setLevel(level)
+        members = [self._safe_rj(*jax.tree.map(lambda x, i=i: x[i], (z, ctx, data)))
+                   for i in range(np.shape(z)[0])]
+        return tuple(np.stack(a) for a in zip(*members, strict=True))
+
+    def value_and_grad(self, z, ctx, data):
+        """Host-side `(loss / norm, grad)` for `z` `(p,)` or a batch `(B, p)` (then
+        `ctx` and `data` carry the batch axis too); a non-finite loss gives `(inf, 0)`."""
+        r, jac = self._safe_rj(z, ctx, data)
+        norm = np.asarray(ctx[2])
+        self.scalar_loss = jac.ndim == np.ndim(z)
+        if self.scalar_loss:  # a scalar loss and its gradient
+            value, grad = r, jac
+        else:
+            value = 0.5 * np.sum(np.square(r), axis=-1)
+            grad = np.einsum("...np,...n->...p", jac, r)
+            self._recent.append((np.array(z, dtype=float), gauss_newton_distance(r, jac)))
+        bad = ~np.isfinite(value) | ~np.all(np.isfinite(grad), axis=-1)
+        value = np.where(bad, np.inf, value / norm)
+        grad = np.where(bad[..., None], 0.0, grad / np.expand_dims(norm, -1))
+        return value, grad
+
+
+    def distance_se(self, z):
+        """`gauss_newton_distance` at `z` `(p,)`/`(B, p)` from the recent evaluations
+        (the line search evaluated every accepted point); NaN where none matches."""
+        z = np.asarray(z, dtype=float)
+        out = np.full(z.shape[:-1], np.nan)
+        for zz, m in reversed(self._recent):
+            if zz.shape != z.shape:
+                continue
+            hit = np.all(np.abs(zz - z) <= 1e-12 * (1 + np.abs(z)), axis=-1) & np.isnan(out)
+            out = np.where(hit, m, out)
+        return out
+
+
+def gauss_newton_distance(r, jac):
+    """Length of the Gauss--Newton step in standard errors (Mahalanobis norm).
+
+    `m^2 = dz^T (J^T J) dz / s^2` with `dz = -(J^T J)^-1 J^T r` and
+    `s^2 = |r|^2 / (n - p)`, i.e. `m^2 = (n - p) |P r|^2 / |r|^2` with `P` the projection
+    on the columns of `J`: the optimum is `m` standard errors away, to first order.
+    Batched over leading axes.
+    """
+    r = np.asarray(r, dtype=float)
+    jac = np.asarray(jac, dtype=float)
+    if r.ndim > 1:
+        return np.array([gauss_newton_distance(a, b) for a, b in zip(r, jac, strict=True)])
+    n, p = jac.shape
+    rr = float(r @ r)
+    if not (np.all(np.isfinite(jac)) and np.isfinite(rr)) or n <= p:
+        return np.nan
+    if rr == 0:
+        return 0.0
+    dz = np.linalg.lstsq(jac, r, rcond=None)[0]
+    pr = jac @ dz
+    return float(np.sqrt((n - p) * (pr @ pr) / rr))
+
+
+def evaluator(residuals, spec, jac_mode: str | None) -> Evaluator:
+    """The cached `Evaluator` of a problem; `jac_mode=None` takes the residual's own
+    `jac_mode` attribute (the ready-made fits set `"forward"`), else `"reverse"`."""
+    if jac_mode is None:
+        jac_mode = getattr(residuals, "jac_mode", "reverse")
+    return _evaluator(residuals, spec, jac_mode)
+
+
+@functools.lru_cache(maxsize=64)
+def _evaluator(residuals, spec, jac_mode: str) -> Evaluator:
+    if jac_mode not in ("reverse", "forward"):
+        raise ValueError(f"jac_mode must be 'reverse' or 'forward', got {jac_mode!r}.")
+    return Evaluator(residuals, spec, jac_mode)
+
+
+def covariance(residuals, params, data, *, free, kinds=None, sigma2=None,
+               jac_mode: str | None = None) -> Uncertainty:
+    """Gauss--Newton (Laplace) covariance of the free fields at `params`.
+
+    `J = d r / d z` at the fit (unconstrained coordinates, `jax.jacrev` or
+    `jax.jacfwd`), `Cov_z = sigma^2 (J^T J)^-1` with `sigma^2 = RSS / (n - p)` unless
+    given (pass `sigma2=1` for residuals already divided by the noise level), then
+    the delta method `Cov_x = D Cov_z D`, `D = diag(dx/dz)`, gives natural units.
+
+    **Arguments:** `residuals`, `params` (the fit), `data`, `free`, `kinds` as `fit`;
+    `sigma2` the residual variance (estimated if None); `jac_mode`
+    `"reverse"`/`"forward"`/None (the residual's `jac_mode` attribute, else reverse).
+
+    **Returns:** an `Uncertainty` (standard errors, correlations, identifiability).
+
+    **Raises:** `ValueError` for fewer residuals than free parameters or a bad
+    `jac_mode`.
+    """
+    spec = make_spec(params, free, kinds)
+    params = jax.tree.map(lambda x: jnp.asarray(x, dtype=float), params)
+    scales = real_scales(params, spec)
+    z = pack(params, spec, scales)
+    r, jac_z = evaluator(residuals, spec, jac_mode).rj(z, (params, scales, jnp.asarray(1.0)), data)
+    if jnp.ndim(r) == 0:
+        raise ValueError("covariance needs a vector of residuals, not a scalar loss.")
+    dxdz = jax.jvp(lambda zz: natural_values(zz, spec, scales), (z,), (jnp.ones_like(z),))[1]
+    return covariance_from_jacobian(
+        np.asarray(r), np.asarray(jac_z), np.asarray(dxdz),
+        np.asarray(natural_values(z, spec, scales)), spec.labels(),
+        log_scale=[k in ("positive", "negative")
+                   for k, size in zip(spec.kinds, spec.sizes, strict=True)
+                   for _ in range(size)],
+        sigma2=sigma2,
+    )

@@ -1,0 +1,337 @@
+"""Ready-made fits of the tendax models to measured curves.
+
+- `fit_string`: the string model [P14, eq. 17] to a measured `X1`/`X2` time series;
+- `fit_tendon`: the multiscale tendon law [M12 §2, eqs. 1--3, 10] to a stress--strain
+  or a force--stiffness curve (Rack & Westbury 1984 style, [M12, Fig. 2]);
+- `fit_mtu`: the muscle--tendon unit [M12 §3.3, eq. 22] to a fixed-end force trace.
+
+Each is `tendax.calibrate.fit` (or `multistart`) with a residual callable of this
+module: a frozen dataclass, so equal settings hash equal and reuse the compiled fit.
+Residuals are divided by a per-channel scale (the given noise level, or the RMS of
+the channel), so channels of different units weigh alike and the Gauss--Newton
+`sigma^2` is in those units.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
+
+from ._data import Curve
+from ._fit import fit, multistart
+
+STRING_FREE = ("E", "eta")
+TENDON_FREE = ("r_a", "r_f", "E_hat")
+MTU_FREE = ("muscle.F_max", "tendon.eta_t")
+
+
+def _column(data, names, what):
+    for name in names:
+        if name in data:
+            return np.asarray(data[name], dtype=float)
+    have = data.names if isinstance(data, Curve) else sorted(data)
+    raise ValueError(f"{what} needs a column named one of {list(names)}; found {have}.")
+
+
+def _scale(values, noise, name):
+    if noise is not None:
+        if not np.all(np.asarray(noise) > 0):
+            raise ValueError(f"noise for {name} must be > 0, got {noise!r}.")
+        return float(noise)
+    rms = float(np.sqrt(np.mean(np.square(values))))
+    if not rms > 0:
+        raise ValueError(f"the {name} data are all zero; pass its noise level instead.")
+    return rms
+
+
+def _forward_solve(vector_field, y0, t1, ts, args, *, solver, rtol, atol, max_steps, dt0,
+                   jump_ts=None):
+    """`tendax._solvers.integrate` with `diffrax.ForwardMode()` as the adjoint.
+
+    The Gauss--Newton Jacobian of a few parameters wants forward mode: on the string
+    model it compiles in half the time of the reverse-mode Jacobian and runs 4x faster.
+    """
+    import diffrax
+
+    from ..solvers._solvers import default_root_finder, integrate, make_solver
+
+    if solver is None:
+        # diffrax's Newton constant 0.01, not the speed default 0.1: a fit's line search
+        # needs a loss smooth in the parameters, and the looser Newton stop leaves
+        # solver noise that stalled the string fit (measured: no convergence at 0.1).
+        solver = diffrax.Kvaerno5(root_finder=default_root_finder(kappa=0.01))
+    ys, _, _ = integrate(
+        vector_field, y0, t1, ts, args, solver=make_solver(solver), rtol=rtol, atol=atol,
+        max_steps=max_steps, dt0=dt0, jump_ts=jump_ts, adjoint=diffrax.ForwardMode(),
+        # StiffErrorFilter's linear solve is custom_vjp, which forward mode cannot
+        # differentiate; these short fits do not need it.
+        filter_error=False,
+    )
+    return ys
+
+
+def _run(residuals, params0, data, free, n_starts, kwargs):
+    if n_starts > 1:
+        return multistart(residuals, params0, data, free=free, n_starts=n_starts, **kwargs)
+    return fit(residuals, params0, data, free=free, **kwargs)
+
+
+# ----------------------------------------------------------------- string model
+
+
+@dataclasses.dataclass(frozen=True)
+class StringResiduals:
+    """Scaled residuals of `X1`, `X2` against the string model [P14, eq. 17]: the solve
+    of `tendax.string.simulate` (same vector field, solver and controller) in forward
+    mode (`_forward_solve`)."""
+
+    forcing: str = "additive"
+    solver: str | None = None
+    rtol: float = 1e-7
+    atol: float = 1e-10
+    max_steps: int = 16_384
+    jac_mode = "forward"
+
+    def predict(self, params, data):
+        """Model `(X1, X2)` at `data["ts"]`, shape `(N, 2)`."""
+        from ..string._model import vector_field
+
+        freq = data["freq"]
+        ys = _forward_solve(
+            vector_field, data["y0"], data["t1"], data["ts"], (params, freq, self.forcing),
+            solver=self.solver, rtol=self.rtol, atol=self.atol, max_steps=self.max_steps,
+            dt0=1e-4 / freq,
+        )
+        return ys[:, :2]
+
+    def __call__(self, params, data):
+        r = (self.predict(params, data) - data["obs"]) / data["scale"]
+        return r.reshape(-1)
+
+
+def string_data(data, *, freq=None, t1=None, y0=None, noise=None) -> dict:
+    """The data pytree of `StringResiduals` from a curve with columns `t`, `X1`, `X2`.
+
+    **Arguments:** `data` a `Curve` or mapping; `freq` forcing frequency (Hz, default
+    `data.meta["freq"]`); `t1` end time (default the last `t`); `y0` initial state
+    (default zeros); `noise` `(sigma_X1, sigma_X2)` (m) or None (channel RMS).
+
+    **Raises:** `ValueError` for a missing column or frequency, `t` not starting at
+    or after 0.
+    """
+    t = _column(data, ("t",), "the string fit")
+    x1, x2 = _column(data, ("X1",), "the string fit"), _column(data, ("X2",), "the string fit")
+    if freq is None:
+        freq = getattr(data, "meta", {}).get("freq")
+        if freq is None:
+            raise ValueError("the string fit needs the forcing frequency: pass freq= (Hz).")
+    if t[0] < 0:
+        raise ValueError(f"times must be >= 0, got t[0] = {t[0]}.")
+    n1, n2 = (None, None) if noise is None else noise
+    scale = np.array([_scale(x1, n1, "X1"), _scale(x2, n2, "X2")])
+    return {
+        "ts": jnp.asarray(t), "obs": jnp.asarray(np.stack([x1, x2], axis=1)),
+        "scale": jnp.asarray(scale), "freq": jnp.asarray(float(freq)),
+        "t1": jnp.asarray(float(t[-1] if t1 is None else t1)),
+        "y0": jnp.zeros(4) if y0 is None else jnp.asarray(y0, dtype=float),
+    }
+
+
+def fit_string(data, params0=None, *, free=STRING_FREE, freq=None, t1=None, y0=None,
+               noise=None, forcing="additive", solver=None, rtol=1e-7, atol=1e-10,
+               n_starts=1, **kwargs):
+    """Fit `StringParams` fields (default `E`, `eta`) to a measured `X1`/`X2` series.
+
+    In the model `X1` follows `alpha/beta ~ E/eta` (the transverse mode is overdamped)
+    and `X2` follows `omega_n^2 ~ E/M` [P14, eq. 13], so of `E`, `eta`, `M` only two
+    combinations are identifiable: freeing all three gives correlations near +-1,
+    which `FitResult.uncertainty` shows.
+
+    **Arguments:** `data` a `Curve`/mapping with `t` (s), `X1`, `X2` (m); `params0`
+    start (default `StringParams()`); `free`; `freq`, `t1`, `y0`, `noise` as
+    `string_data`; `forcing`, `solver`, `rtol`, `atol` as `tendax.string.simulate`;
+    `n_starts > 1` runs `multistart`; `kwargs` go to `fit` (`steps`, `progress`, ...).
+
+    **Returns:** a `FitResult`.
+    """
+    from ..string._model import StringParams
+
+    params0 = StringParams() if params0 is None else params0
+    d = string_data(data, freq=freq, t1=t1, y0=y0, noise=noise)
+    residuals = StringResiduals(forcing=forcing, solver=solver, rtol=rtol, atol=atol)
+    return _run(residuals, params0, d, free, n_starts, kwargs)
+
+
+# ----------------------------------------------------------------- tendon law
+
+
+@dataclasses.dataclass(frozen=True)
+class TendonResiduals:
+    """Scaled residuals of the tendon law: `"stress"` (`sigma_t(eps)`,
+    `tendax.tendon.stress_strain`) or `"stiffness"` (`k_t` at measured forces,
+    `tendax.tendon.force_stiffness`) [M12, eqs. 1, 10, Fig. 2]; forward-mode solves."""
+
+    kind: str = "stress"
+    rtol: float = 1e-8
+    atol: float = 1e-10
+    jac_mode = "forward"
+
+    def predict(self, params, data):
+        """Model stress (Pa) at the strains `data["x"]`, or stiffness (N/m) at forces."""
+        from ..tendon._force import force_stiffness
+        from ..tendon._stress_strain import stress_strain
+
+        kw = dict(rtol=self.rtol, atol=self.atol, adjoint="forward", throw=False)
+        if self.kind == "stress":
+            return stress_strain(params, data["x"], **kw).sigma_t
+        return force_stiffness(params, data["x"], **kw)
+
+    def __call__(self, params, data):
+        return (self.predict(params, data) - data["y"]) / data["scale"]
+
+
+def tendon_data(data, *, noise=None):
+    """`(kind, data pytree)` for `TendonResiduals` from a curve with `strain`,`stress`
+    or `force`,`stiffness` columns.
+
+    **Raises:** `ValueError` when neither pair of columns is present.
+    """
+    names = data.names if isinstance(data, Curve) else list(data)
+    if "strain" in names and "stress" in names:
+        kind, x, y = "stress", data["strain"], data["stress"]
+    elif "force" in names and "stiffness" in names:
+        kind, x, y = "stiffness", data["force"], data["stiffness"]
+    else:
+        raise ValueError(
+            "the tendon fit needs columns strain [-], stress [Pa] or force [N], "
+            f"stiffness [N/m]; found {names}."
+        )
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    d = {"x": jnp.asarray(x), "y": jnp.asarray(y), "scale": jnp.asarray(_scale(y, noise, kind))}
+    return kind, d
+
+
+def fit_tendon(data, params0=None, *, free=TENDON_FREE, noise=None, rtol=1e-8, atol=1e-10,
+               n_starts=1, **kwargs):
+    """Fit `TendonParams` fields (default `r_a`, `r_f`, `E_hat`) to a tendon curve.
+
+    A stress--strain curve (`strain`, `stress`) is compared with `sigma_t(eps)`, a
+    force--stiffness curve (`force`, `stiffness`) with `k_t(F)` [M12, Fig. 2]. Past
+    the toe the slope is `V_f Ê + (1 - V_f) E_m` [M12, eq. 11] and `E_m` is small, so
+    `V_f` and `E_hat` are nearly interchangeable: free both and the uncertainty shows
+    it.
+
+    **Arguments:** `data` a `Curve`/mapping; `params0` (default
+    `TendonParams.cat_soleus()`); `free`; `noise` the data noise level (SI) or None;
+    `rtol`, `atol` of the strain ODE; `n_starts`, `kwargs` as `fit_string`.
+
+    **Returns:** a `FitResult`.
+    """
+    from ..tendon._stress_strain import TendonParams
+
+    params0 = TendonParams.cat_soleus() if params0 is None else params0
+    kind, d = tendon_data(data, noise=noise)
+    residuals = TendonResiduals(kind=kind, rtol=rtol, atol=atol)
+    return _run(residuals, params0, d, free, n_starts, kwargs)
+
+
+# ----------------------------------------------------------------- muscle-tendon unit
+
+
+class MTUParams(eqx.Module):
+    """A muscle and its tendon, fitted together (`free` names like `"muscle.F_max"`)."""
+
+    muscle: eqx.Module
+    """A `tendax.MuscleParams`."""
+    tendon: eqx.Module
+    """A `tendax.TendonParams`."""
+
+    @classmethod
+    def cat_soleus(cls) -> MTUParams:
+        """Cat soleus muscle [M12, Table 2] and tendon [M12, Table 1]."""
+        from ..muscle._hill import MuscleParams
+        from ..tendon._stress_strain import TendonParams
+
+        return cls(MuscleParams.cat_soleus(), TendonParams.cat_soleus())
+
+
+@dataclasses.dataclass(frozen=True)
+class MTUResiduals:
+    """Scaled residuals of the fixed-end force trace [M12 §3.3, eq. 22]: the solve of
+    `tendax.mtu.fixed_end_contraction` (tetanic command `h(t) - h(t - 0.5)`, same
+    vector field, tendon table, solver and controller) in forward mode."""
+
+    tendon_model: str = "multiscale"
+    rtol: float = 1e-7
+    atol: float = 1e-9
+    max_steps: int = 16_384
+    jac_mode = "forward"
+
+    def predict(self, params, data):
+        """Model MTU force `F = F_kt(x) + eta_t x'` (N) at `data["ts"]` [M12, eq. 20]."""
+        import jax
+
+        from ..mtu import _fixed_end as _mtu
+        from ..muscle._activation import tetanus
+        from ..tendon._force import force_table
+
+        muscle, tendon = params.muscle, params.tendon
+        if self.tendon_model == "linear":
+            table = _mtu.tendon_table(tendon, "linear")
+        else:
+            # _mtu.tendon_table, with the strain ODE in forward mode too.
+            table = force_table(tendon, _mtu.EPS_TABLE_MAX, _mtu.N_TABLE, adjoint="forward",
+                                throw=False)
+        u_fn = tetanus()
+        x_o, eta_t = tendon.x_o, tendon.eta_t
+        ys = _forward_solve(
+            _mtu.fec_vector_field, jnp.zeros(3), data["t1"], data["ts"],
+            (muscle, table, x_o, eta_t, u_fn), solver=None, rtol=self.rtol, atol=self.atol,
+            max_steps=self.max_steps, dt0=1e-4, jump_ts=u_fn.jump_ts(),
+        )
+        eps_t, n_a = ys[:, 0], ys[:, 2]
+        v = jax.vmap(lambda a, e: _mtu.muscle_velocity(muscle, table, x_o, eta_t, a, e))(
+            n_a, eps_t)
+        return _mtu.elastic_force(table, eps_t) - eta_t * v
+
+    def __call__(self, params, data):
+        return (self.predict(params, data) - data["force"]) / data["scale"]
+
+
+def mtu_data(data, *, t1=None, noise=None) -> dict:
+    """Data pytree of `MTUResiduals` from a curve with `t` (s) and `force` (N)."""
+    t = _column(data, ("t",), "the mtu fit")
+    force = _column(data, ("force",), "the mtu fit")
+    if t[0] < 0:
+        raise ValueError(f"times must be >= 0, got t[0] = {t[0]}.")
+    return {
+        "ts": jnp.asarray(t), "force": jnp.asarray(force),
+        "scale": jnp.asarray(_scale(force, noise, "force")),
+        "t1": jnp.asarray(float(t[-1] if t1 is None else t1)),
+    }
+
+
+def fit_mtu(data, params0=None, *, free=MTU_FREE, tendon_model="multiscale", t1=None,
+            noise=None, rtol=1e-7, atol=1e-9, n_starts=1, **kwargs):
+    """Fit muscle and tendon fields (default `F_max`, `eta_t`) to a fixed-end force trace.
+
+    The trace is the reaction `F(t)` of a fixed-end tetanic contraction
+    [M12 §3.3]. `eta_m` and `eta_t` enter eq. 22 only as `eta_m + eta_t`, so free at
+    most one of them.
+
+    **Arguments:** `data` a `Curve`/mapping with `t` (s), `force` (N); `params0` an
+    `MTUParams` (default `MTUParams.cat_soleus()`); `free` dotted names;
+    `tendon_model` `"multiscale"`/`"linear"`; `t1`, `noise`; `rtol`, `atol` of the
+    FEC solve; `n_starts`, `kwargs` as `fit_string`.
+
+    **Returns:** a `FitResult` whose `params` is an `MTUParams`.
+    """
+    params0 = MTUParams.cat_soleus() if params0 is None else params0
+    if not isinstance(params0, MTUParams):
+        raise ValueError(f"params0 must be an MTUParams, got {type(params0).__name__}.")
+    d = mtu_data(data, t1=t1, noise=noise)
+    residuals = MTUResiduals(tendon_model=tendon_model, rtol=rtol, atol=atol)
+    return _run(residuals, params0, d, free, n_starts, kwargs)

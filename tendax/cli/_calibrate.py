@@ -1,0 +1,140 @@
+"""`tendax calibrate tendon|string|mtu --data FILE ...`: fit a model to a curve file.
+
+Writes `params.json` (fitted fields, standard errors, correlations, loss, convergence),
+`fit.png` (data and fitted model) and `loss.png` (loss per iteration) under `--out`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+
+MODELS = ("tendon", "string", "mtu")
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register `tendax calibrate <model>`."""
+    cal = sub.add_parser("calibrate", help="fit model parameters to a measured curve")
+    cal.add_argument("model", choices=MODELS, help="which model to fit")
+    cal.add_argument("--data", required=True,
+                     help="CSV with units in the header: strain,stress or force,stiffness "
+                          "(tendon); t,X1,X2 (string); t,force (mtu)")
+    cal.add_argument("--free", default=None,
+                     help="comma-separated fields to fit (default tendon: r_a,r_f,E_hat; "
+                          "string: E,eta; mtu: muscle.F_max,tendon.eta_t)")
+    cal.add_argument("--out", default=None, help="output directory (tendax-out/calibrate-*)")
+    cal.add_argument("--steps", type=int, default=200, help="maximum L-BFGS iterations")
+    cal.add_argument("--starts", type=int, default=1, help="multi-start: number of starts")
+    cal.add_argument("--noise", type=float, default=None,
+                     help="noise sd of the data (SI; default: estimated from the fit)")
+    cal.add_argument("--freq", type=float, default=None,
+                     help="string: forcing frequency (Hz), default '# freq = ...' in the file")
+    cal.add_argument("--tendon-model", default="multiscale", choices=("multiscale", "linear"),
+                     help="mtu: tendon law")
+    cal.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    cal.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    cal.set_defaults(func=run_calibrate)
+
+
+def _to_json(value):
+    import equinox as eqx
+    import numpy as np
+
+    if isinstance(value, eqx.Module):
+        out = {}
+        for name in getattr(type(value), "__dataclass_fields__", {}):
+            field = getattr(value, name)
+            out[name] = _to_json(field)
+        return {"type": type(value).__name__, **out}
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        return str(value)
+    return arr.tolist()
+
+
+def run_calibrate(args: argparse.Namespace) -> int:
+    """Load the curve, fit, write `params.json`, `fit.png`, `loss.png`; print a table."""
+    from ..calibrate import _models as models
+    from ..calibrate._data import load_curve
+
+    curve = load_curve(args.data)
+    noise = args.noise
+    kw = dict(steps=args.steps, n_starts=args.starts, progress=not args.no_progress)
+    if args.free:
+        kw["free"] = tuple(f.strip() for f in args.free.split(",") if f.strip())
+    if args.model == "tendon":
+        res = models.fit_tendon(curve, noise=noise, **kw)
+        residuals = models.TendonResiduals(kind=models.tendon_data(curve)[0])
+        data = models.tendon_data(curve, noise=noise)[1]
+    elif args.model == "string":
+        n = None if noise is None else (noise, noise)
+        res = models.fit_string(curve, freq=args.freq, noise=n, **kw)
+        residuals = models.StringResiduals()
+        data = models.string_data(curve, freq=args.freq, noise=n)
+    else:
+        res = models.fit_mtu(curve, tendon_model=args.tendon_model, noise=noise, **kw)
+        residuals = models.MTUResiduals(tendon_model=args.tendon_model)
+        data = models.mtu_data(curve, noise=noise)
+    out = args.out or os.path.join("tendax-out", f"calibrate-{args.model}")
+    os.makedirs(out, exist_ok=True)
+    report = {
+        "model": args.model, "data": os.path.abspath(args.data), "free": list(res.free),
+        "values": res.values.tolist(), "converged": res.converged, "n_steps": res.n_steps,
+        "loss": res.loss, "loss_history": res.loss_history.tolist(),
+        "uncertainty": None if res.uncertainty is None else res.uncertainty.to_dict(),
+        "params": _to_json(res.params),
+    }
+    with open(os.path.join(out, "params.json"), "w", encoding="utf-8") as fh:
+        json.dump(report, fh, indent=2)
+    if not args.no_figures:
+        _figures(args.model, curve, residuals.predict(res.params, data), res, out)
+    if res.uncertainty is not None:
+        print(res.uncertainty.summary())
+    print(f"converged: {res.converged} after {res.n_steps} iterations; wrote {out}")
+    return 0
+
+
+def _figures(model, curve, pred, res, out):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    pred = np.asarray(pred)
+    fig, axes = plt.subplots(1, 2 if model == "string" else 1, figsize=(9, 3.6),
+                             squeeze=False)
+    if model == "string":
+        for i, name in enumerate(("X1", "X2")):
+            ax = axes[0, i]
+            ax.plot(curve["t"], curve[name] * 1e3, ".", label="data")
+            ax.plot(curve["t"], pred[:, i] * 1e3, "-", label="fit")
+            ax.set(xlabel="t (s)", ylabel=f"{name} (mm)")
+    else:
+        ax = axes[0, 0]
+        if model == "mtu":
+            x, y, labels = curve["t"], curve["force"], ("t (s)", "force (N)")
+        elif "strain" in curve:
+            x, y, labels = curve["strain"], curve["stress"] / 1e6, ("strain (-)", "stress (MPa)")
+            pred = pred / 1e6
+        else:
+            x, y = curve["force"], curve["stiffness"] / 1e3
+            labels = ("force (N)", "stiffness (N/mm)")
+            pred = pred / 1e3
+        ax.plot(x, y, ".", label="data")
+        ax.plot(x, pred, "-", label="fit")
+        ax.set(xlabel=labels[0], ylabel=labels[1])
+    axes[0, 0].legend()
+    fig.suptitle(f"tendax calibrate {model}: " + ", ".join(
+        f"{n} = {v:.4g}" for n, v in zip(res.free, res.values, strict=True)), fontsize=9)
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, "fit.png"), dpi=120)
+    plt.close(fig)
+    fig, ax = plt.subplots(figsize=(4.5, 3.4))
+    ax.semilogy(res.loss_history, "o-", ms=3)
+    ax.set(xlabel="iteration", ylabel="loss 0.5 sum r^2", title="L-BFGS loss")
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, "loss.png"), dpi=120)
+    plt.close(fig)

@@ -1,0 +1,43 @@
+"""The `tendax` command line: `tendax <model> <action> [options]`.
+
+Each model family adds its own subcommands from its `_cli_<family>.py` module
+(`add_parser(subparsers)`), so this file only lists them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from . import _calibrate, _mtu, _string, _tendon
+
+FAMILIES = [_string, _mtu, _tendon, _calibrate]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every family's subcommands."""
+    from .. import __version__
+
+    parser = argparse.ArgumentParser(
+        prog="tendax", description="Tendon and muscle-tendon simulations (tendax)."
+    )
+    parser.add_argument("--version", action="version", version=f"tendax {__version__}")
+    sub = parser.add_subparsers(dest="family", required=True)
+    for family in FAMILIES:
+        family.add_parser(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the `tendax` console script."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except ValueError as err:
+        print(f"tendax: error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

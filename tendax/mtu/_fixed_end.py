@@ -1,0 +1,279 @@
+"""The muscle-tendon unit in fixed-end contraction [M12 §3.3, eqs. 19-22].
+
+With the total length `l_o + x_o` held fixed, the tendon length is
+`x = l_o + x_o - l` [M12, eq. 21] and, inertia neglected, the unit obeys the
+implicit equation [M12, eq. 22]
+
+    e(l, l', t) = F_max n_a f_l(l) f_v(l') + F_km(l) + (eta_m + eta_t) l' - F_kt(x) = 0
+
+(`../shared/spec/MODELS.md` §3). `e` is strictly increasing in `l'`, so the vector
+field solves it for `l'` with a bracketed Newton iteration, differentiated by the
+implicit-function theorem (`solve_velocity`), and diffrax integrates the state
+`(eps_t, n_e, n_a)` with the tendon strain `eps_t = (x - x_o)/x_o` in place of
+`l`, so that every state component is O(0.01-1) and one `(rtol, atol)` pair suits
+all three.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import diffrax
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optimistix as optx
+from diffrax._root_finder import with_stepsize_controller_tols
+from jaxtyping import Array
+
+from .._internal._errors import raise_if_failed
+from .._internal._validate import check_choice, check_nonnegative, check_positive, is_concrete
+from ..muscle._activation import Command, Samples, _check_ts, activation_rate, tetanus
+from ..muscle._hill import MuscleParams, force_length, passive_force, solve_velocity
+from ..solvers._solvers import SmallDenseSolver, integrate, make_solver
+from ..tendon._force import TendonTable, force_table, linear_force_table
+
+TENDON_MODELS = ("multiscale", "linear")
+
+N_TABLE = 961
+"""Nodes of the tendon force table (uniform in strain, step 2.5e-4): the Hermite
+table is then within 1e-7 N of the cat-soleus law (4th order: 2.5e-5 N at 241 nodes)."""
+EPS_TABLE_MAX = 0.24
+"""Largest tabulated tendon strain; beyond it the table continues linearly, which is
+exact once the fibers are straight (`eps > pi^2 r_a^2`, [M12, eq. 2]) for the default
+constant collagen modulus."""
+
+
+# Kvaerno5 with a full Newton iteration for the stages (and tendax's unrolled small
+# LU): the Jacobian of this vector field changes fast when the activation switches,
+# and diffrax's VeryChord (Jacobian frozen per step) then needs ~4x more steps:
+# measured with the PI controller at rtol 1e-8 on the cat soleus, 341 steps against
+# 1279 (same wall time within 2x, since each Newton step is cheap). Fewer steps make
+# reverse-mode gradients cheaper (their cost and memory scale with the steps). One
+# instance, so that the jit cache (the solver is a static argument) hits.
+DEFAULT_SOLVER = diffrax.Kvaerno5(
+    root_finder=with_stepsize_controller_tols(optx.Newton)(linear_solver=SmallDenseSolver())
+)
+
+
+def muscle_velocity(muscle, table, x_o, eta_t, n_a, eps):
+    """`l'` (m/s) at tendon strain `eps` and activation `n_a` [M12, eqs. 21-22]."""
+    l = muscle.l_o - x_o * eps
+    F_kt = elastic_force(table, eps)
+    A = muscle.F_max * n_a * force_length(muscle, l)
+    G = passive_force(muscle, l) - F_kt
+    return solve_velocity(A, G, muscle.eta_m + eta_t, muscle)
+
+
+def fec_vector_field(t, y, args):
+    """Vector field of the fixed-end contraction, state `(eps_t, n_e, n_a)`.
+
+    `eps_t' = -l'/x_o` with `l'` from [M12, eq. 22]; `n_e'`, `n_a'` from
+    [M12, eqs. 13-14]. `args = (muscle, table, x_o, eta_t, u_fn)`.
+    """
+    muscle, table, x_o, eta_t, u_fn = args
+    v = muscle_velocity(muscle, table, x_o, eta_t, y[2], y[0])
+    dn_e, dn_a = activation_rate(muscle, u_fn(t), y[1], y[2])
+    return jnp.stack([-v / x_o, dn_e, dn_a])
+
+
+class FECResult(eqx.Module):
+    """A fixed-end contraction: time series at the save times `ts`."""
+
+    ts: Array
+    """Save times (s)."""
+    force: Array
+    """MTU force `F = F_kt(x) + eta_t x'` (N), the reaction of the fixed ends [M12, eq. 20]."""
+    elastic_force: Array
+    """Elastic tendon force `F_kt(x)` (N) [M12, eq. 10]."""
+    muscle_length: Array
+    """`l` (m)."""
+    muscle_velocity: Array
+    """`l'` (m/s), negative when shortening."""
+    n_e: Array
+    """Neural excitation (-)."""
+    n_a: Array
+    """Activation (-)."""
+    tendon_elongation: Array
+    """`x - x_o = l_o - l` (m)."""
+    num_steps: Array
+    """Solver steps."""
+    result: diffrax.RESULTS
+    """diffrax result code."""
+
+    def peak_force(self):
+        """Largest saved `force` (N)."""
+        return jnp.max(self.force, axis=-1)
+
+    def time_to_fraction(self, fraction=0.5):
+        """First time (s) the force reaches `fraction` of its peak, linearly interpolated
+        between save times (differentiable through the interpolation). For one
+        trajectory; map over a batch with `jax.vmap`."""
+        F, ts = self.force, self.ts
+        target = fraction * jnp.max(F)
+        i = jnp.clip(jnp.argmax(F >= target), 1, F.shape[-1] - 1)
+        w = (target - F[i - 1]) / (F[i] - F[i - 1])
+        return ts[i - 1] + w * (ts[i] - ts[i - 1])
+
+
+def _fec_core(muscle, table, x_o, eta_t, u_fn, ts, t1, jump_ts, *, solver, rtol, atol,
+              max_steps, throw):
+    ys, num_steps, result = integrate(
+        fec_vector_field, jnp.zeros(3), t1, ts, (muscle, table, x_o, eta_t, u_fn),
+        solver=solver, rtol=rtol, atol=atol, max_steps=max_steps, dt0=1e-4,
+        throw=throw, jump_ts=jump_ts,
+    )
+    eps, n_e, n_a = ys[:, 0], ys[:, 1], ys[:, 2]
+    v = jax.vmap(lambda a, e: muscle_velocity(muscle, table, x_o, eta_t, a, e))(n_a, eps)
+    F_kt = elastic_force(table, eps)
+    return FECResult(
+        ts=ts, force=F_kt - eta_t * v, elastic_force=F_kt,
+        muscle_length=muscle.l_o - x_o * eps, muscle_velocity=v, n_e=n_e, n_a=n_a,
+        tendon_elongation=x_o * eps, num_steps=num_steps, result=result,
+    )
+
+
+_fec_jit = jax.jit(
+    _fec_core, static_argnames=("solver", "rtol", "atol", "max_steps", "throw")
+)
+
+
+@functools.partial(jax.jit, static_argnames=("n",))
+def _multiscale_table_jit(tendon, n):
+    return force_table(tendon, EPS_TABLE_MAX, n)
+
+
+def tendon_table(tendon, tendon_model: str = "multiscale", *, n: int = N_TABLE) -> TendonTable:
+    """The tendon force table of the FEC for `tendon_model` (`"multiscale"` or `"linear"`).
+
+    A `tendax.tendon.TendonTable` on `[0, EPS_TABLE_MAX]` with `n` nodes: the multiscale
+    law [M12 §2, eqs. 1-3, 10] from `tendax.tendon.force_table`, or the linear bound
+    [M12, eq. 11] from `tendax.tendon.linear_force_table` (exact with any `n`; built
+    with the same `n` so that both models share one compiled FEC solve). In
+    compression it is the matrix-only branch; the FEC reaches `eps_t < 0` only by a
+    rounding-sized overshoot after relaxation. Differentiable with respect to the
+    tendon parameters.
+    """
+    check_choice("tendon_model", tendon_model, TENDON_MODELS)
+    if tendon_model == "linear":
+        return linear_force_table(tendon, EPS_TABLE_MAX, n)
+    return _multiscale_table_jit(tendon, n)
+
+
+def elastic_force(table: TendonTable, eps):
+    """`F_kt = A_t sigma_t(eps_t)` (N) from a `TendonTable` [M12, eq. 10].
+
+    At the strain itself rather than `table.force(x)`, which would recompute it
+    from `x = x_o (1 + eps_t)` with a rounding error.
+    """
+    return table.A_t * table.stress(eps)
+
+
+def _as_command(u):
+    if u is None:
+        return tetanus()
+    if isinstance(u, Command) or callable(u):
+        return u
+    if isinstance(u, tuple) and len(u) == 2:
+        return Samples(*u)
+    raise ValueError(
+        "u must be None (the tetanus h(t) - h(t - 0.5)), a tendax.muscle command "
+        f"(tetanus, twitch, Ramp, Samples), a callable t -> u or (times, values); got {u!r}."
+    )
+
+
+TRAINED_CHANGES = {"E_hat": 1.5e9, "r_a": 0.05}
+"""Trained-tendon changes used for the [M12 §4.2] comparison (**our choice**: the
+figures with the paper's values are missing from the extracted text). [M12 §2.3]:
+training raises the collagen cross-link density (higher `Ê`: 1 -> 1.5 GPa) and
+lowers the crimp (smaller `r_a`: 0.075 -> 0.05, toe limit `pi^2 r_a^2` 5.6 % ->
+2.5 %), with no change of collagen content (`V_f`, `A_t` kept)."""
+
+
+def trained_tendon(tendon):
+    """`tendon` with the training changes `TRAINED_CHANGES` [M12 §2.3, §4.2]."""
+    return eqx.tree_at(lambda p: (p.E_hat, p.r_a), tendon,
+                       (TRAINED_CHANGES["E_hat"], TRAINED_CHANGES["r_a"]))
+
+
+def _check_tendon(tendon):
+    if hasattr(tendon, "check"):
+        tendon.check()
+    for name in ("x_o", "A_t"):
+        check_positive(f"{type(tendon).__name__}.{name}", getattr(tendon, name), unit="m")
+    check_nonnegative(f"{type(tendon).__name__}.eta_t", tendon.eta_t, unit="N s/m")
+
+
+def fixed_end_contraction(
+    muscle: MuscleParams,
+    tendon,
+    *,
+    t1=1.0,
+    ts=None,
+    tendon_model: str = "multiscale",
+    u=None,
+    solver=None,
+    rtol: float = 1e-8,
+    atol: float = 1e-10,
+    max_steps: int = 100_000,
+    throw: bool = True,
+) -> FECResult:
+    """Fixed-end contraction of the muscle-tendon unit [M12 §3.3, eqs. 19-22].
+
+    Starts from rest (`l = l_o`, `n_e = n_a = 0`), holds `l + x = l_o + x_o`, and
+    integrates `(eps_t, n_e, n_a)` with an adaptive implicit diffrax solver; `l'`
+    solves [M12, eq. 22] inside the vector field. The jumps of a `Command` go to
+    the step-size controller. Jittable, vmappable over `muscle`/`tendon` pytrees
+    and differentiable (implicit-function theorem for `l'`).
+
+    **Arguments:**
+
+    - `muscle`: a `MuscleParams`.
+    - `tendon`: a `tendax.TendonParams` (uses `x_o`, `A_t`, `eta_t`, and the
+      multiscale fields or eq. 11's `V_f, E_hat, E_m`).
+    - `t1`: final time (s), > 0.
+    - `ts`: save times (s) in `[0, t1]`; default 1001 equispaced points.
+    - `tendon_model`: `"multiscale"` (the tabulated law of [M12 §2]) or `"linear"`
+      (`k_t^lin`, [M12, eq. 11]).
+    - `u`: neural command: None (tetanus `h(t) - h(t - 0.5)`), a `Command`
+      (`tetanus`, `twitch`, `Ramp`, `Samples`), `(times, values)` samples, or a
+      callable `t -> u` (no jump times then).
+    - `solver`: None (`DEFAULT_SOLVER`, Kvaerno5 with full Newton stages), a name
+      or a diffrax implicit solver; `rtol`, `atol` (on `(eps_t, n_e, n_a)`),
+      `max_steps`, `throw`: as `tendax.string.simulate`.
+
+    **Returns:** an `FECResult` (`ts`, `force`, `muscle_length`, `muscle_velocity`,
+    `n_e`, `n_a`, `tendon_elongation`, ...).
+
+    **Raises:** `ValueError` for `t1 <= 0`, bad `ts`, bad muscle or tendon
+    parameters (non-positive `F_max`, lengths, time constants, `v_m >= 0`,
+    `eta_m + eta_t <= 0`), an unknown tendon model; `SolverError` on failure.
+    """
+    check_choice("tendon_model", tendon_model, TENDON_MODELS)
+    muscle.check()
+    _check_tendon(tendon)
+    if is_concrete(muscle.eta_m) and is_concrete(tendon.eta_t):
+        # The dampers make e strictly increasing in l' even at zero activation.
+        check_positive("eta_m + eta_t", np.asarray(muscle.eta_m) + np.asarray(tendon.eta_t),
+                       unit="N s/m")
+    check_positive("t1", t1, unit="s")
+    if ts is None:
+        ts = jnp.linspace(0.0, t1, 1001)
+    ts = jnp.asarray(ts, dtype=float)
+    _check_ts(ts, t1)
+    u_fn = _as_command(u)
+    jump_ts = u_fn.jump_ts() if isinstance(u_fn, Command) else None
+    table = tendon_table(tendon, tendon_model)
+    leaves = jax.tree_util.tree_leaves((muscle, tendon, t1, u_fn))
+    eager = all(is_concrete(x) for x in leaves)
+    res = _fec_jit(
+        muscle, table, jnp.asarray(tendon.x_o, float), jnp.asarray(tendon.eta_t, float),
+        u_fn, ts, jnp.asarray(t1, float), jump_ts,
+        solver=DEFAULT_SOLVER if solver is None else make_solver(solver),
+        rtol=rtol, atol=atol, max_steps=max_steps, throw=throw and not eager,
+    )
+    if throw and eager:
+        raise_if_failed(res.result, what="tendax.mtu.fixed_end_contraction",
+                        max_steps=max_steps)
+    return res

@@ -1,0 +1,224 @@
+"""Neural commands `u(t)` and the activation dynamics [M12, eqs. 13-14].
+
+A command is a small `equinox.Module`: calling it gives `u(t)`, and `jump_ts()` lists
+the times where `u` (or its slope) is discontinuous, which the step-size controller
+must land on instead of stepping blindly across (`../shared/spec/MODELS.md` §3).
+The paper's tetanus is `u(t) = h(t) - h(t - 0.5)` [M12 §3.3].
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, ArrayLike
+
+from .._internal._errors import raise_if_failed
+from .._internal._validate import check_finite, check_nonnegative, check_positive, is_concrete
+from ..solvers._solvers import integrate, make_solver
+
+
+class Command(eqx.Module):
+    """Base class of the neural commands `u(t)` (dimensionless, usually in [0, 1])."""
+
+    def __call__(self, t):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def jump_ts(self) -> Array:  # pragma: no cover - abstract
+        """Sorted times (s) where `u` or its slope jumps."""
+        raise NotImplementedError
+
+
+class Pulse(Command):
+    """Rectangular pulse `u = amplitude (h(t - t_on) - h(t - t_on - duration))`.
+
+    `h` is the Heaviside step with `h(0) = 1`. The tetanus of [M12 §3.3] is
+    `Pulse(t_on=0, duration=0.5)`; a twitch is a short pulse.
+    """
+
+    t_on: ArrayLike = 0.0
+    """Onset time (s)."""
+    duration: ArrayLike = 0.5
+    """Pulse length (s)."""
+    amplitude: ArrayLike = 1.0
+    """Command level during the pulse (-)."""
+
+    def __check_init__(self):
+        check_nonnegative("Pulse.t_on", self.t_on, unit="s")
+        check_positive("Pulse.duration", self.duration, unit="s")
+        check_finite("Pulse.amplitude", self.amplitude)
+
+    def __call__(self, t):
+        on = (t >= self.t_on) & (t < self.t_on + self.duration)
+        return jnp.where(on, self.amplitude, 0.0)
+
+    def jump_ts(self) -> Array:
+        return jnp.stack([jnp.asarray(self.t_on, float),
+                          jnp.asarray(self.t_on + self.duration, float)])
+
+
+class Ramp(Command):
+    """Linear ramp from 0 at `t_start` to `amplitude` at `t_end`, then held.
+
+    Continuous, with slope jumps at `t_start` and `t_end`.
+    """
+
+    t_start: ArrayLike = 0.0
+    """Start of the ramp (s)."""
+    t_end: ArrayLike = 0.2
+    """End of the ramp (s), > `t_start`."""
+    amplitude: ArrayLike = 1.0
+    """Level reached at `t_end` (-)."""
+
+    def __check_init__(self):
+        check_nonnegative("Ramp.t_start", self.t_start, unit="s")
+        if is_concrete(self.t_end) and is_concrete(self.t_start):
+            check_positive("Ramp.t_end - Ramp.t_start",
+                           np.asarray(self.t_end) - np.asarray(self.t_start), unit="s")
+        check_finite("Ramp.amplitude", self.amplitude)
+
+    def __call__(self, t):
+        frac = (t - self.t_start) / (self.t_end - self.t_start)
+        return self.amplitude * jnp.clip(frac, 0.0, 1.0)
+
+    def jump_ts(self) -> Array:
+        return jnp.stack([jnp.asarray(self.t_start, float),
+                          jnp.asarray(self.t_end, float)])
+
+
+class Samples(Command):
+    """A command given by samples `(times, values)`: piecewise linear or held.
+
+    Outside `[times[0], times[-1]]` the end values are held. With `hold="zero"`
+    (zero-order hold) `u(t) = values[k]` on `[times[k], times[k+1])`.
+    """
+
+    times: Array
+    """Sample times (s), 1-D, strictly increasing."""
+    values: Array
+    """Command samples (-), same shape as `times`."""
+    hold: str = eqx.field(static=True, default="linear")
+    """`"linear"` (interpolate) or `"zero"` (zero-order hold)."""
+
+    def __init__(self, times, values, hold: str = "linear"):
+        if hold not in ("linear", "zero"):
+            raise ValueError(f"Samples.hold must be 'linear' or 'zero', got {hold!r}.")
+        self.times = jnp.asarray(times, dtype=float)
+        self.values = jnp.asarray(values, dtype=float)
+        self.hold = hold
+        if self.times.ndim != 1 or self.times.shape != self.values.shape:
+            raise ValueError(
+                "Samples needs 1-D times and values of one length, got shapes "
+                f"{self.times.shape} and {self.values.shape}."
+            )
+        if self.times.size < 2:
+            raise ValueError("Samples needs at least two samples.")
+        if is_concrete(self.times):
+            check_finite("Samples.values", self.values)
+            t = np.asarray(self.times)
+            if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0) or t[0] < 0:
+                raise ValueError(
+                    "Samples.times must be finite, >= 0 and strictly increasing."
+                )
+
+    def __call__(self, t):
+        if self.hold == "linear":
+            return jnp.interp(t, self.times, self.values)
+        k = jnp.clip(jnp.searchsorted(self.times, t, side="right") - 1, 0,
+                     self.times.size - 1)
+        return self.values[k]
+
+    def jump_ts(self) -> Array:
+        return self.times
+
+
+def tetanus(duration=0.5, *, t_on=0.0, amplitude=1.0) -> Pulse:
+    """The tetanic command `u = h(t - t_on) - h(t - t_on - duration)` [M12 §3.3].
+
+    The default is the paper's `h(t) - h(t - 0.5)`.
+    """
+    return Pulse(t_on=t_on, duration=duration, amplitude=amplitude)
+
+
+def twitch(*, t_on=0.0, width=0.005, amplitude=1.0) -> Pulse:
+    """A twitch: a single short rectangular pulse of `width` seconds (default 5 ms)."""
+    return Pulse(t_on=t_on, duration=width, amplitude=amplitude)
+
+
+def activation_rate(params, u, n_e, n_a):
+    """Right-hand side of the activation dynamics [M12, eqs. 13-14].
+
+        T_ne n_e' = u - n_e        T_a n_a' = n_e - n_a
+
+    **Arguments:**
+
+    - `params`: a `MuscleParams` (uses `T_ne`, `T_a`).
+    - `u`: neural command (-); `n_e`: neural excitation (-); `n_a`: activation (-).
+
+    **Returns:** `(n_e', n_a')` (1/s).
+    """
+    return (u - n_e) / params.T_ne, (n_e - n_a) / params.T_a
+
+
+def command_jump_ts(u_fn):
+    """Jump times (s) of a `Command`, or None for a plain callable."""
+    if not isinstance(u_fn, Command):
+        return None
+    return u_fn.jump_ts()
+
+
+def _activation_field(t, y, args):
+    params, u_fn = args
+    dn_e, dn_a = activation_rate(params, u_fn(t), y[0], y[1])
+    return jnp.stack([dn_e, dn_a])
+
+
+def activation(params, u_fn=None, ts=None, *, solver=None, rtol=1e-10, atol=1e-12,
+               max_steps=100_000, jump_ts=None):
+    """Integrate the activation dynamics [M12, eqs. 13-14] from `n_e = n_a = 0`.
+
+    **Arguments:**
+
+    - `params`: a `MuscleParams` (uses `T_ne`, `T_a`).
+    - `u_fn`: the command, a `Command` (its jumps go to the step-size controller)
+      or any callable `t -> u`; default the tetanus `h(t) - h(t - 0.5)`.
+    - `ts`: save times (s), 1-D, non-decreasing, in `[0, ts[-1]]`, `ts[-1] > 0`.
+    - `solver`, `rtol`, `atol`, `max_steps`: as `tendax.string.simulate`.
+    - `jump_ts`: extra discontinuity times (s) for a plain callable `u_fn`.
+
+    **Returns:** `(n_e, n_a)`, each shaped like `ts`.
+
+    **Raises:** `ValueError` for bad `ts` or time constants; `SolverError` when
+    the solve fails.
+    """
+    params.check()
+    u_fn = tetanus() if u_fn is None else u_fn
+    if ts is None:
+        raise ValueError("activation needs ts, the save times (s).")
+    ts = jnp.asarray(ts, dtype=float)
+    _check_ts(ts)
+    if jump_ts is None:
+        jump_ts = command_jump_ts(u_fn)
+    ys, _, result = integrate(
+        _activation_field, jnp.zeros(2), ts[-1], ts, (params, u_fn),
+        solver=make_solver(solver), rtol=rtol, atol=atol, max_steps=max_steps,
+        dt0=1e-4, jump_ts=jump_ts,
+    )
+    if is_concrete(ys):
+        raise_if_failed(result, what="tendax.muscle.activation", max_steps=max_steps)
+    return ys[:, 0], ys[:, 1]
+
+
+def _check_ts(ts, t1=None):
+    """Raise `ValueError` unless concrete `ts` is 1-D, finite, sorted, in [0, t1]."""
+    if not is_concrete(ts):
+        return
+    t = np.asarray(ts, dtype=np.float64)
+    if t.ndim != 1 or t.size == 0 or not np.all(np.isfinite(t)):
+        raise ValueError(f"ts must be a non-empty, finite 1-D array, got shape {t.shape}.")
+    end = t[-1] if t1 is None else float(t1)
+    if end <= 0:
+        raise ValueError(f"the final time must be > 0 s, got {end}.")
+    if np.any(t < 0) or np.any(t > end * (1 + 1e-12)) or np.any(np.diff(t) < 0):
+        raise ValueError(f"ts must be non-decreasing and lie in [0, {end}] s.")
+

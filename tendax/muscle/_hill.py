@@ -1,0 +1,251 @@
+"""Hill-type muscle: parameters and the pure force functions [M12 §3.2].
+
+Maceri, Marino & Vairo (2012), cleaned in `../shared/spec/MODELS.md` §3. The muscle
+is a contractile element CE in parallel with a passive spring PM and a linear
+damper DM; the contractile force is `F_c = F_max n_a(t) f_l(l) f_v(l')`
+[M12, eq. 12]. Every function here is pure and elementwise, so it broadcasts over
+arrays of lengths, velocities and batched parameters.
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import ArrayLike
+
+from .._internal._validate import check_module_fields, is_concrete
+
+
+class MuscleParams(eqx.Module):
+    """Parameters of the Hill-type muscle [M12, Table 2] (cat soleus defaults).
+
+    Every field may be a scalar or an array (for `jax.vmap` over parameter sets).
+    `l_o` (length at `t = 0`) equals `l_opt` in [M12] §4.1.
+    """
+
+    F_max: ArrayLike = 36.0
+    """Isometric maximum force at full activation (N)."""
+    A_m: ArrayLike = 1.33e-6
+    """Muscle cross-section (m^2); reported, not used by the FEC equations."""
+    l_opt: ArrayLike = 0.0408
+    """Optimal length, where `f_l = 1` (m)."""
+    l_o: ArrayLike = 0.0408
+    """Rest (initial) length `l(0)` (m); the passive force starts there [M12, eq. 16]."""
+    eta_m: ArrayLike = 8.0
+    """Damping of the parallel damper DM (N s/m)."""
+    v_m: ArrayLike = -0.19
+    """Maximum shortening speed (m/s), negative [M12, eq. 18]."""
+    C_s: ArrayLike = 0.15
+    """Force-velocity shape constant of shortening (-)."""
+    C_l: ArrayLike = 0.0734
+    """Force-velocity shape constant of lengthening (-)."""
+    C_m: ArrayLike = 1.5
+    """Force-velocity asymptote for fast lengthening (-), `f_v -> C_m`."""
+    C_sh: ArrayLike = 0.35
+    """Width of the Gaussian force-length curve (-) [M12, eq. 17]."""
+    C_pe: ArrayLike = 10.0
+    """Passive-force exponent (-) [M12, eq. 16]."""
+    C_pm: ArrayLike = 0.55
+    """Passive strain at which `F_km = F_max` (-) [M12, eq. 16]."""
+    T_ne: ArrayLike = 0.035
+    """Neural excitation time constant (s) [M12, eq. 13]."""
+    T_a: ArrayLike = 0.01
+    """Activation time constant (s) [M12, eq. 14]."""
+
+    @classmethod
+    def cat_soleus(cls) -> MuscleParams:
+        """The cat soleus muscle of [M12, Table 2], with `l_o = l_opt` (the defaults)."""
+        return cls()
+
+    def check(self) -> MuscleParams:
+        """Raise `ValueError` for a non-physical parameter; return `self`.
+
+        **Raises:** `ValueError` for a non-positive force, length, damping, time
+        constant or shape constant, or a non-negative `v_m` (it must be < 0).
+        """
+        check_module_fields(
+            self,
+            {
+                "F_max": "positive", "A_m": "positive", "l_opt": "positive",
+                "l_o": "positive", "eta_m": "nonnegative", "C_s": "positive",
+                "C_l": "positive", "C_m": "positive", "C_sh": "positive",
+                "C_pe": "positive", "C_pm": "positive", "T_ne": "positive",
+                "T_a": "positive", "v_m": "finite",
+            },
+        )
+        if is_concrete(self.v_m) and bool(np.any(np.asarray(self.v_m) >= 0)):
+            raise ValueError(
+                f"MuscleParams.v_m is the maximum shortening speed and must be < 0 (m/s), "
+                f"got {self.v_m!r}. Pass a negative value, e.g. -0.19."
+            )
+        return self
+
+
+def force_length(params: MuscleParams, l):
+    """Force-length shape `f_l(l) = exp(-((l - l_opt)/(l_opt C_sh))^2)` [M12, eq. 17].
+
+    **Arguments:**
+
+    - `params`: a `MuscleParams`.
+    - `l`: muscle length (m), any shape.
+
+    **Returns:** `f_l` (-), in `(0, 1]`, equal to 1 at `l = l_opt`.
+    """
+    s = (l - params.l_opt) / (params.l_opt * params.C_sh)
+    return jnp.exp(-(s**2))
+
+
+def force_velocity(params: MuscleParams, v):
+    """Force-velocity shape `f_v(v)` [M12, eq. 18].
+
+        f_v = 0                                   v <= v_m
+            = C_s (v_m - v) / (C_s v_m + v)       v_m < v < 0   (shortening)
+            = (C_m v - C_l v_m) / (v - C_l v_m)   v >= 0        (lengthening)
+
+    Continuous and non-decreasing: `f_v(v_m) = 0`, `f_v(0) = 1`, `f_v -> C_m` for
+    fast lengthening; its slope jumps at `v_m` and at 0. Each branch is evaluated
+    on a clipped argument so that no branch produces a NaN (which `jnp.where`
+    would otherwise leak into gradients).
+
+    **Arguments:**
+
+    - `params`: a `MuscleParams`.
+    - `v`: muscle velocity `l'` (m/s), negative when shortening; any shape.
+
+    **Returns:** `f_v` (-).
+    """
+    v_m, C_s, C_l, C_m = params.v_m, params.C_s, params.C_l, params.C_m
+    v = jnp.asarray(v, dtype=float)
+    vs = jnp.clip(v, v_m, 0.0)
+    short = C_s * (v_m - vs) / (C_s * v_m + vs)
+    vl = jnp.maximum(v, 0.0)
+    lengthen = (C_m * vl - C_l * v_m) / (vl - C_l * v_m)
+    return jnp.where(v >= 0, lengthen, jnp.where(v > v_m, short, 0.0))
+
+
+def force_velocity_slope(params: MuscleParams, v):
+    """`d f_v / d v` (s/m) of [M12, eq. 18], one-sided (right) at the kinks.
+
+    Used by the Newton iteration for `l'`; 0 for `v <= v_m`.
+    """
+    v_m, C_s, C_l, C_m = params.v_m, params.C_s, params.C_l, params.C_m
+    v = jnp.asarray(v, dtype=float)
+    vs = jnp.clip(v, v_m, 0.0)
+    short = -C_s * v_m * (1 + C_s) / (C_s * v_m + vs) ** 2
+    vl = jnp.maximum(v, 0.0)
+    lengthen = C_l * v_m * (1 - C_m) / (vl - C_l * v_m) ** 2
+    return jnp.where(v >= 0, lengthen, jnp.where(v > v_m, short, 0.0))
+
+
+def passive_force(params: MuscleParams, l):
+    """Passive muscle force `F_km(l)` (N) [M12, eq. 16].
+
+        F_km = 0                                                     l < l_o
+             = F_max (exp(C_pe/C_pm (l - l_o)/l_o) - 1) / (exp(C_pe) - 1)   l >= l_o
+
+    so `F_km(l_o (1 + C_pm)) = F_max`. Continuous at `l_o` (slope jumps there).
+
+    **Arguments:**
+
+    - `params`: a `MuscleParams`.
+    - `l`: muscle length (m), any shape.
+
+    **Returns:** `F_km` (N).
+    """
+    strain = jnp.maximum((jnp.asarray(l, dtype=float) - params.l_o) / params.l_o, 0.0)
+    return params.F_max * jnp.expm1(params.C_pe / params.C_pm * strain) / jnp.expm1(
+        params.C_pe
+    )
+
+
+def damper_force(params: MuscleParams, v):
+    """Force of the linear parallel damper DM, `F_eta_m = eta_m v` (N) [M12 §3.2]."""
+    return params.eta_m * v
+
+
+def contractile_force(params: MuscleParams, n_a, l, v):
+    """Contractile force `F_c = F_max n_a f_l(l) f_v(v)` (N) [M12, eq. 12].
+
+    **Arguments:**
+
+    - `params`: a `MuscleParams`.
+    - `n_a`: activation (-), in `[0, 1]`.
+    - `l`: muscle length (m); `v`: muscle velocity (m/s).
+
+    **Returns:** `F_c` (N).
+    """
+    return params.F_max * n_a * force_length(params, l) * force_velocity(params, v)
+
+
+def muscle_force(params: MuscleParams, n_a, l, v):
+    """Muscle force `F = F_c + F_km + F_eta_m` (N), inertia neglected [M12, eq. 15]."""
+    return (
+        contractile_force(params, n_a, l, v)
+        + passive_force(params, l)
+        + damper_force(params, v)
+    )
+
+
+def _residual(v, A, G, c, muscle):
+    """`e = A f_v(v) + G + c v` [M12, eq. 22] with `A = F_max n_a f_l`, `G = F_km - F_kt`."""
+    return A * force_velocity(muscle, v) + G + c * v
+
+
+def _newton(A, G, c, muscle):
+    """Root of `e(v)` by Newton from `v = 0`, kept inside a sign bracket.
+
+    `e` is increasing, convex for `v <= 0` and concave for `v >= 0` ([M12, eq. 18]:
+    the shortening branch of `f_v` is convex, the lengthening one concave, and the
+    slope drops at 0), so Newton from 0 converges monotonically; the bracket
+    `[-(G + A max(1, C_m))/c, -G/c]` (from `0 <= f_v <= max(1, C_m)`) only guards
+    against round-off. Runs to machine precision (quadratic convergence).
+    """
+    lo = -(G + A * jnp.maximum(1.0, muscle.C_m)) / c
+    hi = -G / c
+    tol = 4 * jnp.finfo(float).eps * (jnp.abs(muscle.v_m) + jnp.abs(hi) + jnp.abs(lo))
+
+    def cond(state):
+        _, _, _, dv, it = state
+        return (jnp.abs(dv) > tol) & (it < 60)
+
+    def body(state):
+        v, lo, hi, _, it = state
+        e = _residual(v, A, G, c, muscle)
+        lo = jnp.where(e < 0, v, lo)
+        hi = jnp.where(e > 0, v, hi)
+        step = e / (A * force_velocity_slope(muscle, v) + c)
+        new = v - step
+        new = jnp.where((new < lo) | (new > hi), 0.5 * (lo + hi), new)
+        new = jnp.where(e == 0, v, new)
+        return new, lo, hi, new - v, it + 1
+
+    v0 = jnp.clip(jnp.zeros_like(hi), lo, hi)
+    init = (v0, lo, hi, jnp.full_like(hi, jnp.inf), 0)
+    return jax.lax.while_loop(cond, body, init)[0]
+
+
+@jax.custom_jvp
+def solve_velocity(A, G, c, muscle):
+    """Muscle velocity `l'` solving `A f_v(l') + G + c l' = 0` [M12, eq. 22].
+
+    **Arguments:**
+
+    - `A`: `F_max n_a f_l(l)` (N), >= 0.
+    - `G`: `F_km(l) - F_kt(x)` (N).
+    - `c`: `eta_m + eta_t` (N s/m), > 0.
+    - `muscle`: a `MuscleParams` (the `f_v` constants).
+
+    **Returns:** `l'` (m/s). Derivatives follow the implicit-function theorem,
+    `dl' = -de / (de/dl')`, never the Newton iterations.
+    """
+    return _newton(A, G, c, muscle)
+
+
+@solve_velocity.defjvp
+def _solve_velocity_jvp(primals, tangents):
+    A, G, c, muscle = primals
+    v = solve_velocity(A, G, c, muscle)
+    _, de = jax.jvp(lambda *p: _residual(v, *p), primals, tangents)
+    return v, -de / (A * force_velocity_slope(muscle, v) + c)

@@ -1,0 +1,289 @@
+"""Time integration of the string model: one trajectory and batched sweeps [P14].
+
+`simulate` integrates [P14, eq. 17] for one forcing frequency; `sweep` runs a whole
+frequency sweep (optionally times a batch of parameter sets) as **one** jitted,
+vmapped diffrax solve and extracts the stroboscopic Poincaré sections
+(`t_k = (n_transient + k) / f`, see `../shared/spec/MODELS.md` §1).
+"""
+
+from __future__ import annotations
+
+import functools
+
+import diffrax
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array
+
+from .._internal._errors import raise_if_failed
+from .._internal._validate import check_choice, check_positive, is_concrete
+from ..solvers._solvers import integrate, make_solver
+from ._model import FORCINGS, StringParams, vector_field
+
+
+class StringSolution(eqx.Module):
+    """One trajectory of the string model."""
+
+    ts: Array
+    """Save times (s), shape `(N,)`."""
+    ys: Array
+    """State `(X1, X2, X1', X2')` (m, m, m/s, m/s) at `ts`, shape `(N, 4)`."""
+    num_steps: Array
+    """Accepted + rejected solver steps."""
+    result: diffrax.RESULTS
+    """diffrax result code (success unless `throw=False` and the solve failed)."""
+
+
+class SweepResult(eqx.Module):
+    """A frequency sweep: time series and Poincaré sections for every frequency.
+
+    With a batched `params` (leading axis `B`) every array gains a leading `(B,)`.
+    """
+
+    freqs: Array
+    """Forcing frequencies (Hz), shape `(F,)`."""
+    ts: Array
+    """Save times (s), shape `(F, T)`, `T = (n_transient + n_periods) spp + 1`."""
+    ys: Array
+    """States `(X1, X2, X1', X2')` at `ts`, shape `(F, T, 4)`."""
+    poincare: Array
+    """State at `t_k = (n_transient + k)/f`, `k < n_periods`: `(F, n_periods, 4)`."""
+    num_steps: Array
+    """Solver steps per trajectory, shape `(F,)`."""
+    n_transient: int = eqx.field(static=True)
+    n_periods: int = eqx.field(static=True)
+    samples_per_period: int = eqx.field(static=True)
+
+
+def _default_y0(params: StringParams, forcing: str):
+    if forcing == "parametric":
+        # X = 0 is invariant under parametric forcing (MODELS.md §1): start from a
+        # small transverse offset so the solution leaves the origin.
+        return jnp.array([1e-3, 0.0, 0.0, 0.0])
+    return jnp.zeros(4)
+
+
+def _solve(params, freq, t1, ts, y0, *, forcing, solver, rtol, atol, max_steps, throw,
+           progress=False):
+    """Jittable core: integrate [P14, eq. 17] from 0 to `t1`, saving at `ts`."""
+    ys, num_steps, result = integrate(
+        vector_field, y0, t1, ts, (params, freq, forcing), solver=solver, rtol=rtol,
+        atol=atol, max_steps=max_steps, dt0=1e-4 / freq, throw=throw, progress=progress,
+    )
+    return StringSolution(ts=ts, ys=ys, num_steps=num_steps, result=result)
+
+
+@functools.partial(
+    jax.jit,
+    static_argnames=("forcing", "solver", "rtol", "atol", "max_steps", "throw"),
+)
+def _simulate_jit(params, freq, t1, ts, y0, *, forcing, solver, rtol, atol, max_steps,
+                  throw):
+    return _solve(params, freq, t1, ts, y0, forcing=forcing, solver=solver, rtol=rtol,
+                  atol=atol, max_steps=max_steps, throw=throw)
+
+
+def _check_ts(ts, t1):
+    if is_concrete(ts) and is_concrete(t1):
+        ts_np = np.asarray(ts, dtype=np.float64)
+        t1_np = np.asarray(t1, dtype=np.float64)
+        if ts_np.ndim != 1 or ts_np.size == 0:
+            raise ValueError(f"ts must be a non-empty 1-D array, got shape {ts_np.shape}.")
+        if not np.all(np.isfinite(ts_np)):
+            raise ValueError("ts must be finite.")
+        if np.any(ts_np < 0) or np.any(ts_np > t1_np * (1 + 1e-12)):
+            raise ValueError(
+                f"ts must lie in [0, t1] = [0, {float(t1_np)}]; got values in "
+                f"[{ts_np.min()}, {ts_np.max()}]."
+            )
+        if np.any(np.diff(ts_np) < 0):
+            raise ValueError("ts must be non-decreasing.")
+
+
+def simulate(
+    params: StringParams,
+    freq,
+    t1,
+    *,
+    ts,
+    y0=None,
+    forcing: str = "additive",
+    solver=None,
+    rtol: float = 1e-8,
+    atol: float = 1e-10,
+    max_steps: int = 1_000_000,
+    throw: bool = True,
+) -> StringSolution:
+    """Integrate the string model [P14, eq. 17] for one forcing frequency.
+
+    The muscle command is `z0 = Z cos(2 pi f t)` [P14, eq. 16]; the system is
+    integrated from `X(0) = y0` (default 0) with an implicit diffrax solver and a
+    PID step-size controller. Jittable, and differentiable with respect to `params`,
+    `freq` and `y0`.
+
+    **Arguments:**
+
+    - `params`: a `StringParams`.
+    - `freq`: forcing frequency `f` (Hz), > 0.
+    - `t1`: final time (s), > 0.
+    - `ts`: save times (s), 1-D, non-decreasing, inside `[0, t1]`.
+    - `y0`: initial state `(X1, X2, X1', X2')`; default zeros (additive forcing) or
+      `X1 = 1 mm` (parametric forcing, whose origin is invariant).
+    - `forcing`: `"additive"` (eqs. 15/17, default) or `"parametric"` (eq. 14).
+    - `solver`: None (Kvaerno5), a name (`"kvaerno3"`, `"kvaerno5"`, `"trbdf2"`, ...)
+      or a diffrax implicit solver instance.
+    - `rtol`, `atol`: tolerances of the PID controller.
+    - `max_steps`: step budget.
+    - `throw`: raise `SolverError` when the solve fails (out of steps); otherwise the
+      failure is reported in `.result` and the states are NaN.
+
+    **Returns:** a `StringSolution` with `.ts` `(N,)` and `.ys` `(N, 4)`.
+
+    **Raises:** `ValueError` for `freq <= 0`, `t1 <= 0`, `ts` outside `[0, t1]`, a
+    negative or NaN parameter, an unknown forcing or solver; `SolverError` when the
+    solver runs out of steps.
+    """
+    check_choice("forcing", forcing, FORCINGS)
+    params.check()
+    check_positive("freq", freq, unit="Hz")
+    check_positive("t1", t1, unit="s")
+    _check_ts(ts, t1)
+    solver = make_solver(solver)
+    ts = jnp.asarray(ts, dtype=float)
+    if y0 is None:
+        y0 = _default_y0(params, forcing)
+    y0 = jnp.asarray(y0, dtype=float)
+    if y0.shape != (4,):
+        raise ValueError(f"y0 must have shape (4,), got {y0.shape}.")
+    eager = all(is_concrete(x) for x in jax.tree_util.tree_leaves((params, freq, t1)))
+    sol = _simulate_jit(
+        params, jnp.asarray(freq, dtype=float), jnp.asarray(t1, dtype=float), ts, y0,
+        forcing=forcing, solver=solver, rtol=rtol, atol=atol, max_steps=max_steps,
+        # Eagerly we check the result code ourselves to raise a readable error; under
+        # a user's jit diffrax's own runtime error (eqx.error_if) does the job.
+        throw=throw and not eager,
+    )
+    if throw and eager:
+        raise_if_failed(sol.result, what="tendax.string.simulate", max_steps=max_steps)
+    return sol
+
+
+def _sweep_solve(params, freqs, y0, *, n_transient, n_periods, spp, forcing, solver,
+                 rtol, atol, max_steps, batched_params, progress):
+    """Jittable sweep core: vmap over frequencies (and a params batch axis)."""
+    n_total = n_transient + n_periods
+    k = jnp.arange(n_total * spp + 1, dtype=float)
+
+    def one(p, f):
+        ts = k / (spp * f)
+        # t1 is the last save time itself, so rounding cannot put a save time past t1.
+        t1 = ts[-1]
+        sol = _solve(p, f, t1, ts, y0, forcing=forcing, solver=solver, rtol=rtol,
+                     atol=atol, max_steps=max_steps, throw=False, progress=progress)
+        return ts, sol.ys, sol.num_steps, sol.result
+
+    over_f = jax.vmap(one, in_axes=(None, 0))
+    if batched_params:
+        # Map the fields that carry the batch axis; scalar fields are shared.
+        axes = jax.tree_util.tree_map(lambda x: 0 if jnp.ndim(x) else None, params)
+        return jax.vmap(over_f, in_axes=(axes, None))(params, freqs)
+    return over_f(params, freqs)
+
+
+_sweep_jit = jax.jit(
+    _sweep_solve,
+    static_argnames=("n_transient", "n_periods", "spp", "forcing", "solver", "rtol",
+                     "atol", "max_steps", "batched_params", "progress"),
+)
+
+
+def _params_batch_size(params: StringParams) -> int | None:
+    """Leading batch size of a params pytree, or None when every field is scalar."""
+    shapes = [jnp.shape(x) for x in jax.tree_util.tree_leaves(params)]
+    sizes = {s[0] for s in shapes if len(s) > 0}
+    if any(len(s) > 1 for s in shapes) or len(sizes) > 1:
+        raise ValueError(
+            "params fields must be scalars or 1-D arrays sharing one batch length; got "
+            f"shapes {shapes}."
+        )
+    return sizes.pop() if sizes else None
+
+
+def sweep(
+    params: StringParams,
+    freqs,
+    *,
+    n_periods: int = 40,
+    n_transient: int = 10,
+    samples_per_period: int = 64,
+    y0=None,
+    forcing: str = "additive",
+    solver=None,
+    rtol: float = 1e-8,
+    atol: float = 1e-10,
+    max_steps: int = 2_000_000,
+    progress: bool = False,
+    throw: bool = True,
+) -> SweepResult:
+    """Sweep the string model [P14, eq. 17] over forcing frequencies in one batched solve.
+
+    Every frequency `f` is integrated from 0 to `(n_transient + n_periods)/f` and saved
+    `samples_per_period` times per forcing period; the Poincaré section is the state
+    at `t_k = (n_transient + k)/f`, `k = 0 .. n_periods - 1` (stroboscopic map,
+    `../shared/spec/MODELS.md` §1). All frequencies — and, if the fields of `params`
+    carry a leading batch axis `B`, all parameter sets — run in one jitted, vmapped
+    diffrax solve.
+
+    **Arguments:**
+
+    - `params`: a `StringParams`, scalar fields or 1-D fields of one length `B`.
+    - `freqs`: forcing frequencies (Hz), 1-D, all > 0.
+    - `n_periods`: periods kept after the transient (Poincaré points per frequency).
+    - `n_transient`: periods discarded before the Poincaré section starts.
+    - `samples_per_period`: save points per forcing period.
+    - `y0`, `forcing`, `solver`, `rtol`, `atol`, `max_steps`, `throw`: as `simulate`.
+    - `progress`: show a progress bar of the batched solve.
+
+    **Returns:** a `SweepResult` with `.freqs` `(F,)`, `.ts` `(F, T)`, `.ys`
+    `(F, T, 4)`, `.poincare` `(F, n_periods, 4)`, each with a leading `(B,)` for a
+    batched `params`.
+
+    **Raises:** `ValueError` for non-positive or non-finite frequencies, bad counts,
+    bad parameters; `SolverError` when a member runs out of steps.
+    """
+    check_choice("forcing", forcing, FORCINGS)
+    params.check()
+    freqs = jnp.asarray(freqs, dtype=float)
+    if freqs.ndim != 1 or freqs.size == 0:
+        raise ValueError(f"freqs must be a non-empty 1-D array, got shape {freqs.shape}.")
+    check_positive("freqs", freqs, unit="Hz")
+    for name, value, low in (("n_periods", n_periods, 1), ("n_transient", n_transient, 0),
+                             ("samples_per_period", samples_per_period, 1)):
+        if int(value) != value or value < low:
+            raise ValueError(f"{name} must be an integer >= {low}, got {value!r}.")
+    batch = _params_batch_size(params)
+    solver = make_solver(solver)
+    if y0 is None:
+        y0 = _default_y0(params, forcing)
+    y0 = jnp.asarray(y0, dtype=float)
+    if y0.shape != (4,):
+        raise ValueError(f"y0 must have shape (4,), got {y0.shape}.")
+    params = jax.tree_util.tree_map(lambda x: jnp.asarray(x, dtype=float), params)
+    ts, ys, num_steps, result = _sweep_jit(
+        params, freqs, y0, n_transient=int(n_transient), n_periods=int(n_periods),
+        spp=int(samples_per_period), forcing=forcing, solver=solver, rtol=rtol,
+        atol=atol, max_steps=max_steps, batched_params=batch is not None,
+        progress=progress,
+    )
+    if throw and is_concrete(ys):
+        raise_if_failed(result, what="tendax.string.sweep", max_steps=max_steps)
+    start, spp = int(n_transient) * int(samples_per_period), int(samples_per_period)
+    poincare = ys[..., start : start + int(n_periods) * spp : spp, :]
+    out_freqs = freqs if batch is None else jnp.broadcast_to(freqs, (batch,) + freqs.shape)
+    return SweepResult(
+        freqs=out_freqs, ts=ts, ys=ys, poincare=poincare, num_steps=num_steps,
+        n_transient=int(n_transient), n_periods=int(n_periods),
+        samples_per_period=int(samples_per_period),
+    )

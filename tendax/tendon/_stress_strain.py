@@ -1,0 +1,386 @@
+"""The multiscale collagen-fiber tendon law [M12 §2] (`../shared/spec/MODELS.md` §2).
+
+The tendon is a 1-D Kelvin--Voigt element: an elastic spring of stiffness
+`k_t(x) = E_t A_t / x_o` [M12, eq. 1] beside a dashpot `eta_t`. The tissue modulus
+is the mixture `E_t = V_f E_f + (1 - V_f) E_m`, with `E_f` the apparent modulus of
+a crimped collagen fiber [M12, eq. 3] (`tendax._fiber`). Under chord strain the
+crimp flattens; the strain-controlled geometry update of MODELS.md §2
+(reconstruction of [M12 §3.4]) is the ODE in strain, with
+`lambda = (L_c / (pi r_f))^2` and `L_c = L_o (1 + eps)`,
+
+    d sigma_f / d eps = E_f
+    d ln H    / d eps = -(E_f / E_c) lambda          (dH/H = -d sigma_f (L_c/2pi)^2 (4/r_f^2)/E_c)
+    d eps_c   / d eps = (E_f / E_c) <cos a>          (mean axial material strain)
+
+from `sigma_f = 0`, `H = r_a L_o`, `eps_c = 0`. `ln H` rather than `H` makes the
+straight-fiber limit non-stiff (`H` decays exponentially once bending no longer
+dominates); `eps_c` feeds the collagen law `E_c(eps_c)` (`tendax._collagen`).
+
+Compression (`eps_t < 0`): crimped fibers buckle and carry no compressive load, so
+the matrix alone responds, `sigma_t = (1 - V_f) E_m eps_t`, `sigma_f = E_f = 0` and
+the crimp stays at its rest amplitude. The stiffness jumps at `eps_t = 0`; the force
+is continuous.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import diffrax
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, ArrayLike
+
+from .._internal._errors import raise_if_failed
+from .._internal._validate import check_choice, check_finite, check_module_fields, is_concrete
+from ._collagen import ConstantCollagen
+from ._fiber import compliance_factor, crimp_averages
+
+METHODS = ("ode", "increment")
+_FLOOR_RA = 1e-12  # a straight fiber: ln H must stay finite
+
+
+class TendonParams(eqx.Module):
+    """Parameters of the multiscale tendon law [M12, Table 1]; defaults: cat soleus.
+
+    Every float field may be a scalar or an array (a batch of parameter sets,
+    broadcast together); `stress_strain` and friends then map over the batch.
+    """
+
+    r_a: ArrayLike = 0.075
+    """Crimp aspect ratio `H_o / L_o` (-), Yamamoto et al. (2007) [M12, Table 1]."""
+    L_o: ArrayLike = 200e-6
+    """Crimp period (chord of one period at rest) (m), Hansen et al. (2002)."""
+    r_f: ArrayLike = 4e-6
+    """Collagen fiber radius (m), Kannus (2000)."""
+    E_hat: ArrayLike = 1e9
+    """Collagen modulus `Ê` (Pa), Fung (1981)."""
+    V_f: ArrayLike = 0.5
+    """Collagen volume fraction (-), Sasaki & Odajima (1996)."""
+    E_m: ArrayLike = 1e6
+    """Matrix modulus (Pa) [M12, Table 1]."""
+    x_o: ArrayLike = 0.055
+    """Tendon rest length (m), Rack & Westbury (1984)."""
+    A_t: ArrayLike = 2.4e-6
+    """Tendon cross-section area (m^2), Rack & Westbury (1984)."""
+    eta_t: ArrayLike = 4.0
+    """Kelvin--Voigt dashpot (N s/m): the middle of the 2--6 N s/m that gives the
+    physiological 10--30 % hysteresis in [M12, Fig. 3b] (Table 1 has no value)."""
+    collagen: eqx.Module = eqx.field(default_factory=ConstantCollagen)
+    """Collagen material law (`ConstantCollagen()`: `E_c = Ê`, the [M12] default)."""
+
+    @classmethod
+    def cat_soleus(cls, **changes) -> TendonParams:
+        """Cat soleus tendon, [M12, Table 1] (the defaults); `changes` override fields."""
+        return cls(**changes)
+
+    @classmethod
+    def human_patellar(cls, **changes) -> TendonParams:
+        """Human patellar tendon, [M12, Table 1]: `L_o` 100 µm, `r_f` 10 µm (Yahia &
+        Drouin 1988), `Ê` 2.5 GPa, `x_o` 48 mm, `A_t` 84 mm^2 (Maganaris et al. 2004)."""
+        base = dict(L_o=100e-6, r_f=10e-6, E_hat=2.5e9, x_o=0.048, A_t=84.0e-6)
+        return cls(**{**base, **changes})
+
+    @classmethod
+    def slides_tendon(cls, **changes) -> TendonParams:
+        """The tendon set of M. Marino's lecture slides (seed 001): `L_o` 240 µm
+        (Hansen et al. 2002), `H_o` 10.8 µm (`r_a = 0.045`, Maceri et al. 2009),
+        `r_f` 4 µm (Kannus 2000), `V_f` 50 % (Silver et al. 2001), `E_m` 1 MPa
+        (Lavagnino et al. 2008). `Ê` 1 GPa is **assumed** inside the slides'
+        0.1--40 GPa (Fratzl 2008); `x_o`, `A_t` (not given) are the cat soleus ones."""
+        base = dict(r_a=10.8 / 240.0, L_o=240e-6, r_f=4e-6, E_hat=1e9)
+        return cls(**{**base, **changes})
+
+    @property
+    def crimp_amplitude_o(self):
+        """Rest crimp amplitude `H_o = r_a L_o` (m)."""
+        return jnp.asarray(self.r_a) * self.L_o
+
+    @property
+    def toe_strain(self):
+        """Toe-region extent `eps*_f = pi^2 r_a^2` (-) [M12, eq. 2]."""
+        return math.pi**2 * jnp.asarray(self.r_a) ** 2
+
+    def check(self) -> TendonParams:
+        """Raise `ValueError` for a bad field (see **Raises:** of `stress_strain`)."""
+        check_module_fields(
+            self,
+            {
+                "r_a": "nonnegative", "L_o": "positive", "r_f": "positive",
+                "E_hat": "positive", "V_f": "fraction", "E_m": "positive",
+                "x_o": "positive", "A_t": "positive", "eta_t": "nonnegative",
+            },
+        )
+        if hasattr(self.collagen, "check"):
+            self.collagen.check()
+        if not hasattr(self.collagen, "modulus"):
+            raise ValueError("TendonParams.collagen needs a method modulus(strain, E_hat).")
+        return self
+
+
+class StressStrain(eqx.Module):
+    """The tendon law at the requested strains (same shape as `eps`)."""
+
+    eps: Array
+    """Tissue strain `eps_t = (x - x_o)/x_o` (-), as requested."""
+    sigma_t: Array
+    """Tissue stress `V_f sigma_f + (1 - V_f) E_m eps_t` (Pa) [M12, eq. 10]."""
+    sigma_f: Array
+    """Apparent fiber stress (Pa), 0 in compression."""
+    E_f: Array
+    """Apparent fiber modulus [M12, eq. 3] (Pa), 0 in compression."""
+    E_t: Array
+    """Tangent tissue modulus `d sigma_t / d eps_t` (Pa) (mixture rule)."""
+    crimp_amplitude: Array
+    """Crimp amplitude `H` (m); `H_o` in compression."""
+    collagen_strain: Array
+    """Mean axial material strain of the collagen `eps_c` (-)."""
+    num_steps: Array
+    """ODE steps (or increments) taken."""
+
+
+def linear_stiffness(params: TendonParams):
+    """Linear (upper-bound) tendon stiffness [M12, eq. 11] (N/m).
+
+        k_t^lin = (A_t / x_o) [ V_f Ê + (1 - V_f) E_m ]
+
+    21.84 N/mm for the cat soleus of [M12, Table 1].
+    """
+    p = params
+    return p.A_t / p.x_o * (p.V_f * p.E_hat + (1 - p.V_f) * p.E_m)
+
+
+def fiber_state(eps, y, p: TendonParams):
+    """Geometry and moduli at chord strain `eps` and state `y = (sigma_f/Ê, ln(H/L_o),
+    eps_c)`: returns `(E_f, E_c, <cos a>, H)`."""
+    L_c = p.L_o * (1 + eps)
+    H = p.L_o * jnp.exp(y[1])
+    E_c = p.collagen.modulus(y[2], p.E_hat)
+    av = crimp_averages(H, L_c)
+    E_f = E_c * av.mean_cos / compliance_factor(av, p.r_f)
+    return E_f, E_c, av.mean_cos, H
+
+
+def strain_rates(eps, y, p: TendonParams):
+    """`dy/d eps` of the geometry update (module docstring; MODELS.md §2)."""
+    E_f, E_c, mean_cos, _ = fiber_state(eps, y, p)
+    ratio = E_f / E_c
+    lam = (p.L_o * (1 + eps) / (math.pi * p.r_f)) ** 2
+    return jnp.stack([E_f / p.E_hat, -ratio * lam, ratio * mean_cos])
+
+
+def initial_state(p: TendonParams):
+    """`y(0) = (0, ln r_a, 0)` (a floor keeps a straight fiber's `ln H` finite)."""
+    log_ra = jnp.log(jnp.maximum(jnp.asarray(p.r_a, dtype=float), _FLOOR_RA))
+    return jnp.stack([jnp.zeros_like(log_ra), log_ra, jnp.zeros_like(log_ra)])
+
+
+def _adjoint(adjoint: str):
+    check_choice("adjoint", adjoint, ("reverse", "forward"))
+    # integrate() in _solvers has no adjoint argument; forward mode (jvp, used by
+    # Gauss-Newton fits) needs diffrax.ForwardMode, hence the direct diffeqsolve.
+    return diffrax.ForwardMode() if adjoint == "forward" else diffrax.RecursiveCheckpointAdjoint()
+
+
+def _solve(vf, y0, t1, ts, args, *, rtol, atol, max_steps, adjoint):
+    """Adaptive explicit solve (the strain ODE is not stiff in `ln H`)."""
+    sol = diffrax.diffeqsolve(
+        diffrax.ODETerm(vf), diffrax.Tsit5(), t0=0.0, t1=t1, dt0=None, y0=y0, args=args,
+        saveat=diffrax.SaveAt(ts=ts),
+        stepsize_controller=diffrax.PIDController(rtol=rtol, atol=atol),
+        max_steps=max_steps, throw=False, adjoint=_adjoint(adjoint),
+    )
+    return sol.ys, sol.stats["num_steps"], sol.result
+
+
+def _observables(eps, y, p: TendonParams, num_steps):
+    """Stress, moduli and geometry at sorted, clipped strains; compression branch."""
+    E_f, _, _, H = jax.vmap(fiber_state, in_axes=(0, 0, None))(jnp.maximum(eps, 0.0), y, p)
+    tension = eps >= 0
+    sigma_f = jnp.where(tension, y[:, 0] * p.E_hat, 0.0)
+    E_f = jnp.where(tension, E_f, 0.0)
+    matrix = (1 - p.V_f) * p.E_m
+    return StressStrain(
+        eps=eps, sigma_t=p.V_f * sigma_f + matrix * eps, sigma_f=sigma_f, E_f=E_f,
+        E_t=p.V_f * E_f + matrix, crimp_amplitude=jnp.where(tension, H, p.crimp_amplitude_o),
+        collagen_strain=jnp.where(tension, y[:, 2], 0.0),
+        num_steps=num_steps * jnp.ones_like(eps, dtype=int),
+    )
+
+
+def _increments(p: TendonParams, eps_sorted, d_eps, n_steps):
+    """The paper's fixed-increment scheme [M12 §3.4]: forward Euler steps of `d_eps`,
+    `H <- H (1 + d_eps d ln H / d eps)`, then linear interpolation to `eps`."""
+
+    def step(y, i):
+        e = i * d_eps
+        r = strain_rates(e, y, p)
+        h_factor = jnp.maximum(1 + d_eps * r[1], 1e-300)
+        y_new = jnp.stack([y[0] + d_eps * r[0], y[1] + jnp.log(h_factor), y[2] + d_eps * r[2]])
+        return y_new, y_new
+
+    y0 = initial_state(p)
+    _, ys = jax.lax.scan(step, y0, jnp.arange(n_steps, dtype=float))
+    grid = d_eps * jnp.arange(n_steps + 1, dtype=float)
+    ys = jnp.concatenate([y0[None], ys])
+    return jax.vmap(lambda col: jnp.interp(eps_sorted, grid, col), in_axes=1, out_axes=1)(ys)
+
+
+@functools.partial(
+    jax.jit,
+    static_argnames=("method", "rtol", "atol", "max_steps", "n_steps", "adjoint"),
+)
+def _stress_strain_sorted(p, eps_sorted, *, method, rtol, atol, max_steps, d_eps, n_steps,
+                          adjoint):
+    ts = jnp.maximum(eps_sorted, 0.0)
+    if method == "ode":
+        t1 = jnp.maximum(ts[-1], 1e-12)
+        ys, num_steps, result = _solve(
+            lambda e, y, args: strain_rates(e, y, args), initial_state(p), t1, ts, p,
+            rtol=rtol, atol=atol, max_steps=max_steps, adjoint=adjoint,
+        )
+    else:
+        ys = _increments(p, ts, d_eps, n_steps)
+        num_steps, result = jnp.asarray(n_steps), diffrax.RESULTS.successful
+    return _observables(eps_sorted, ys, p, num_steps), result
+
+
+def as_arrays(params: TendonParams) -> TendonParams:
+    """Float leaves as float64 arrays (one compile for every parameter value)."""
+    return jax.tree.map(lambda v: jnp.asarray(v, dtype=float), params)
+
+
+def batch_shape(params: TendonParams) -> tuple[int, ...]:
+    """Common broadcast shape of the parameter leaves (`()` for one parameter set)."""
+    return jnp.broadcast_shapes(*(jnp.shape(v) for v in jax.tree.leaves(params)))
+
+
+def map_over_batch(fn, params: TendonParams, *args):
+    """Apply `fn(params, *args)` to every parameter set of a batched `params`."""
+    shape = batch_shape(params)
+    if shape == ():
+        return fn(params, *args)
+    size = int(np.prod(shape))
+    flat = jax.tree.map(lambda v: jnp.broadcast_to(v, shape).reshape(size), params)
+    out = jax.vmap(lambda q: fn(q, *args))(flat)
+    return jax.tree.map(lambda v: v.reshape(shape + v.shape[1:]), out)
+
+
+def _prepare(params, values, what):
+    if not isinstance(params, TendonParams):
+        raise ValueError(f"params must be a TendonParams, got {type(params).__name__}.")
+    params.check()
+    check_finite(what, values)
+    return as_arrays(params), jnp.asarray(values, dtype=float)
+
+
+def stress_strain(
+    params: TendonParams,
+    eps: ArrayLike,
+    *,
+    method: str = "ode",
+    d_eps: float = 1e-4,
+    rtol: float = 1e-10,
+    atol: float = 1e-12,
+    max_steps: int = 16_384,
+    adjoint: str = "reverse",
+    throw: bool = True,
+) -> StressStrain:
+    """Tissue stress--strain law of the multiscale tendon [M12 §2, eqs. 1--3, 10].
+
+    The geometry-update ODE (module docstring) is integrated **once** from 0 to
+    `max(eps)` with diffrax (Tsit5, PID controller), saving at the requested
+    strains. `eps` may have any shape and order: it is flattened and sorted, and
+    the results are put back in the caller's order. Negative strains use the
+    compression branch (matrix only). Jittable, vmappable, and differentiable with
+    respect to every field of `params` (and `eps`); a batched `params` (array
+    fields) is mapped over and adds its batch shape in front.
+
+    **Arguments:**
+
+    - `params`: a `TendonParams`.
+    - `eps`: tissue strains `eps_t` (-).
+    - `method`: `"ode"` (adaptive, default) or `"increment"`, the paper's
+      fixed-increment scheme with steps `d_eps` (first order in `d_eps`).
+    - `rtol`, `atol`: tolerances on `(sigma_f/Ê, ln(H/L_o), eps_c)`.
+    - `max_steps`: step budget of the ODE solve.
+    - `adjoint`: `"reverse"` (for `jax.grad`) or `"forward"` (for `jax.jvp`/`jacfwd`).
+    - `throw`: raise `SolverError` if the solve fails (eager calls only).
+
+    **Returns:** a `StressStrain` with arrays of the shape of `eps`.
+
+    **Raises:** `ValueError` for `V_f` outside [0, 1]; a non-positive length
+    (`L_o`, `x_o`), radius `r_f`, modulus (`E_hat`, `E_m`) or area `A_t`; negative
+    `r_a` or `eta_t`; a NaN anywhere (parameters or `eps`); an unknown method.
+    `SolverError` when the ODE runs out of steps.
+    """
+    check_choice("method", method, METHODS)
+    p, e = _prepare(params, eps, "eps")
+    shape = e.shape
+    flat = e.reshape(-1)
+    if flat.size == 0:
+        raise ValueError("eps must contain at least one strain.")
+    n_steps = 0
+    if method == "increment":
+        if not is_concrete(flat):
+            raise ValueError("method='increment' needs concrete strains (its step count).")
+        n_steps = max(int(np.ceil(float(np.max(flat)) / d_eps)), 1)
+    order = jnp.argsort(flat)
+    inverse = jnp.argsort(order)
+
+    def one(q, eps_sorted):
+        out, result = _stress_strain_sorted(
+            q, eps_sorted, method=method, rtol=rtol, atol=atol, max_steps=max_steps,
+            d_eps=d_eps, n_steps=n_steps, adjoint=adjoint,
+        )
+        return out, result
+
+    out, result = map_over_batch(one, p, flat[order])
+    if throw and is_concrete(result._value):
+        raise_if_failed(result, what="tendax.tendon.stress_strain", max_steps=max_steps)
+    lead = batch_shape(p)
+    return jax.tree.map(lambda v: jnp.take(v, inverse, axis=-1).reshape(lead + shape), out)
+
+
+def _at_lengths(params: TendonParams, x: ArrayLike, kwargs, value):
+    """`value(q, StressStrain)` at tendon lengths `x`, per parameter set."""
+    if not isinstance(params, TendonParams):
+        raise ValueError(f"params must be a TendonParams, got {type(params).__name__}.")
+    params.check()
+    check_finite("x", x)
+    x = jnp.asarray(x, dtype=float)
+
+    def one(q):
+        return value(q, stress_strain(q, x / q.x_o - 1, **kwargs))
+
+    return map_over_batch(one, as_arrays(params))
+
+
+def force(params: TendonParams, x: ArrayLike, **kwargs):
+    """Elastic tendon force `F_kt(x) = A_t sigma_t(eps_t)` (N) [M12, eq. 10].
+
+    One ODE solve per call (all `x` at once). Inside another ODE's right-hand side
+    use `force_table(params)`, whose `force` is a cheap interpolant.
+
+    **Arguments:** `params`; `x` tendon length (m); `kwargs` as for `stress_strain`.
+
+    **Returns:** `F_kt` (N), shape of `x` (batch shape in front).
+
+    **Raises:** `ValueError` as `stress_strain`, or for a NaN length.
+    """
+    return _at_lengths(params, x, kwargs, lambda q, ss: ss.sigma_t * q.A_t)
+
+
+def stiffness(params: TendonParams, x: ArrayLike, **kwargs):
+    """Tendon stiffness `k_t(x) = E_t(eps_t) A_t / x_o` (N/m) [M12, eq. 1].
+
+    **Arguments:** `params`; `x` tendon length (m); `kwargs` as for `stress_strain`.
+
+    **Returns:** `k_t` (N/m), shape of `x` (batch shape in front).
+
+    **Raises:** `ValueError` as `stress_strain`, or for a NaN length.
+    """
+    return _at_lengths(params, x, kwargs, lambda q, ss: ss.E_t * q.A_t / q.x_o)
