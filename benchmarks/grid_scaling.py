@@ -41,14 +41,10 @@ import threading  # noqa: E402
 import time  # noqa: E402
 
 import jax  # noqa: E402
-import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 from _common import current_rss_mb, markdown_table, write_results  # noqa: E402
-from jax.sharding import Mesh, NamedSharding, PartitionSpec  # noqa: E402
 
 import tendax  # noqa: E402
-from tendax.grid._string_grid import PARAM_FIELDS, _chunk_runner  # noqa: E402
-from tendax.solvers._solvers import make_solver  # noqa: E402
 
 SETTINGS = dict(n_transient=1, n_periods=1, samples_per_period=4, rtol=1e-6, atol=1e-9)
 SHAPES = {100: (4, 5, 5), 1000: (10, 10, 10), 10_000: (25, 20, 20)}
@@ -92,16 +88,9 @@ class PeakRSS:
 
 def xla_temp_mb(chunk: int, devices) -> float:
     """XLA's temporary buffers for one compiled chunk (MiB, all devices together)."""
-    mesh = Mesh(np.asarray(devices), ("batch",))
-    run = _chunk_runner(
-        mesh, n_transient=SETTINGS["n_transient"], n_periods=SETTINGS["n_periods"],
-        spp=SETTINGS["samples_per_period"], forcing="additive", solver=make_solver(None),
-        rtol=SETTINGS["rtol"], atol=SETTINGS["atol"], max_steps=200_000,
-    )
-    sh = NamedSharding(mesh, PartitionSpec("batch"))
-    p = tendax.StringParams(**{k: jax.device_put(jnp.ones(chunk), sh) for k in PARAM_FIELDS})
-    stats = run.lower(p, jax.device_put(jnp.ones(chunk), sh), jnp.zeros(4)).compile()
-    return stats.memory_analysis().temp_size_in_bytes / 2**20
+    compiled = tendax.grid.compile_chunk(chunk, devices=devices, max_steps=200_000,
+                                         **SETTINGS)
+    return compiled.memory_analysis().temp_size_in_bytes / 2**20
 
 
 class Bench:

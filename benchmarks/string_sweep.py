@@ -1,18 +1,18 @@
 """Benchmark (issue 2): the 12-frequency [P14] string-model sweep, tendax vs scipy.
 
-The workload of `../shared/spec/PERFORMANCE.md`: additive forcing at 0.25, 0.5, ...,
+The workload of `docs/performance.md`: additive forcing at 0.25, 0.5, ...,
 3 Hz, 60 s simulated per frequency, rtol 1e-8, atol 1e-10, X(0) = 0, float64, saved
 every 0.1 s. Run in one process by
 
-- (i) tendax batched: one jitted `jax.vmap` of `tendax.string._solve._solve` (the
-  core of `tendax.string.simulate`) over the frequencies;
+- (i) tendax batched: one jitted `jax.vmap` of `tendax.string.simulate` over the
+  frequencies;
 - (ii) a loop of scipy `Radau` (analytic Jacobian, same tolerances);
 - (iii) a Python loop of per-frequency tendax solves, compiled once.
 
 Each is compared with a tight reference (scipy Radau, rtol 1e-11, atol 1e-13; cached
 in `benchmarks/results/string_sweep_reference.npz`, arrays `freqs`, `ts`, `ys`
 `(F, T, 4)`). Then the batch grows to 48, 192, 768 trajectories (frequency x
-Young's modulus E) and, with `--levers`, the solver settings of PERFORMANCE.md are
+Young's modulus E) and, with `--levers`, the solver settings of docs/performance.md are
 measured one at a time on a shorter sweep.
 
 Usage: ``python benchmarks/string_sweep.py [--quick] [--levers] [--reps N]``.
@@ -43,9 +43,8 @@ from _common import (  # noqa: E402
 )
 
 import tendax  # noqa: E402, F401  (enables float64)
-from tendax.solvers._solvers import make_solver  # noqa: E402
-from tendax.string._model import StringParams, vector_field  # noqa: E402
-from tendax.string._solve import _solve  # noqa: E402
+from tendax.solvers import default_root_finder, integrate, make_solver  # noqa: E402
+from tendax.string import StringParams, simulate, vector_field  # noqa: E402
 
 RTOL, ATOL = 1e-8, 1e-10
 REF_RTOL, REF_ATOL = 1e-11, 1e-13
@@ -54,7 +53,7 @@ FREQS = np.arange(1, 13) * 0.25
 
 # --------------------------------------------------------------------------- scipy
 def scipy_radau(params, freq, t1, ts, rtol, atol):
-    """[P14, eq. 17] with scipy's Radau and the analytic Jacobian (MODELS.md §1).
+    """[P14, eq. 17] with scipy's Radau and the analytic Jacobian (docs/string.md).
 
     Stepped by hand (as `solve_ivp` does) to count the steps. Returns `(ys, steps,
     nfev, nlu)`.
@@ -129,10 +128,10 @@ def batched_fn(solver, rtol=RTOL, atol=ATOL, max_steps=2_000_000, vmap_params=Fa
     """One jitted vmapped solve over frequencies (and params if `vmap_params`)."""
 
     def one(params, freq, t1, ts):
-        sol = _solve(params, freq, t1, ts, jnp.zeros(4), forcing="additive",
-                     solver=solver, rtol=rtol, atol=atol, max_steps=max_steps,
-                     throw=False)
-        return sol.ys, sol.num_steps, sol.result._value
+        sol = simulate(params, freq, t1, ts=ts, y0=jnp.zeros(4), forcing="additive",
+                       solver=solver, rtol=rtol, atol=atol, max_steps=max_steps,
+                       throw=False)
+        return sol.ys, sol.num_steps, sol.result == diffrax.RESULTS.successful
 
     axes = (0 if vmap_params else None, 0, None, None)
     return jax.jit(jax.vmap(one, in_axes=axes))
@@ -142,15 +141,15 @@ def run_batched(fn, params, freqs, t1, ts, reps):
     args = (params, jnp.asarray(freqs), jnp.asarray(t1, dtype=float), jnp.asarray(ts))
     cold = time_call(lambda: block(fn(*args)))
     warm = time_call(lambda: block(fn(*args)), repeat=reps)
-    ys, steps, codes = (np.asarray(x) for x in warm.value)
-    if np.any(codes != 0):
-        raise RuntimeError(f"tendax solve failed: result codes {codes}")
+    ys, steps, ok = (np.asarray(x) for x in warm.value)
+    if not np.all(ok):
+        raise RuntimeError(f"tendax solve failed for frequencies {np.flatnonzero(~ok)}")
     return cold, warm, ys, steps
 
 
 def run_loop(solver, params, freqs, t1, ts, reps):
-    fn = jax.jit(lambda p, f, t1_, ts_: _solve(
-        p, f, t1_, ts_, jnp.zeros(4), forcing="additive", solver=solver, rtol=RTOL,
+    fn = jax.jit(lambda p, f, t1_, ts_: simulate(
+        p, f, t1_, ts=ts_, y0=jnp.zeros(4), forcing="additive", solver=solver, rtol=RTOL,
         atol=ATOL, max_steps=2_000_000, throw=False))
     t1 = jnp.asarray(t1, dtype=float)
     ts = jnp.asarray(ts)
@@ -167,12 +166,9 @@ def run_loop(solver, params, freqs, t1, ts, reps):
 
 # --------------------------------------------------------------------------- levers
 def lever_solvers():
-    """Solver settings measured one at a time (PERFORMANCE.md's levers)."""
-    from diffrax._root_finder import VeryChord, with_stepsize_controller_tols
-
-    from tendax.solvers._solvers import default_root_finder
-
-    lu_chord = with_stepsize_controller_tols(VeryChord)()  # diffrax default: LU, kappa 0.01
+    """Solver settings measured one at a time (the levers of docs/performance.md)."""
+    # diffrax's default root finder: lineax LU, kappa 0.01.
+    lu_chord = diffrax.with_stepsize_controller_tols(diffrax.VeryChord)()
     return [
         ("Kvaerno5, lineax LU, I controller (old default)", diffrax.Kvaerno5(root_finder=lu_chord),
          dict(pcoeff=0.0, icoeff=1.0)),
@@ -192,8 +188,6 @@ def lever_solvers():
 
 
 def run_levers(params, t1, ts, reps):
-    from tendax.solvers._solvers import integrate
-
     ref, _ = reference_short(params, t1, ts)
     rows = []
     for name, solver, ctrl in lever_solvers():

@@ -4,7 +4,7 @@ For 1, 100 and 1000 parameter sets around the cat soleus (`V_f` 0.25-0.65, `r_f`
 2-6 µm, `r_a` 0.05-0.09, `Ê` 0.5-2 GPa, drawn with a fixed seed), one batched,
 jitted tendax call computes the stress-strain curve (101 strains, 0-10 %) and another
 the force-stiffness curve (101 forces, 0-10 N, [M12] Fig. 2). Baseline in the same
-run: a Python loop of scipy `solve_ivp` (DOP853) on the same equations (MODELS.md §2,
+run: a Python loop of scipy `solve_ivp` (DOP853) on the same equations (docs/tendon.md,
 averages from the elliptic closed forms), at the same `rtol`. Reports cold (compile +
 run) and warm wall times, per-set costs, the ratio scipy / tendax, and the largest
 difference (relative to each set's peak stress or stiffness). Writes

@@ -1,34 +1,86 @@
 """tendax: a differentiable, vectorised JAX simulator of tendons and muscle-tendon units.
 
-Models (see `../shared/spec/MODELS.md`):
+Models (see `docs/index.md`):
 
 - `tendax.string`: the dissipative string model of a tendon pulling a mass [P14].
-- `tendax.dynamics`: Poincaré sections, phase portraits (any vector field).
+- `tendax.tendon`, `tendax.muscle`, `tendax.mtu`: the multiscale tendon law, the Hill
+  muscle and the muscle-tendon unit in fixed-end contraction [M12].
+- `tendax.dynamics`: Poincaré sections, Lyapunov spectra, rotation numbers (any
+  vector field).
+- `tendax.calibrate`, `tendax.grid` (`tendax.sweep_grid`): fitting to measured curves,
+  large resumable parameter grids.
+- `tendax.plot`: the figures (matplotlib); `tendax.cli`: the `tendax` command line.
 
-float64 is enabled on import: the models are stiff and the tests use rtol <= 1e-8.
+float64 is enabled before any model code runs (each model subpackage imports
+`tendax._internal._x64` first): the models are stiff and the tests use rtol <= 1e-8.
+
+`import tendax` is light: the subpackages (and jax, equinox, diffrax) load on first
+use of `tendax.<name>` (PEP 562 module `__getattr__`), so that the command line
+parses its arguments, and `tendax --help` answers, without loading the models.
 """
 
+from __future__ import annotations
+
+import importlib
 import importlib.metadata
-
-import jax
-
-jax.config.update("jax_enable_x64", True)
-
-from . import calibrate as calibrate  # noqa: E402
-from . import dynamics as dynamics  # noqa: E402
-from . import mtu as mtu  # noqa: E402
-from . import muscle as muscle  # noqa: E402
-from . import string as string  # noqa: E402
-from . import tendon as tendon  # noqa: E402
-from ._internal._errors import SolverError as SolverError  # noqa: E402
-from .grid._string_grid import GridResult as GridResult  # noqa: E402
-from .grid._string_grid import sweep_grid as sweep_grid  # noqa: E402
-from .muscle._hill import MuscleParams as MuscleParams  # noqa: E402
-from .solvers._solvers import TRBDF2 as TRBDF2  # noqa: E402
-from .string._model import StringParams as StringParams  # noqa: E402
-from .tendon._stress_strain import TendonParams as TendonParams  # noqa: E402
+from typing import TYPE_CHECKING
 
 try:
     __version__ = importlib.metadata.version("tendax")
 except importlib.metadata.PackageNotFoundError:  # pragma: no cover - not installed
     __version__ = "0.0.0+unknown"
+
+_SUBPACKAGES = ("calibrate", "cli", "dynamics", "grid", "mtu", "muscle", "plot", "solvers",
+                "string", "tendon")
+# Re-exported name -> the module (relative to tendax) that defines it.
+_NAMES = {
+    "GridResult": "grid",
+    "MuscleParams": "muscle._params",
+    "SolverError": "_internal._errors",
+    "StringParams": "string._params",
+    "TRBDF2": "solvers",
+    "TendonParams": "tendon._params",
+    "UnitWarning": "_internal._params",
+    "sweep_grid": "grid",
+}
+__all__ = sorted(set(_SUBPACKAGES) - {"cli"} | set(_NAMES) | {"__version__"})
+
+
+def _load(module: str):
+    """Import `tendax.<module>` (each model subpackage switches on float64 first)."""
+    return importlib.import_module(f".{module}", __name__)
+
+
+def __getattr__(name: str):
+    if name in _SUBPACKAGES:
+        return _load(name)  # the import also sets tendax.<name>
+    if name in _NAMES:
+        value = getattr(_load(_NAMES[name]), name)
+        globals()[name] = value  # later lookups skip __getattr__
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
+
+
+if TYPE_CHECKING:  # the same names, eagerly, for type checkers and IDEs
+    from . import calibrate as calibrate
+    from . import cli as cli
+    from . import dynamics as dynamics
+    from . import grid as grid
+    from . import mtu as mtu
+    from . import muscle as muscle
+    from . import plot as plot
+    from . import solvers as solvers
+    from . import string as string
+    from . import tendon as tendon
+    from ._internal._errors import SolverError as SolverError
+    from ._internal._params import UnitWarning as UnitWarning
+    from .grid import GridResult as GridResult
+    from .grid import sweep_grid as sweep_grid
+    from .muscle._params import MuscleParams as MuscleParams
+    from .solvers import TRBDF2 as TRBDF2
+    from .string._params import StringParams as StringParams
+    from .tendon._params import TendonParams as TendonParams

@@ -239,3 +239,19 @@ def test_cli_grid_reports_failed_members(grid, tmp_path, capsys):
     i = [int(np.flatnonzero((ref.point("freq") == 4.0) & (ref.point("E") == E)
                             & (ref.point("eta") == 2e8))[0]) for E in (10e6, 20e6)]
     np.testing.assert_allclose(res.x1_max[~slow], ref.x1_max[i], rtol=10 * KW["rtol"])
+
+
+def test_compile_chunk_is_the_grid_solve():
+    import dataclasses
+
+    import jax
+
+    kw = {k: v for k, v in KW.items() if k != "progress"}
+    compiled = tendax.grid.compile_chunk(3, devices=jax.devices()[:1], **kw)
+    # The chunk solve sweep_grid runs (members x (X1, X2, X1', X2') Poincaré points),
+    # compiled ahead of time; its memory use is what sizes chunk_size.
+    assert compiled.memory_analysis().temp_size_in_bytes > 0
+    p = StringParams(**{k: np.full(3, float(getattr(StringParams(), k)))
+                        for k in (f.name for f in dataclasses.fields(StringParams))})
+    out = compiled(p, np.array([2.0, 3.0, 4.0]), np.zeros(4))
+    assert out["poincare"].shape == (3, KW["n_periods"], 4) and np.all(out["result"] == 0)

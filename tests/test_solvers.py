@@ -1,4 +1,4 @@
-"""`tendax.solvers._solvers`: TR-BDF2 order and error estimate, Kvaerno5 order, the unrolled
+"""`tendax.solvers`: TR-BDF2 order and error estimate, Kvaerno5 order, the unrolled
 Newton linear solver and `make_solver` errors."""
 
 import diffrax
@@ -9,7 +9,7 @@ import numpy as np
 import optimistix as optx
 import pytest
 
-from tendax.solvers._solvers import (
+from tendax.solvers import (
     TRBDF2,
     SmallDenseSolver,
     integrate,

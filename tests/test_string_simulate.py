@@ -93,7 +93,7 @@ def test_sweep_params_batch_axis(params):
 def _mean_x2(params, freq, t1=2.0):
     ts = jnp.linspace(t1 / 2, t1, 41)
     # rtol 1e-9: tighter requests stall in the beta ~ 1e7 1/s start-up layer (see
-    # tendax.solvers._solvers.NEWTON_RTOL_MIN); FD noise ~ 1e-9 / 1e-4 = 1e-5 relative.
+    # tendax.solvers.NEWTON_RTOL_MIN); FD noise ~ 1e-9 / 1e-4 = 1e-5 relative.
     sol = simulate(params, freq, t1, ts=ts, rtol=1e-9, atol=1e-12)
     return jnp.mean(sol.ys[:, 1])
 
@@ -181,7 +181,7 @@ def test_sweep_inconsistent_param_shapes(params):
 @pytest.mark.parametrize("atol", [1e-12, 1e-13])
 def test_tight_tolerances_converge(params, atol):
     # Regression: at rtol 1e-10 the stiff stage equations' residual sits at round-off;
-    # the Newton tolerance floors (tendax.solvers._solvers.NEWTON_RTOL_MIN) keep the solve going.
+    # the Newton tolerance floors (tendax.solvers.NEWTON_RTOL_MIN) keep the solve going.
     # Accuracy then follows rtol: within 1e-7 of the amplitude (measured ~5e-9).
     ts = np.linspace(1.0, 2.0, 21)
     ref = string_reference(params, 1.75, 2.0, ts)

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from scipy import integrate
 
-from tendax.plot._tendon import ETAS, T_LOOP
 from tendax.tendon import TendonParams, force_table, hysteresis, load_cycle, running_force
+from tendax.tendon._figures import ETAS, T_LOOP
 
 # The CLI's cycle (0.35 s, 701 samples) and eta grid, so the compiled solves are shared.
 T1 = T_LOOP

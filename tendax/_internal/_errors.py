@@ -3,32 +3,67 @@
 from __future__ import annotations
 
 import diffrax
+import jax
+import jax.numpy as jnp
 import numpy as np
+
+from ._validate import is_concrete
+
+#: Integer result codes of `result_code` (e.g. stored by `tendax.sweep_grid`).
+CODE_SUCCESS = 0
+CODE_MAX_STEPS = 1
+CODE_FAILED = 2
 
 
 class SolverError(RuntimeError):
     """An ODE solve failed (e.g. it ran out of steps); the message says what to change."""
 
 
+def result_code(result):
+    """A diffrax result as an integer array: 0 success, 1 out of steps, 2 other failure.
+
+    Built from public comparisons (`result == diffrax.RESULTS.successful`), so the
+    codes stay fixed whatever numbering diffrax uses internally. Jittable and
+    vmappable.
+
+    **Arguments:** `result`: a `diffrax.RESULTS` item, possibly batched.
+
+    **Returns:** an integer array of the batch shape (`CODE_SUCCESS`,
+    `CODE_MAX_STEPS`, `CODE_FAILED`).
+    """
+    return jnp.where(
+        result == diffrax.RESULTS.successful, CODE_SUCCESS,
+        jnp.where(result == diffrax.RESULTS.max_steps_reached, CODE_MAX_STEPS, CODE_FAILED),
+    )
+
+
 def raise_if_failed(result, *, what: str, max_steps: int) -> None:
-    """Raise `SolverError` if a (possibly batched) diffrax result code is not success.
+    """Raise `SolverError` if a (possibly batched) diffrax result is not success.
+
+    A traced result (inside the caller's `jax.jit`/`vmap`/`grad`) cannot be read now
+    and is let through: there the solve either ran with `throw=True` (diffrax's
+    runtime error) or hands its `result` back to the caller.
 
     **Arguments:**
 
-    - `result`: `diffrax.RESULTS` value or its batched array form.
+    - `result`: a `diffrax.RESULTS` item, possibly batched.
     - `what`: a description of the solve for the message.
     - `max_steps`: the step budget the solve ran with.
+
+    **Raises:** `SolverError` naming the first failing batch member and what to change.
     """
-    codes = np.asarray(result._value)
-    ok = codes == diffrax.RESULTS.successful._value
+    if not all(is_concrete(x) for x in jax.tree_util.tree_leaves(result)):
+        return
+    ok = np.asarray(result == diffrax.RESULTS.successful)
     if np.all(ok):
         return
     bad = int(np.argmax(~ok.reshape(-1)))
-    code = int(codes.reshape(-1)[bad])
-    if code == diffrax.RESULTS.max_steps_reached._value:
+    # The failing member's item: index the (batched) enumeration as a pytree.
+    item = jax.tree_util.tree_map(lambda v: jnp.reshape(v, -1)[bad], result)
+    if bool(item == diffrax.RESULTS.max_steps_reached):
         raise SolverError(
             f"{what}: the solver ran out of steps (max_steps={max_steps}) for batch "
             f"member {bad}. Raise max_steps, shorten t1, or loosen rtol/atol."
         )
-    msg = diffrax.RESULTS[code] if hasattr(diffrax.RESULTS, "__getitem__") else code
-    raise SolverError(f"{what}: the solve failed for batch member {bad}: {msg}.")
+    message = str(diffrax.RESULTS[item]).rstrip(".")
+    raise SolverError(f"{what}: the solve failed for batch member {bad}: {message}.")

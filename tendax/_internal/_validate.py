@@ -1,15 +1,18 @@
 """Input checks shared by every model.
 
 Checks run eagerly on concrete values at the API boundary and raise `ValueError`
-with a message that says what to change. Under `jax.jit` (traced values) the
-eager checks are skipped and the models rely on `eqx.error_if` instead, so a bad
-value never turns into a silent NaN.
+with a message that says what to change. A traced value (inside `jax.jit`,
+`vmap`, `grad`) cannot be inspected now, so the check returns it guarded by
+`eqx.error_if`: the same condition raises when the compiled program runs. Callers
+must therefore use the returned value (`x = check_positive("x", x)`), as they use
+the Module returned by `params.check()`.
 """
 
 from __future__ import annotations
 
 import equinox as eqx
 import jax
+import jax.numpy as jnp
 import numpy as np
 
 
@@ -22,32 +25,52 @@ def _as_numpy(x):
     return np.asarray(jax.device_get(x), dtype=np.float64)
 
 
-def check_finite(name: str, value) -> None:
-    """Raise `ValueError` if a concrete `value` has a NaN or infinite entry."""
-    if is_concrete(value):
-        v = _as_numpy(value)
-        if not np.all(np.isfinite(v)):
-            raise ValueError(f"{name} must be finite, got {v!r}.")
+def _guard(value, bad, message):
+    return eqx.error_if(jnp.asarray(value), bad, message)
 
 
-def check_positive(name: str, value, *, unit: str = "") -> None:
-    """Raise `ValueError` if a concrete `value` is not finite and > 0."""
-    if is_concrete(value):
-        v = _as_numpy(value)
-        if not np.all(np.isfinite(v)) or np.any(v <= 0):
-            u = f" {unit}" if unit else ""
-            raise ValueError(
-                f"{name} must be finite and > 0{u}, got {v!r}. Pass a positive value."
-            )
+def check_finite(name: str, value):
+    """Raise `ValueError` if a concrete `value` has a NaN or infinite entry.
+
+    **Returns:** `value` (guarded by `eqx.error_if` when traced).
+    """
+    if not is_concrete(value):
+        v = jnp.asarray(value)
+        return _guard(v, ~jnp.isfinite(v), f"{name} must be finite.")
+    v = _as_numpy(value)
+    if not np.all(np.isfinite(v)):
+        raise ValueError(f"{name} must be finite, got {v!r}.")
+    return value
 
 
-def check_nonnegative(name: str, value, *, unit: str = "") -> None:
-    """Raise `ValueError` if a concrete `value` is not finite and >= 0."""
-    if is_concrete(value):
-        v = _as_numpy(value)
-        if not np.all(np.isfinite(v)) or np.any(v < 0):
-            u = f" {unit}" if unit else ""
-            raise ValueError(f"{name} must be finite and >= 0{u}, got {v!r}.")
+def check_positive(name: str, value, *, unit: str = ""):
+    """Raise `ValueError` if a concrete `value` is not finite and > 0.
+
+    **Returns:** `value` (guarded by `eqx.error_if` when traced).
+    """
+    u = f" {unit}" if unit else ""
+    if not is_concrete(value):
+        v = jnp.asarray(value)
+        return _guard(v, ~(jnp.isfinite(v) & (v > 0)), f"{name} must be finite and > 0{u}.")
+    v = _as_numpy(value)
+    if not np.all(np.isfinite(v)) or np.any(v <= 0):
+        raise ValueError(f"{name} must be finite and > 0{u}, got {v!r}. Pass a positive value.")
+    return value
+
+
+def check_nonnegative(name: str, value, *, unit: str = ""):
+    """Raise `ValueError` if a concrete `value` is not finite and >= 0.
+
+    **Returns:** `value` (guarded by `eqx.error_if` when traced).
+    """
+    u = f" {unit}" if unit else ""
+    if not is_concrete(value):
+        v = jnp.asarray(value)
+        return _guard(v, ~(jnp.isfinite(v) & (v >= 0)), f"{name} must be finite and >= 0{u}.")
+    v = _as_numpy(value)
+    if not np.all(np.isfinite(v)) or np.any(v < 0):
+        raise ValueError(f"{name} must be finite and >= 0{u}, got {v!r}.")
+    return value
 
 
 def check_in_range(name: str, value, lo: float, hi: float) -> None:
@@ -64,29 +87,51 @@ def check_choice(name: str, value: str, choices: tuple[str, ...]) -> None:
         raise ValueError(f"{name} must be one of {choices}, got {value!r}.")
 
 
-def check_module_fields(module: eqx.Module, rules: dict[str, str]) -> None:
-    """Check the fields of a parameter Module by rule name.
+def check_tolerances(rtol, atol) -> None:
+    """Raise `ValueError` unless the solver tolerances are finite and > 0.
 
-    **Arguments:**
+    Meant for trace time: tolerances are Python numbers (static settings of the
+    solve), so they are checked even inside `jax.jit`; a traced tolerance is skipped.
+    A zero or negative tolerance would otherwise be accepted by diffrax and give a
+    wrong answer without any error.
 
-    - `module`: an `equinox.Module` of parameters.
-    - `rules`: field name -> one of `"positive"`, `"nonnegative"`, `"fraction"`,
-      `"finite"`.
+    **Arguments:** `rtol`, `atol`: the relative and absolute tolerances.
 
-    **Raises:** `ValueError` naming the class and the field.
+    **Raises:** `ValueError` naming the bad tolerance and what to pass instead.
     """
-    cls = type(module).__name__
-    for field, rule in rules.items():
-        value = getattr(module, field)
-        label = f"{cls}.{field}"
-        if rule == "positive":
-            check_positive(label, value)
-        elif rule == "nonnegative":
-            check_nonnegative(label, value)
-        elif rule == "fraction":
-            check_in_range(label, value, 0.0, 1.0)
-        elif rule == "finite":
-            check_finite(label, value)
-        else:  # pragma: no cover - programming error
-            raise AssertionError(rule)
+    for name, value, example in (("rtol", rtol, "1e-8"), ("atol", atol, "1e-10")):
+        if not is_concrete(value):
+            continue
+        try:
+            v = _as_numpy(value)
+        except (TypeError, ValueError):
+            v = np.array(np.nan)
+        if isinstance(value, bool) or v.size == 0 or not np.all(np.isfinite(v)) or np.any(
+            v <= 0
+        ):
+            raise ValueError(
+                f"{name} must be a finite number > 0, got {value!r}. Pass a positive "
+                f"tolerance, e.g. {name}={example}."
+            )
 
+
+def check_count(name: str, value, low: int = 0) -> int:
+    """Return a count as an `int`; raise `ValueError` unless it is an integer >= `low`.
+
+    Integral floats (`10.0`) are accepted; `10.5`, NaN, infinities, booleans and
+    traced values are not (counts fix array shapes and loop bounds, so they must be
+    known at trace time).
+
+    **Arguments:** `name` for the message; `value` the count; `low` its minimum.
+
+    **Returns:** `int(value)`.
+
+    **Raises:** `ValueError` saying which count and what it must be.
+    """
+    try:
+        ok = not isinstance(value, bool) and int(value) == value and value >= low
+    except (TypeError, ValueError, OverflowError, jax.errors.ConcretizationTypeError):
+        ok = False
+    if not ok:
+        raise ValueError(f"{name} must be an integer >= {low}, got {value!r}.")
+    return int(value)

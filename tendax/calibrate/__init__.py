@@ -2,11 +2,12 @@
 
 Public namespace. The generic machinery (`fit`, `multistart`, `fit_batch`,
 `covariance`) works with any residual function and params Module; the ready-made
-fits (`fit_string`, `fit_tendon`, `fit_mtu`) wrap the models of
-`../shared/spec/MODELS.md` §§1-3; `load_curve`/`save_curve` read and write the CSV
+fits (`fit_string`, `fit_tendon`, `fit_mtu`) wrap the models of `docs/string.md`,
+`docs/tendon.md` and `docs/mtu.md`; `load_curve`/`save_curve` read and write the CSV
 data files.
 """
 
+from .._internal import _x64 as _x64  # float64 before any array is made
 from ._covariance import Uncertainty as Uncertainty
 from ._covariance import covariance as covariance
 from ._covariance import covariance_from_jacobian as covariance_from_jacobian
@@ -29,6 +30,17 @@ from ._models import fit_tendon as fit_tendon
 from ._models import mtu_data as mtu_data
 from ._models import string_data as string_data
 from ._models import tendon_data as tendon_data
-from ._transforms import DEFAULT_KINDS as DEFAULT_KINDS
+from ._transforms import KIND_OF_DOMAIN as KIND_OF_DOMAIN
+from ._transforms import field_kind as field_kind
 from ._transforms import to_natural as to_natural
 from ._transforms import to_unconstrained as to_unconstrained
+
+
+def __getattr__(name):
+    if name == "DEFAULT_KINDS":
+        raise AttributeError(
+            "tendax.calibrate.DEFAULT_KINDS was removed: the kind of a free field now "
+            "follows from the domain its parameter class declares; see "
+            "tendax.calibrate.field_kind(params, name) and KIND_OF_DOMAIN."
+        )
+    raise AttributeError(f"module 'tendax.calibrate' has no attribute {name!r}")

@@ -237,7 +237,8 @@ def fit(
     - `params0`: the start, any params Module (e.g. `tendax.StringParams`).
     - `data`: a pytree of arrays handed to `residuals`.
     - `free`: names of the fields to fit (`"a,b"` or a sequence; dotted for nested).
-    - `kinds`: `{name: kind}` overriding `DEFAULT_KINDS` (`"positive"` otherwise).
+    - `kinds`: `{name: kind}` overriding the kind that follows from each field's
+      declared domain (`tendax.calibrate.field_kind`).
     - `optimizer`: any optax transformation (default L-BFGS with line search).
     - `steps`: maximum iterations; `se_tol`, `gtol`, `ftol`: convergence tests.
     - `uncertainty`: compute the Gauss--Newton covariance at the fit.

@@ -16,10 +16,10 @@ from __future__ import annotations
 
 import dataclasses
 
-import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
+from ..mtu._params import MTUParams
 from ._data import Curve
 from ._fit import fit, multistart
 
@@ -49,26 +49,21 @@ def _scale(values, noise, name):
 
 def _forward_solve(vector_field, y0, t1, ts, args, *, solver, rtol, atol, max_steps, dt0,
                    jump_ts=None):
-    """`tendax._solvers.integrate` with `diffrax.ForwardMode()` as the adjoint.
+    """`tendax.solvers.integrate` with `diffrax.ForwardMode()` as the adjoint.
 
     The Gauss--Newton Jacobian of a few parameters wants forward mode: on the string
     model it compiles in half the time of the reverse-mode Jacobian and runs 4x faster.
+    The solver comes from the `"fit"` preset (diffrax's Newton constant 0.01, for a
+    loss smooth in the parameters; see `tendax.solvers.FIT_KAPPA`).
     """
     import diffrax
 
-    from ..solvers._solvers import default_root_finder, integrate, make_solver
+    from ..solvers import integrate, make_solver
 
-    if solver is None:
-        # diffrax's Newton constant 0.01, not the speed default 0.1: a fit's line search
-        # needs a loss smooth in the parameters, and the looser Newton stop leaves
-        # solver noise that stalled the string fit (measured: no convergence at 0.1).
-        solver = diffrax.Kvaerno5(root_finder=default_root_finder(kappa=0.01))
     ys, _, _ = integrate(
-        vector_field, y0, t1, ts, args, solver=make_solver(solver), rtol=rtol, atol=atol,
-        max_steps=max_steps, dt0=dt0, jump_ts=jump_ts, adjoint=diffrax.ForwardMode(),
-        # StiffErrorFilter's linear solve is custom_vjp, which forward mode cannot
-        # differentiate; these short fits do not need it.
-        filter_error=False,
+        vector_field, y0, t1, ts, args, solver=make_solver(solver, preset="fit"),
+        rtol=rtol, atol=atol, max_steps=max_steps, dt0=dt0, jump_ts=jump_ts,
+        adjoint=diffrax.ForwardMode(),
     )
     return ys
 
@@ -239,23 +234,6 @@ def fit_tendon(data, params0=None, *, free=TENDON_FREE, noise=None, rtol=1e-8, a
 
 
 # ----------------------------------------------------------------- muscle-tendon unit
-
-
-class MTUParams(eqx.Module):
-    """A muscle and its tendon, fitted together (`free` names like `"muscle.F_max"`)."""
-
-    muscle: eqx.Module
-    """A `tendax.MuscleParams`."""
-    tendon: eqx.Module
-    """A `tendax.TendonParams`."""
-
-    @classmethod
-    def cat_soleus(cls) -> MTUParams:
-        """Cat soleus muscle [M12, Table 2] and tendon [M12, Table 1]."""
-        from ..muscle._hill import MuscleParams
-        from ..tendon._stress_strain import TendonParams
-
-        return cls(MuscleParams.cat_soleus(), TendonParams.cat_soleus())
 
 
 @dataclasses.dataclass(frozen=True)

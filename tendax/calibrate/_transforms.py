@@ -24,8 +24,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-DEFAULT_KINDS = {"V_f": "fraction", "Z": "real", "v_m": "negative"}
-"""Kinds by field name for the tendax Modules; any other field is `"positive"`."""
+from .._internal._params import field_spec
 
 _NAMED_KINDS = ("positive", "negative", "fraction", "real")
 
@@ -98,6 +97,31 @@ def get_field(params, name: str):
     return functools.reduce(getattr, name.split("."), params)
 
 
+#: The calibration kind of each declared field domain (`tendax._internal._params`).
+KIND_OF_DOMAIN = {
+    "positive": "positive",
+    "nonnegative": "positive",  # a fit that needs an exact 0 should fix the field
+    "negative": "negative",
+    "fraction": "fraction",
+    "open_fraction": "fraction",
+    "real": "real",
+}
+
+
+def field_kind(params, name: str):
+    """The default kind of field `name` (dotted for nested Modules) of `params`.
+
+    It follows from the domain the field declares (`domain="positive"` ->
+    `"positive"`, `"fraction"` -> `"fraction"`, ...: see `KIND_OF_DOMAIN`), so the
+    calibration can never step out of the range the model's `check()` accepts. A
+    field without a declared domain is `"positive"`.
+    """
+    *path, leaf = name.split(".")
+    owner = functools.reduce(getattr, path, params)
+    domain = field_spec(owner, leaf).get("domain") if dataclasses.is_dataclass(owner) else None
+    return KIND_OF_DOMAIN.get(domain, "positive")
+
+
 @dataclasses.dataclass(frozen=True)
 class Spec:
     """The free fields of a fit: names, kinds and shapes (hashable, static)."""
@@ -145,8 +169,7 @@ def make_spec(params, free, kinds=None) -> Spec:
                 f"{type(params).__name__} has no field {name!r}; free fields must be "
                 "field names (dotted for nested Modules, e.g. 'muscle.F_max')."
             ) from None
-        leaf = name.rsplit(".", 1)[-1]
-        kind = _check_kind(name, kinds.get(name, DEFAULT_KINDS.get(leaf, "positive")))
+        kind = _check_kind(name, kinds.get(name, field_kind(params, name)))
         if not _in_domain(kind, value):
             raise ValueError(
                 f"start value {name} = {np.asarray(value)!r} is outside the domain of kind "

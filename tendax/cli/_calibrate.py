@@ -56,8 +56,9 @@ def _to_json(value):
 
 def run_calibrate(args: argparse.Namespace) -> int:
     """Load the curve, fit, write `params.json`, `fit.png`, `loss.png`; print a table."""
-    from ..calibrate import _models as models
-    from ..calibrate._data import load_curve
+    # The models (and jax) load only here, after the arguments parsed.
+    from .. import calibrate as models
+    from ..calibrate import load_curve
 
     curve = load_curve(args.data)
     noise = args.noise
@@ -97,9 +98,10 @@ def run_calibrate(args: argparse.Namespace) -> int:
 
 
 def _figures(model, curve, pred, res, out):
-    import matplotlib
+    """Write `fit.png` (data and fitted model) and `loss.png` (loss per iteration)."""
+    from ._figures import use_file_backend
 
-    matplotlib.use("Agg")
+    use_file_backend()
     import matplotlib.pyplot as plt
     import numpy as np
 

@@ -37,7 +37,7 @@ def add_grid_parser(actions: argparse._SubParsersAction) -> None:
 
 
 def _axes_from_args(args: argparse.Namespace) -> dict:
-    from ._string import parse_range  # here: _cli_string may import this module
+    from ._string import parse_range  # here, not at the top: _string imports this module
 
     axes = {"freq": parse_range(args.freqs)}
     for name in ("E", "eta"):
@@ -53,7 +53,8 @@ def _axes_from_args(args: argparse.Namespace) -> dict:
 
 def run_grid(args: argparse.Namespace) -> int:
     """Run (or resume) the grid and print a one-line summary."""
-    from ..grid._string_grid import sweep_grid
+    # The models (and jax) load only here, after the arguments parsed.
+    from ..grid import sweep_grid
 
     res = sweep_grid(
         None, _axes_from_args(args), n_periods=args.periods, n_transient=args.transient,

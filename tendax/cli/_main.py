@@ -1,7 +1,9 @@
 """The `tendax` command line: `tendax <model> <action> [options]`.
 
-Each model family adds its own subcommands from its `_cli_<family>.py` module
-(`add_parser(subparsers)`), so this file only lists them.
+Each model family adds its own subcommands from its module here (`_string.py`,
+`_mtu.py`, `_tendon.py`, `_calibrate.py`: `add_parser(subparsers)`), so this file only
+lists them. Those modules import the models (and jax) only inside their run
+functions: building the parser, and `tendax --help`, stay fast.
 """
 
 from __future__ import annotations

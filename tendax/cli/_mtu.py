@@ -54,14 +54,10 @@ def run_fec(args: argparse.Namespace) -> int:
     import jax.numpy as jnp
     import numpy as np
 
-    from ..mtu._fixed_end import (
-        TRAINED_CHANGES,
-        fixed_end_contraction,
-        tendon_table,
-        trained_tendon,
-    )
-    from ..muscle._hill import MuscleParams
-    from ..tendon._stress_strain import TendonParams
+    # The models (and jax) load only here, after the arguments parsed.
+    from ..mtu import TRAINED_CHANGES, fixed_end_contraction, tendon_table, trained_tendon
+    from ..muscle import MuscleParams
+    from ..tendon import TendonParams
 
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -84,23 +80,24 @@ def run_fec(args: argparse.Namespace) -> int:
         print(f"{label:<22}{s['peak_force_N']:>12.3f}{1e3 * s['time_to_half_peak_s']:>13.1f}"
               f"{s['elongation_at_peak_mm']:>13.3f}")
     if not args.no_figures:
-        import matplotlib
+        from ._figures import close, use_file_backend
 
-        matplotlib.use("Agg")
-        from ..plot._mtu import plot_fec, plot_muscle_curves, plot_tendon_tables
+        use_file_backend()
+        from ..plot import plot_fec, plot_muscle_curves, plot_tendon_tables
 
-        plot_fec({f"{m} tendon": runs[m] for m in models}, out / "fec_tendons.png",
-                 title="Cat soleus FEC: linear vs multiscale tendon [M12 §4.1]")
-        plot_fec({"untrained": runs[trained_model],
-                  "trained": runs[f"{trained_model}_trained"]}, out / "fec_training.png",
-                 title=f"Cat soleus FEC, {trained_model} tendon: untrained vs trained "
-                       f"(Ê {TRAINED_CHANGES['E_hat'] / 1e9:g} GPa, r_a "
-                       f"{TRAINED_CHANGES['r_a']:g}) [M12 §4.2]")
-        plot_muscle_curves(muscle, out / "muscle_curves.png")
+        close(plot_fec({f"{m} tendon": runs[m] for m in models}, out / "fec_tendons.png",
+                       title="Cat soleus FEC: linear vs multiscale tendon [M12 §4.1]"))
+        close(plot_fec({"untrained": runs[trained_model],
+                        "trained": runs[f"{trained_model}_trained"]},
+                       out / "fec_training.png",
+                       title=f"Cat soleus FEC, {trained_model} tendon: untrained vs "
+                             f"trained (Ê {TRAINED_CHANGES['E_hat'] / 1e9:g} GPa, r_a "
+                             f"{TRAINED_CHANGES['r_a']:g}) [M12 §4.2]"))
+        close(plot_muscle_curves(muscle, out / "muscle_curves.png"))
         tables = {"linear (eq. 11)": tendon_table(tendon, "linear"),
                   "multiscale": tendon_table(tendon, "multiscale"),
                   "multiscale, trained": tendon_table(trained, "multiscale")}
-        plot_tendon_tables(tables, float(tendon.x_o), out / "tendon_force.png")
+        close(plot_tendon_tables(tables, float(tendon.x_o), out / "tendon_force.png"))
     print(f"wrote {out}/fec.npz, fec_summary.json" + ("" if args.no_figures else
                                                          " and figures"))
     return 0

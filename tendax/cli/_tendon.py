@@ -22,17 +22,22 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run_curves(args: argparse.Namespace) -> int:
-    """Compute the curves, save `curves.npz` (names in `tendax._tendon_plots`) and PNGs."""
+    """Compute the curves, save `curves.npz`, `summary.json` and the PNGs.
+
+    `curves.npz` holds the arrays of `tendax.tendon.figure_curves` (names in its
+    docstring).
+    """
     import json
     import pathlib
 
     import numpy as np
 
-    from ..plot._tendon import compute_curves, write_all
+    # The models (and jax) load only here, after the arguments parsed.
+    from ..tendon import figure_curves
 
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    data = compute_curves(args.preset)
+    data = figure_curves(args.preset)
     np.savez(out / "curves.npz", **data)
     summary = {
         "preset": args.preset,
@@ -45,7 +50,12 @@ def run_curves(args: argparse.Namespace) -> int:
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     written = [out / "curves.npz", out / "summary.json"]
     if not args.no_figures:
-        written += write_all(data, out)
+        from ._figures import use_file_backend
+
+        use_file_backend()
+        from ..plot import write_tendon_figures
+
+        written += write_tendon_figures(data, out)
     for path in written:
         print(path)
     return 0

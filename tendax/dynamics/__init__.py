@@ -1,9 +1,10 @@
 """Dynamical-systems analysis for any vector field: Poincaré sections, phase portraits,
 Lyapunov spectra, rotation numbers.
 
-See `../shared/spec/MODELS.md` §1 ([P14] Poincaré sections).
+See `docs/string.md#poincare-sections` ([P14] Poincaré sections).
 """
 
+from .._internal import _x64 as _x64  # float64 before any array is made
 from ._lyapunov import LyapunovSpectrum as LyapunovSpectrum
 from ._lyapunov import lyapunov_spectrum as lyapunov_spectrum
 from ._poincare import PhasePortrait as PhasePortrait

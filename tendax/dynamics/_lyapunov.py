@@ -2,7 +2,7 @@
 
 The tangent (variational) equations `Phi' = J(t, y) Phi`, `J = df/dy` from forward-mode
 derivatives of the vector field (`jax.jacfwd`), are integrated together with the state
-by the same implicit solvers as the models (`tendax._solvers.integrate`). Every
+by the same implicit solvers as the models (`tendax.solvers.integrate`). Every
 `(t1 - t_transient) / n_qr` the tangent frame is re-orthonormalised by a QR
 decomposition and the logarithms of `|R_ii|` are accumulated (Benettin et al.,
 Meccanica 15 (1980) 9; Shimada & Nagashima, Prog. Theor. Phys. 61 (1979) 1605):
@@ -10,7 +10,7 @@ Meccanica 15 (1980) 9; Shimada & Nagashima, Prog. Theor. Phys. 61 (1979) 1605):
     lambda_i = (1 / (t1 - t_transient)) sum_k log |R_ii^(k)|
 
 **Stiff directions.** The string model of [P14] has a transverse damping rate
-`beta ~ 1.3e7 1/s` (`../shared/spec/MODELS.md` §1), so a tangent vector along the
+`beta ~ 1.3e7 1/s` (`docs/string.md#stiffness-and-solvers`), so a tangent vector along the
 stiff direction shrinks by `exp(-beta dt)` between re-orthonormalisations: with any
 practical `dt` its length underflows, or is swamped by the solver's `rtol`-sized error
 of the other columns, long before the QR sees it. By default the last exponent is
@@ -36,12 +36,11 @@ import jax
 import jax.numpy as jnp
 import jax.tree_util as jtu
 import numpy as np
-import optimistix as optx
 from jaxtyping import Array
 
 from .._internal._errors import raise_if_failed
-from .._internal._validate import check_choice, check_finite, is_concrete
-from ..solvers._solvers import integrate, make_solver
+from .._internal._validate import check_choice, check_count, check_finite, is_concrete
+from ..solvers import integrate, make_solver
 
 LAST_EXPONENT = ("trace", "qr")
 
@@ -71,20 +70,20 @@ class LyapunovSpectrum(eqx.Module):
     """First failing diffrax result code, or success."""
 
 
+SOLVER_PRESET = "lyapunov"
+"""The solver preset of the tangent integrations (`tendax.solvers.PRESETS`)."""
+
+
 def default_solver() -> diffrax.AbstractSolver:
     """Kvaerno5 with full Newton iterations (Jacobian refreshed every iteration).
 
-    On the tangent systems here (and the [P14] string model itself) the chord default
-    of `tendax._solvers.make_solver(None)` rejects about half of its steps because its
-    frozen Jacobian fails to converge; full Newton takes 6-10x fewer steps (measured:
-    string model at 1.75 Hz, 20 s, rtol 1e-8: 4.3k against 27.8k steps; Lorenz 100
-    time units, rtol 1e-6: 5.9k against 50k). Newton stops on the size of its update
-    (`cauchy_termination=False`): the default test also asks for a residual below
-    `atol`, which the round-off of a stiff Jacobian (a -1e6 1/s eigenvalue) never
-    reaches, so every step would be rejected.
+    `make_solver(None, preset="lyapunov")`: on the tangent systems here (and the
+    [P14] string model itself) the chord default of `tendax.solvers.make_solver(None)`
+    rejects about half of its steps because its frozen Jacobian fails to converge;
+    Newton stops on the size of its update only (see
+    `tendax.solvers.lyapunov_root_finder` for the measurements).
     """
-    newton = diffrax.with_stepsize_controller_tols(optx.Newton)(cauchy_termination=False)
-    return diffrax.Kvaerno5(root_finder=newton)
+    return make_solver(None, preset=SOLVER_PRESET)
 
 
 def _generic_frame(n: int, k: int) -> np.ndarray:
@@ -134,7 +133,7 @@ def _core(vector_field, y0, args, t0, t_transient, t1, dt0, *, n_qr, saves, k, s
         q, r = jnp.linalg.qr(frames[-1])
         diag = jnp.diagonal(r)
         # Flip signs so the frame evolves continuously (R_ii > 0); only |R_ii| counts.
-        q = q * jnp.where(diag < 0, -1.0, 1.0)
+        q = q * jnp.where(diag < 0, -1.0, 1.0)[None, :]
         out = (jnp.log(jnp.abs(diag)), traces[-1], t_save, y_traj, steps,
                result)
         return (y_traj[-1], q), out
@@ -158,8 +157,7 @@ def _floats_to_arrays(tree):
 
 
 def _first_failure(results):
-    codes = results._value
-    bad = codes != diffrax.RESULTS.successful._value
+    bad = results != diffrax.RESULTS.successful
     index = jnp.argmax(bad)
     return jtu.tree_map(lambda v: v[index], results)
 
@@ -191,7 +189,7 @@ def lyapunov_spectrum(
     `lambda_i = sum_k log|R_ii^(k)| / (t1 - t_transient)` (Benettin et al. 1980). With
     `last_exponent="trace"` the `n`-th exponent comes from Liouville's formula,
     `lambda_n = <tr J> - sum_{i<n} lambda_i`, so a stiff direction (the string model's
-    `-beta`, `../shared/spec/MODELS.md` §1) is resolved exactly instead of being lost
+    `-beta`, `docs/string.md#derived-coefficients`) is resolved exactly instead of being lost
     to underflow between re-orthonormalisations (see the module docstring).
 
     Jittable and vmappable: `y0`, `args`, `t0`, `t_transient`, `t1`, `dt0` may be traced
@@ -215,7 +213,8 @@ def lyapunov_spectrum(
     - `saves_per_interval`: trajectory samples saved per interval (equally spaced, the
       last at the interval's end), e.g. for Poincaré sections or spectra.
     - `solver`: None (`default_solver()`: Kvaerno5 with full Newton iterations), a
-      name or an implicit solver instance as for `tendax._solvers.make_solver`.
+      method name (with the same Newton iterations: the `"lyapunov"` preset) or an
+      implicit solver instance, as for `tendax.solvers.make_solver`.
     - `rtol`, `atol`: PID tolerances, for the state and the tangent frame alike.
     - `max_steps`: step budget per interval (and for the transient).
     - `dt0`: initial step of each solve; default None: diffrax's automatic choice
@@ -236,9 +235,9 @@ def lyapunov_spectrum(
     m = n if n_exponents is None else n_exponents
     if int(m) != m or not 1 <= m <= n:
         raise ValueError(f"n_exponents must be an integer in [1, {n}], got {n_exponents!r}.")
-    for name, value in (("n_qr", n_qr), ("saves_per_interval", saves_per_interval)):
-        if int(value) != value or value < 1:
-            raise ValueError(f"{name} must be an integer >= 1, got {value!r}.")
+    n_qr = check_count("n_qr", n_qr, 1)
+    saves_per_interval = check_count("saves_per_interval", saves_per_interval, 1)
+    max_steps = check_count("max_steps", max_steps, 1)
     t0, t_transient, t1 = (jnp.asarray(x, dtype=float) for x in (t0, t_transient, t1))
     if all(is_concrete(x) for x in (t0, t_transient, t1)):
         check_finite("t0, t_transient, t1", jnp.stack([t0, t_transient, t1]))
@@ -251,7 +250,7 @@ def lyapunov_spectrum(
     k = n - 1 if from_trace else int(m)
     dt0 = None if dt0 is None else jnp.asarray(dt0, dtype=float)
     args = _floats_to_arrays(args)
-    solver = default_solver() if solver is None else make_solver(solver)
+    solver = make_solver(solver, preset=SOLVER_PRESET)
     logr, trace_int, ts, ys, steps, results, steps0, result0, interval = _core_jit(
         vector_field, y0, args, t0, t_transient, t1, dt0, n_qr=int(n_qr),
         saves=int(saves_per_interval), k=k, solver=solver, rtol=rtol, atol=atol,

@@ -2,7 +2,7 @@
 
 For a system forced with period `T = 1/f`, the stroboscopic (Poincaré) map samples
 the state at `t_k = t_transient + k T` ([P14] §"Poincaré sections",
-`../shared/spec/MODELS.md` §1). A periodic orbit of period `p T` gives `p` distinct
+`docs/string.md#poincare-sections`). A periodic orbit of period `p T` gives `p` distinct
 points, a quasi-periodic torus a closed curve, chaos a fractal cloud.
 """
 
@@ -14,8 +14,8 @@ import numpy as np
 from jaxtyping import Array
 
 from .._internal._errors import raise_if_failed
-from .._internal._validate import check_positive, is_concrete
-from ..solvers._solvers import integrate, make_solver
+from .._internal._validate import check_positive
+from ..solvers import integrate, make_solver
 
 
 class PoincareSection(eqx.Module):
@@ -60,6 +60,7 @@ def poincare_section(
     rtol: float = 1e-8,
     atol: float = 1e-10,
     max_steps: int = 1_000_000,
+    adjoint=None,
 ) -> tuple[PoincareSection, PhasePortrait]:
     """Integrate any forced system and return its stroboscopic section and portrait.
 
@@ -71,12 +72,15 @@ def poincare_section(
     - `n_periods`: section points; `n_transient`: periods discarded first.
     - `samples_per_period`: phase-portrait samples per period.
     - `solver`, `rtol`, `atol`, `max_steps`: as `tendax.string.simulate`.
+    - `adjoint`: a diffrax adjoint; None = `RecursiveCheckpointAdjoint` (reverse
+      mode, `jax.grad`); pass `diffrax.ForwardMode()` for `jax.jvp`/`jacfwd`.
 
     **Returns:** `(PoincareSection, PhasePortrait)`; the portrait covers the kept
     periods only.
 
-    **Raises:** `ValueError` for a non-positive period; `SolverError` if the solve
-    runs out of steps.
+    **Raises:** `ValueError` for a non-positive period, `rtol`/`atol` not finite and
+    > 0, `max_steps` not a positive integer; `SolverError` if the solve runs out of
+    steps.
     """
     check_positive("period", period, unit="s")
     spp = int(samples_per_period)
@@ -86,10 +90,9 @@ def poincare_section(
     ys, _, result = integrate(
         vector_field, jnp.asarray(y0, dtype=float), n_total * period, ts, args,
         solver=make_solver(solver), rtol=rtol, atol=atol, max_steps=max_steps,
-        dt0=period * 1e-4,
+        dt0=period * 1e-4, adjoint=adjoint,
     )
-    if is_concrete(ys):
-        raise_if_failed(result, what="poincare_section", max_steps=max_steps)
+    raise_if_failed(result, what="poincare_section", max_steps=max_steps)
     section = PoincareSection(ts=ts[:-1:spp], points=ys[:-1:spp])
     return section, PhasePortrait(ts=ts, ys=ys)
 

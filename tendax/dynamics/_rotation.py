@@ -2,7 +2,7 @@
 
 [P14] reads the `X2` Poincaré sections as: a finite number of points means
 `f_X2 / f_z0` rational (frequency locking), a continuous closed curve irrational
-(quasi-periodic motion on a torus) (`../shared/spec/MODELS.md` §1 items 6-7). These
+(quasi-periodic motion on a torus) (`docs/string.md`, results 6-7). These
 functions put numbers on that reading:
 
 - `rotation_number`: the mean angle advanced per iterate by the section points about

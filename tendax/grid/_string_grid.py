@@ -4,8 +4,8 @@
 `StringParams` field) into trajectories, runs them chunk by chunk as one jitted,
 vmapped solve of [P14, eq. 17] per chunk, spreads every chunk's batch axis over all
 JAX devices and saves the results to an `.npz` file after every chunk, so a run that
-stops can be resumed. See `../shared/spec/MODELS.md` §1 for the model and the
-stroboscopic Poincaré section, and `../shared/spec/PERFORMANCE.md` for why chunks
+stops can be resumed. See `docs/string.md` for the model and the
+stroboscopic Poincaré section, and `docs/performance.md` for why chunks
 group trajectories of similar cost.
 """
 
@@ -17,7 +17,6 @@ import json
 import os
 import warnings
 
-import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -25,8 +24,9 @@ import numpy as np
 from jax.sharding import Mesh, NamedSharding
 from jax.sharding import PartitionSpec as P
 
-from .._internal._validate import check_choice, check_positive
-from ..solvers._solvers import make_solver
+from .._internal._errors import CODE_SUCCESS, result_code
+from .._internal._validate import check_choice, check_count, check_positive
+from ..solvers import make_solver
 from ..string._model import FORCINGS, StringParams
 from ..string._solve import _default_y0, _solve
 
@@ -34,7 +34,10 @@ PARAM_FIELDS = tuple(f.name for f in dataclasses.fields(StringParams))
 AXIS_NAMES = ("freq",) + PARAM_FIELDS
 STAT_NAMES = ("x1_max", "x1_min", "x1_mean", "x2_max", "x2_min", "x2_mean")
 _FORMAT = 1
-_SUCCESS = int(diffrax.RESULTS.successful._value)
+# The stored `result` codes are those of `result_code` (0 success, 1 out of steps,
+# 2 another failure), -1 for not run: fixed by tendax, whatever diffrax numbers its
+# results (format 1 files stored diffrax's own code, equal for 0 and 1).
+_SUCCESS = CODE_SUCCESS
 
 
 class GridResult(eqx.Module):
@@ -66,7 +69,8 @@ class GridResult(eqx.Module):
     num_steps: np.ndarray
     """Solver steps of each trajectory, `(n,)` (0 if not run)."""
     result: np.ndarray
-    """diffrax result code, `(n,)`: 0 success, -1 not run, else a failure."""
+    """Result code, `(n,)`: 0 success, 1 out of steps (raise `max_steps`), 2 (or more,
+    in older files) another solver failure, -1 not run."""
     chunk: np.ndarray
     """Index of the chunk that ran each trajectory, `(n,)` (-1 if not run)."""
     done: np.ndarray
@@ -128,10 +132,7 @@ def _check_axes(axes) -> dict:
     return out
 
 
-def _check_count(name, value, low):
-    if int(value) != value or value < low:
-        raise ValueError(f"{name} must be an integer >= {low}, got {value!r}.")
-    return int(value)
+_check_count = check_count  # the grid's name for it (grid/_memory.py imports it)
 
 
 def _meta(axes, params, *, n_periods, n_transient, spp, forcing, y0, solver, rtol, atol,
@@ -160,7 +161,7 @@ def _solve_one(p, f, y0, *, n_transient, n_periods, spp, forcing, solver, rtol, 
     ts = (n_transient + jnp.arange(n_periods * spp, dtype=float) / spp) / f
     sol = _solve(p, f, ts[-1], ts, y0, forcing=forcing, solver=solver, rtol=rtol,
                  atol=atol, max_steps=max_steps, throw=False)
-    code = sol.result._value
+    code = result_code(sol.result)
     # A failed solve leaves inf in the unsaved samples: report NaN instead.
     ys = jnp.where(code == _SUCCESS, sol.ys, jnp.nan)
     x1, x2 = ys[:, 0], ys[:, 1]
@@ -191,7 +192,7 @@ def _expected_cost(flat: dict, params: StringParams, t1) -> np.ndarray:
     Empirical, from step counts of the string model at rtol 1e-6 (Kvaerno5, PI
     control): steps grow about linearly with the simulated time `t1` and with the
     tension coefficient `alpha ~ E`, and fall weakly with the damping `beta ~ eta`
-    (x4 in eta: x0.4-0.9 steps), the coefficients of MODELS.md §1.
+    (x4 in eta: x0.4-0.9 steps), the coefficients of docs/string.md#derived-coefficients.
     """
     fields = {k: flat.get(k, getattr(params, k)) for k in PARAM_FIELDS}
     p = StringParams(**fields)
@@ -242,7 +243,7 @@ def sweep_grid(
     `params`. Each trajectory starts from `y0` at `t = 0`, runs `n_transient`
     forcing periods and then `n_periods` more, sampled `samples_per_period` times a
     period; it is stored as its stroboscopic Poincaré points `t_k = (n_transient +
-    k)/f` (`../shared/spec/MODELS.md` §1) and the max/min/mean of `X1`, `X2` over
+    k)/f` (`docs/string.md#poincare-sections`) and the max/min/mean of `X1`, `X2` over
     those samples, so memory and file size do not grow with the simulated time.
 
     Trajectories run `chunk_size` at a time as one jitted, vmapped solve (compiled
@@ -276,7 +277,8 @@ def sweep_grid(
     Output file arrays: `meta` (JSON of the grid definition and solver settings),
     `axis_<name>` (the values of each axis), `poincare` `(n, n_periods, 4)`,
     `x1_max`, `x1_min`, `x1_mean`, `x2_max`, `x2_min`, `x2_mean` (m), `num_steps`,
-    `result` (diffrax code, 0 = success, -1 = not run), `chunk` and `done`, all `(n,)`
+    `result` (0 = success, 1 = out of steps, 2 = another solver failure, -1 = not
+    run; see `GridResult.result`), `chunk` and `done`, all `(n,)`
     in flat grid order. Read it with `GridResult.load(path)`.
 
     **Arguments:**

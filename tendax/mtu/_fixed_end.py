@@ -6,7 +6,7 @@ implicit equation [M12, eq. 22]
 
     e(l, l', t) = F_max n_a f_l(l) f_v(l') + F_km(l) + (eta_m + eta_t) l' - F_kt(x) = 0
 
-(`../shared/spec/MODELS.md` §3). `e` is strictly increasing in `l'`, so the vector
+(`docs/mtu.md#implicit-equation`). `e` is strictly increasing in `l'`, so the vector
 field solves it for `l'` with a bracketed Newton iteration, differentiated by the
 implicit-function theorem (`solve_velocity`), and diffrax integrates the state
 `(eps_t, n_e, n_a)` with the tendon strain `eps_t = (x - x_o)/x_o` in place of
@@ -16,22 +16,18 @@ all three.
 
 from __future__ import annotations
 
-import functools
-
 import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-import optimistix as optx
-from diffrax._root_finder import with_stepsize_controller_tols
 from jaxtyping import Array
 
 from .._internal._errors import raise_if_failed
 from .._internal._validate import check_choice, check_nonnegative, check_positive, is_concrete
 from ..muscle._activation import Command, Samples, _check_ts, activation_rate, tetanus
 from ..muscle._hill import MuscleParams, force_length, passive_force, solve_velocity
-from ..solvers._solvers import SmallDenseSolver, integrate, make_solver
+from ..solvers import integrate, make_solver
 from ..tendon._force import TendonTable, force_table, linear_force_table
 
 TENDON_MODELS = ("multiscale", "linear")
@@ -45,16 +41,13 @@ exact once the fibers are straight (`eps > pi^2 r_a^2`, [M12, eq. 2]) for the de
 constant collagen modulus."""
 
 
-# Kvaerno5 with a full Newton iteration for the stages (and tendax's unrolled small
-# LU): the Jacobian of this vector field changes fast when the activation switches,
-# and diffrax's VeryChord (Jacobian frozen per step) then needs ~4x more steps:
-# measured with the PI controller at rtol 1e-8 on the cat soleus, 341 steps against
-# 1279 (same wall time within 2x, since each Newton step is cheap). Fewer steps make
-# reverse-mode gradients cheaper (their cost and memory scale with the steps). One
-# instance, so that the jit cache (the solver is a static argument) hits.
-DEFAULT_SOLVER = diffrax.Kvaerno5(
-    root_finder=with_stepsize_controller_tols(optx.Newton)(linear_solver=SmallDenseSolver())
-)
+SOLVER_PRESET = "newton"
+"""The solver preset of the FEC (`tendax.solvers.PRESETS`): full Newton stages, since
+the Jacobian of this vector field changes fast when the activation switches (see
+`tendax.solvers.newton_root_finder` for the measurements)."""
+
+DEFAULT_SOLVER = make_solver(None, preset=SOLVER_PRESET)
+"""The solver `solver=None` gives: Kvaerno5 with full Newton stages."""
 
 
 def muscle_velocity(muscle, table, x_o, eta_t, n_a, eps):
@@ -118,11 +111,11 @@ class FECResult(eqx.Module):
 
 
 def _fec_core(muscle, table, x_o, eta_t, u_fn, ts, t1, jump_ts, *, solver, rtol, atol,
-              max_steps, throw):
+              max_steps, throw, adjoint=None):
     ys, num_steps, result = integrate(
         fec_vector_field, jnp.zeros(3), t1, ts, (muscle, table, x_o, eta_t, u_fn),
         solver=solver, rtol=rtol, atol=atol, max_steps=max_steps, dt0=1e-4,
-        throw=throw, jump_ts=jump_ts,
+        throw=throw, jump_ts=jump_ts, adjoint=adjoint,
     )
     eps, n_e, n_a = ys[:, 0], ys[:, 1], ys[:, 2]
     v = jax.vmap(lambda a, e: muscle_velocity(muscle, table, x_o, eta_t, a, e))(n_a, eps)
@@ -134,17 +127,26 @@ def _fec_core(muscle, table, x_o, eta_t, u_fn, ts, t1, jump_ts, *, solver, rtol,
     )
 
 
-_fec_jit = jax.jit(
-    _fec_core, static_argnames=("solver", "rtol", "atol", "max_steps", "throw")
-)
+# filter_jit: the solver, the adjoint and a plain-callable command are arguments like
+# the rest; what is not an array (tolerances, max_steps, throw, Python floats) is
+# static, so the parameters come in as arrays (`_floats_as_arrays`).
+_fec_jit = eqx.filter_jit(_fec_core)
 
 
-@functools.partial(jax.jit, static_argnames=("n",))
-def _multiscale_table_jit(tendon, n):
-    return force_table(tendon, EPS_TABLE_MAX, n)
+def _floats_as_arrays(tree):
+    # Python floats would be static under filter_jit (a compile per value).
+    return jax.tree_util.tree_map(
+        lambda x: jnp.asarray(x, dtype=float) if isinstance(x, float) else x, tree
+    )
 
 
-def tendon_table(tendon, tendon_model: str = "multiscale", *, n: int = N_TABLE) -> TendonTable:
+@eqx.filter_jit
+def _multiscale_table_jit(tendon, n, adjoint):
+    return force_table(tendon, EPS_TABLE_MAX, n, adjoint=adjoint)
+
+
+def tendon_table(tendon, tendon_model: str = "multiscale", *, n: int = N_TABLE,
+                 adjoint="reverse") -> TendonTable:
     """The tendon force table of the FEC for `tendon_model` (`"multiscale"` or `"linear"`).
 
     A `tendax.tendon.TendonTable` on `[0, EPS_TABLE_MAX]` with `n` nodes: the multiscale
@@ -153,12 +155,14 @@ def tendon_table(tendon, tendon_model: str = "multiscale", *, n: int = N_TABLE) 
     with the same `n` so that both models share one compiled FEC solve). In
     compression it is the matrix-only branch; the FEC reaches `eps_t < 0` only by a
     rounding-sized overshoot after relaxation. Differentiable with respect to the
-    tendon parameters.
+    tendon parameters; `adjoint` (as for `tendax.tendon.stress_strain`: `"reverse"`,
+    `"forward"` or a diffrax adjoint) is that of the strain ODE of the multiscale law.
     """
     check_choice("tendon_model", tendon_model, TENDON_MODELS)
     if tendon_model == "linear":
         return linear_force_table(tendon, EPS_TABLE_MAX, n)
-    return _multiscale_table_jit(tendon, n)
+    # n fixes array shapes: an int, static under filter_jit like the adjoint.
+    return _multiscale_table_jit(_floats_as_arrays(tendon), int(n), adjoint)
 
 
 def elastic_force(table: TendonTable, eps):
@@ -183,20 +187,6 @@ def _as_command(u):
     )
 
 
-TRAINED_CHANGES = {"E_hat": 1.5e9, "r_a": 0.05}
-"""Trained-tendon changes used for the [M12 §4.2] comparison (**our choice**: the
-figures with the paper's values are missing from the extracted text). [M12 §2.3]:
-training raises the collagen cross-link density (higher `Ê`: 1 -> 1.5 GPa) and
-lowers the crimp (smaller `r_a`: 0.075 -> 0.05, toe limit `pi^2 r_a^2` 5.6 % ->
-2.5 %), with no change of collagen content (`V_f`, `A_t` kept)."""
-
-
-def trained_tendon(tendon):
-    """`tendon` with the training changes `TRAINED_CHANGES` [M12 §2.3, §4.2]."""
-    return eqx.tree_at(lambda p: (p.E_hat, p.r_a), tendon,
-                       (TRAINED_CHANGES["E_hat"], TRAINED_CHANGES["r_a"]))
-
-
 def _check_tendon(tendon):
     if hasattr(tendon, "check"):
         tendon.check()
@@ -218,6 +208,7 @@ def fixed_end_contraction(
     atol: float = 1e-10,
     max_steps: int = 100_000,
     throw: bool = True,
+    adjoint=None,
 ) -> FECResult:
     """Fixed-end contraction of the muscle-tendon unit [M12 §3.3, eqs. 19-22].
 
@@ -239,19 +230,23 @@ def fixed_end_contraction(
     - `u`: neural command: None (tetanus `h(t) - h(t - 0.5)`), a `Command`
       (`tetanus`, `twitch`, `Ramp`, `Samples`), `(times, values)` samples, or a
       callable `t -> u` (no jump times then).
-    - `solver`: None (`DEFAULT_SOLVER`, Kvaerno5 with full Newton stages), a name
-      or a diffrax implicit solver; `rtol`, `atol` (on `(eps_t, n_e, n_a)`),
-      `max_steps`, `throw`: as `tendax.string.simulate`.
+    - `solver`: None (`DEFAULT_SOLVER`, Kvaerno5 with full Newton stages), a method
+      name (`"kvaerno3"`, `"trbdf2"`, ..., with the same Newton stages: the
+      `"newton"` preset) or a diffrax implicit solver; `rtol`, `atol` (on
+      `(eps_t, n_e, n_a)`), `max_steps`, `throw`: as `tendax.string.simulate`.
+    - `adjoint`: a diffrax adjoint; None = `RecursiveCheckpointAdjoint` (reverse
+      mode, `jax.grad`); pass `diffrax.ForwardMode()` for `jax.jvp`/`jacfwd`.
 
     **Returns:** an `FECResult` (`ts`, `force`, `muscle_length`, `muscle_velocity`,
     `n_e`, `n_a`, `tendon_elongation`, ...).
 
     **Raises:** `ValueError` for `t1 <= 0`, bad `ts`, bad muscle or tendon
     parameters (non-positive `F_max`, lengths, time constants, `v_m >= 0`,
-    `eta_m + eta_t <= 0`), an unknown tendon model; `SolverError` on failure.
+    `eta_m + eta_t <= 0`), an unknown tendon model or solver, `rtol`/`atol` not
+    finite and > 0, `max_steps` not a positive integer; `SolverError` on failure.
     """
     check_choice("tendon_model", tendon_model, TENDON_MODELS)
-    muscle.check()
+    muscle = muscle.check()
     _check_tendon(tendon)
     if is_concrete(muscle.eta_m) and is_concrete(tendon.eta_t):
         # The dampers make e strictly increasing in l' even at zero activation.
@@ -264,14 +259,16 @@ def fixed_end_contraction(
     _check_ts(ts, t1)
     u_fn = _as_command(u)
     jump_ts = u_fn.jump_ts() if isinstance(u_fn, Command) else None
-    table = tendon_table(tendon, tendon_model)
-    leaves = jax.tree_util.tree_leaves((muscle, tendon, t1, u_fn))
+    table = tendon_table(tendon, tendon_model, adjoint="reverse" if adjoint is None else adjoint)
+    solver = make_solver(solver, preset=SOLVER_PRESET)
+    # Every input: a traced ts alone (the caller's jit) makes the result traced.
+    leaves = jax.tree_util.tree_leaves((muscle, tendon, t1, ts, u_fn, solver, adjoint))
     eager = all(is_concrete(x) for x in leaves)
     res = _fec_jit(
-        muscle, table, jnp.asarray(tendon.x_o, float), jnp.asarray(tendon.eta_t, float),
-        u_fn, ts, jnp.asarray(t1, float), jump_ts,
-        solver=DEFAULT_SOLVER if solver is None else make_solver(solver),
-        rtol=rtol, atol=atol, max_steps=max_steps, throw=throw and not eager,
+        _floats_as_arrays(muscle), table, jnp.asarray(tendon.x_o, float),
+        jnp.asarray(tendon.eta_t, float), _floats_as_arrays(u_fn), ts,
+        jnp.asarray(t1, float), jump_ts, solver=solver, rtol=rtol, atol=atol,
+        max_steps=max_steps, throw=throw and not eager, adjoint=adjoint,
     )
     if throw and eager:
         raise_if_failed(res.result, what="tendax.mtu.fixed_end_contraction",

@@ -1,8 +1,9 @@
 """Hill-type muscle [M12 §3.2]: parameters, force functions, commands, activation.
 
-Public namespace; see `../shared/spec/MODELS.md` §3.
+Public namespace; see `docs/muscle.md`.
 """
 
+from .._internal import _x64 as _x64  # float64 before any array is made
 from ._activation import Command as Command
 from ._activation import Pulse as Pulse
 from ._activation import Ramp as Ramp
@@ -11,7 +12,6 @@ from ._activation import activation as activation
 from ._activation import activation_rate as activation_rate
 from ._activation import tetanus as tetanus
 from ._activation import twitch as twitch
-from ._hill import MuscleParams as MuscleParams
 from ._hill import contractile_force as contractile_force
 from ._hill import damper_force as damper_force
 from ._hill import force_length as force_length
@@ -20,3 +20,4 @@ from ._hill import force_velocity_slope as force_velocity_slope
 from ._hill import muscle_force as muscle_force
 from ._hill import passive_force as passive_force
 from ._hill import solve_velocity as solve_velocity
+from ._params import MuscleParams as MuscleParams

@@ -2,7 +2,7 @@
 
 A command is a small `equinox.Module`: calling it gives `u(t)`, and `jump_ts()` lists
 the times where `u` (or its slope) is discontinuous, which the step-size controller
-must land on instead of stepping blindly across (`../shared/spec/MODELS.md` §3).
+must land on instead of stepping blindly across (`docs/muscle.md#activation-dynamics`).
 The paper's tetanus is `u(t) = h(t) - h(t - 0.5)` [M12 §3.3].
 """
 
@@ -15,7 +15,7 @@ from jaxtyping import Array, ArrayLike
 
 from .._internal._errors import raise_if_failed
 from .._internal._validate import check_finite, check_nonnegative, check_positive, is_concrete
-from ..solvers._solvers import integrate, make_solver
+from ..solvers import integrate, make_solver
 
 
 class Command(eqx.Module):
@@ -174,7 +174,7 @@ def _activation_field(t, y, args):
 
 
 def activation(params, u_fn=None, ts=None, *, solver=None, rtol=1e-10, atol=1e-12,
-               max_steps=100_000, jump_ts=None):
+               max_steps=100_000, jump_ts=None, adjoint=None):
     """Integrate the activation dynamics [M12, eqs. 13-14] from `n_e = n_a = 0`.
 
     **Arguments:**
@@ -185,13 +185,15 @@ def activation(params, u_fn=None, ts=None, *, solver=None, rtol=1e-10, atol=1e-1
     - `ts`: save times (s), 1-D, non-decreasing, in `[0, ts[-1]]`, `ts[-1] > 0`.
     - `solver`, `rtol`, `atol`, `max_steps`: as `tendax.string.simulate`.
     - `jump_ts`: extra discontinuity times (s) for a plain callable `u_fn`.
+    - `adjoint`: a diffrax adjoint; None = `RecursiveCheckpointAdjoint` (reverse
+      mode, `jax.grad`); pass `diffrax.ForwardMode()` for `jax.jvp`/`jacfwd`.
 
     **Returns:** `(n_e, n_a)`, each shaped like `ts`.
 
-    **Raises:** `ValueError` for bad `ts` or time constants; `SolverError` when
-    the solve fails.
+    **Raises:** `ValueError` for bad `ts` or time constants, `rtol`/`atol` not finite
+    and > 0, `max_steps` not a positive integer; `SolverError` when the solve fails.
     """
-    params.check()
+    params = params.check()
     u_fn = tetanus() if u_fn is None else u_fn
     if ts is None:
         raise ValueError("activation needs ts, the save times (s).")
@@ -202,10 +204,9 @@ def activation(params, u_fn=None, ts=None, *, solver=None, rtol=1e-10, atol=1e-1
     ys, _, result = integrate(
         _activation_field, jnp.zeros(2), ts[-1], ts, (params, u_fn),
         solver=make_solver(solver), rtol=rtol, atol=atol, max_steps=max_steps,
-        dt0=1e-4, jump_ts=jump_ts,
+        dt0=1e-4, jump_ts=jump_ts, adjoint=adjoint,
     )
-    if is_concrete(ys):
-        raise_if_failed(result, what="tendax.muscle.activation", max_steps=max_steps)
+    raise_if_failed(result, what="tendax.muscle.activation", max_steps=max_steps)
     return ys[:, 0], ys[:, 1]
 
 

@@ -1,6 +1,6 @@
 """Hill-type muscle: parameters and the pure force functions [M12 §3.2].
 
-Maceri, Marino & Vairo (2012), cleaned in `../shared/spec/MODELS.md` §3. The muscle
+Maceri, Marino & Vairo (2012), described in `docs/muscle.md`. The muscle
 is a contractile element CE in parallel with a passive spring PM and a linear
 damper DM; the contractile force is `F_c = F_max n_a(t) f_l(l) f_v(l')`
 [M12, eq. 12]. Every function here is pure and elementwise, so it broadcasts over
@@ -9,78 +9,10 @@ arrays of lengths, velocities and batched parameters.
 
 from __future__ import annotations
 
-import equinox as eqx
 import jax
 import jax.numpy as jnp
-import numpy as np
-from jaxtyping import ArrayLike
 
-from .._internal._validate import check_module_fields, is_concrete
-
-
-class MuscleParams(eqx.Module):
-    """Parameters of the Hill-type muscle [M12, Table 2] (cat soleus defaults).
-
-    Every field may be a scalar or an array (for `jax.vmap` over parameter sets).
-    `l_o` (length at `t = 0`) equals `l_opt` in [M12] §4.1.
-    """
-
-    F_max: ArrayLike = 36.0
-    """Isometric maximum force at full activation (N)."""
-    A_m: ArrayLike = 1.33e-6
-    """Muscle cross-section (m^2); reported, not used by the FEC equations."""
-    l_opt: ArrayLike = 0.0408
-    """Optimal length, where `f_l = 1` (m)."""
-    l_o: ArrayLike = 0.0408
-    """Rest (initial) length `l(0)` (m); the passive force starts there [M12, eq. 16]."""
-    eta_m: ArrayLike = 8.0
-    """Damping of the parallel damper DM (N s/m)."""
-    v_m: ArrayLike = -0.19
-    """Maximum shortening speed (m/s), negative [M12, eq. 18]."""
-    C_s: ArrayLike = 0.15
-    """Force-velocity shape constant of shortening (-)."""
-    C_l: ArrayLike = 0.0734
-    """Force-velocity shape constant of lengthening (-)."""
-    C_m: ArrayLike = 1.5
-    """Force-velocity asymptote for fast lengthening (-), `f_v -> C_m`."""
-    C_sh: ArrayLike = 0.35
-    """Width of the Gaussian force-length curve (-) [M12, eq. 17]."""
-    C_pe: ArrayLike = 10.0
-    """Passive-force exponent (-) [M12, eq. 16]."""
-    C_pm: ArrayLike = 0.55
-    """Passive strain at which `F_km = F_max` (-) [M12, eq. 16]."""
-    T_ne: ArrayLike = 0.035
-    """Neural excitation time constant (s) [M12, eq. 13]."""
-    T_a: ArrayLike = 0.01
-    """Activation time constant (s) [M12, eq. 14]."""
-
-    @classmethod
-    def cat_soleus(cls) -> MuscleParams:
-        """The cat soleus muscle of [M12, Table 2], with `l_o = l_opt` (the defaults)."""
-        return cls()
-
-    def check(self) -> MuscleParams:
-        """Raise `ValueError` for a non-physical parameter; return `self`.
-
-        **Raises:** `ValueError` for a non-positive force, length, damping, time
-        constant or shape constant, or a non-negative `v_m` (it must be < 0).
-        """
-        check_module_fields(
-            self,
-            {
-                "F_max": "positive", "A_m": "positive", "l_opt": "positive",
-                "l_o": "positive", "eta_m": "nonnegative", "C_s": "positive",
-                "C_l": "positive", "C_m": "positive", "C_sh": "positive",
-                "C_pe": "positive", "C_pm": "positive", "T_ne": "positive",
-                "T_a": "positive", "v_m": "finite",
-            },
-        )
-        if is_concrete(self.v_m) and bool(np.any(np.asarray(self.v_m) >= 0)):
-            raise ValueError(
-                f"MuscleParams.v_m is the maximum shortening speed and must be < 0 (m/s), "
-                f"got {self.v_m!r}. Pass a negative value, e.g. -0.19."
-            )
-        return self
+from ._params import MuscleParams
 
 
 def force_length(params: MuscleParams, l):

@@ -1,21 +1,25 @@
-"""Figure of `tendax string lyapunov`: exponents and X2 rotation number against f."""
+"""Figure of `tendax string lyapunov`: exponents and X2 rotation number against f.
+
+matplotlib is imported inside the function, so `import tendax` stays light.
+"""
 
 from __future__ import annotations
 
 
-def plot_lyapunov_sweep(rows, params, path) -> None:
-    """Save a two-panel PNG: the slow exponents with their convergence bands, and the
-    rotation number of the `(X2, X2')` section with `frac(f_n / f)` for reference.
+def plot_lyapunov_sweep(rows, params, path=None):
+    """The slow Lyapunov exponents and the `X2` rotation number against frequency.
+
+    Two panels: the slow exponents with their convergence bands, and the rotation
+    number of the `(X2, X2')` section with `frac(f_n / f)` for reference.
 
     **Arguments:**
 
-    - `rows`: the dict of `tendax._cli_lyapunov.string_lyapunov_sweep`.
+    - `rows`: the dict of `tendax.string.lyapunov_sweep`.
     - `params`: the `StringParams` of the sweep (for `f_n`).
-    - `path`: output PNG path.
-    """
-    import matplotlib
+    - `path`: where to save the PNG (None: don't save).
 
-    matplotlib.use("Agg")
+    **Returns:** the matplotlib `Figure`.
+    """
     import matplotlib.pyplot as plt
     import numpy as np
 
@@ -43,5 +47,6 @@ def plot_lyapunov_sweep(rows, params, path) -> None:
     ax2.set_ylim(0, 1)
     ax2.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    if path is not None:
+        fig.savefig(path, dpi=120)
+    return fig

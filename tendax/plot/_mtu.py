@@ -1,13 +1,13 @@
 """Figures of the fixed-end contraction [M12 §4.1-4.2] and the muscle curves [eqs. 16-18].
 
-matplotlib is imported inside the functions, so `import tendax` stays light.
+Every function returns its matplotlib `Figure` and saves it when given a path.
+matplotlib (and the muscle model) are imported inside the functions, so `import
+tendax` stays light, and the backend is left to the caller.
 """
 
 from __future__ import annotations
 
 import numpy as np
-
-from ..muscle._hill import force_length, force_velocity, passive_force
 
 
 def _finish(fig, axes, path):
@@ -63,6 +63,8 @@ def plot_muscle_curves(muscle, path=None):
     **Returns:** the matplotlib `Figure`.
     """
     import matplotlib.pyplot as plt
+
+    from ..muscle import force_length, force_velocity, passive_force
 
     v_m, l_opt = float(muscle.v_m), float(muscle.l_opt)
     v = np.linspace(1.3 * v_m, -2.0 * v_m, 801)

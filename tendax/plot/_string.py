@@ -1,18 +1,17 @@
 """Figures of the string-model sweep, after [P14] Figs 2-10.
 
-Every function takes the dict of arrays that `load_sweep` returns (names in
-`tendax/_string_io.py`) and writes one PNG.
+Every `plot_*` function takes the dict of arrays that `tendax.string.load_sweep`
+returns (names in the docstring of `tendax/string/_io.py`), returns one matplotlib
+`Figure` and saves it when given a path; `write_sweep_figures` writes all of them.
+matplotlib is imported inside the functions, so `import tendax` stays light, and
+the backend is left to the caller.
 """
 
 from __future__ import annotations
 
 import pathlib
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import numpy as np
 
 MM = 1e3  # plots in millimetres
 
@@ -35,15 +34,23 @@ def _grid_indices(data, step=0.25):
     return np.flatnonzero(on & (f >= step - 1e-12))
 
 
-def _save(fig, path) -> pathlib.Path:
+def _finish(fig, path):
+    """Tight layout; save to `path` unless None; return `fig`."""
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return pathlib.Path(path)
+    if path is not None:
+        fig.savefig(path, dpi=110)
+    return fig
 
 
-def plot_low_frequency(data, path):
-    """[P14] Fig. 2: X1, X2 and z0 against time at f = 0.125 Hz (the `low_*` arrays)."""
+def plot_low_frequency(data, path=None):
+    """[P14] Fig. 2: X1, X2 and z0 against time at f = 0.125 Hz (the `low_*` arrays).
+
+    **Arguments:** `data` the dict of `load_sweep`; `path` PNG path or None.
+
+    **Returns:** the matplotlib `Figure`.
+    """
+    import matplotlib.pyplot as plt
+
     freq = float(data["low_freq"])
     t = data["low_ts"]
     fig, ax = plt.subplots(figsize=(8, 4))
@@ -54,11 +61,19 @@ def plot_low_frequency(data, path):
     ax.axhline(-L, color="r", lw=0.8, ls="--", label="-L (tendon length)")
     ax.set(xlabel="t (s)", ylabel="displacement (mm)", title=f"f = {freq} Hz [P14 Fig. 2]")
     ax.legend(fontsize=8)
-    return _save(fig, path)
+    return _finish(fig, path)
 
 
-def plot_surface(data, path, component="X1"):
-    """[P14] Figs 3-4: `X1` or `X2` against time and frequency (3-D surface)."""
+def plot_surface(data, path=None, component="X1"):
+    """[P14] Figs 3-4: `X1` or `X2` against time and frequency (3-D surface).
+
+    **Arguments:** `data` the dict of `load_sweep`; `path` PNG path or None;
+    `component` `"X1"` or `"X2"`.
+
+    **Returns:** the matplotlib `Figure`.
+    """
+    import matplotlib.pyplot as plt
+
     idx = _grid_indices(data)
     t1 = min(data["ts"][i][-1] for i in idx)
     t = np.linspace(0.0, t1, 600)
@@ -70,11 +85,19 @@ def plot_surface(data, path, component="X1"):
     fig_no = 3 if component == "X1" else 4
     ax.set(xlabel="t (s)", ylabel="f (Hz)", zlabel=f"{component} (mm)",
            title=f"{component} against time and frequency [P14 Fig. {fig_no}]")
-    return _save(fig, path)
+    return _finish(fig, path)
 
 
-def plot_beating(data, path, freqs=(1.5, 1.625, 1.75, 1.875, 2.0)):
-    """[P14] Fig. 5: beating of X2 over 1.5-2 Hz at 0.125 Hz resolution."""
+def plot_beating(data, path=None, freqs=(1.5, 1.625, 1.75, 1.875, 2.0)):
+    """[P14] Fig. 5: beating of X2 over 1.5-2 Hz at 0.125 Hz resolution.
+
+    **Arguments:** `data` the dict of `load_sweep`; `path` PNG path or None;
+    `freqs` the frequencies to show (those in the sweep).
+
+    **Returns:** the matplotlib `Figure`.
+    """
+    import matplotlib.pyplot as plt
+
     freqs = [f for f in freqs if _has(data, f)]
     fig, axes = plt.subplots(len(freqs), 1, figsize=(8, 1.6 * len(freqs) + 1), sharex=True)
     for ax, f in zip(np.atleast_1d(axes), freqs, strict=True):
@@ -83,11 +106,21 @@ def plot_beating(data, path, freqs=(1.5, 1.625, 1.75, 1.875, 2.0)):
         ax.set_ylabel(f"X2 (mm)\n{f} Hz", fontsize=8)
     np.atleast_1d(axes)[-1].set_xlabel("t (s)")
     fig.suptitle("Beating of X2 [P14 Fig. 5]")
-    return _save(fig, path)
+    return _finish(fig, path)
 
 
-def plot_quadrature(data, path, freq=1.75):
-    """[P14] Fig. 6: z0 and X1 in quadrature at f = 1.75 Hz (time and Lissajous)."""
+def plot_quadrature(data, path=None, freq=1.75):
+    """[P14] Fig. 6: z0 and X1 in quadrature at f = 1.75 Hz (time and Lissajous).
+
+    **Arguments:** `data` the dict of `load_sweep`; `path` PNG path or None; `freq`
+    a frequency of the sweep (Hz).
+
+    **Returns:** the matplotlib `Figure`.
+
+    **Raises:** `ValueError` if `freq` is not in the sweep.
+    """
+    import matplotlib.pyplot as plt
+
     i = _index(data, freq)
     t, z0, x1 = data["ts"][i], data["z0"][i], data["X1"][i]
     keep = t >= t[-1] - 3.0 / freq
@@ -98,10 +131,13 @@ def plot_quadrature(data, path, freq=1.75):
     a.legend(fontsize=8)
     b.plot(z0[keep] * MM, x1[keep] * MM)
     b.set(xlabel="z0 (mm)", ylabel="X1 (mm)", title="Lissajous (ellipse = quadrature)")
-    return _save(fig, path)
+    return _finish(fig, path)
 
 
 def _per_frequency(data, path, title, draw):
+    """One small panel per frequency of the 0.25 Hz grid, drawn by `draw(ax, i)`."""
+    import matplotlib.pyplot as plt
+
     idx = _grid_indices(data)
     n = len(idx)
     cols = 4
@@ -114,7 +150,7 @@ def _per_frequency(data, path, title, draw):
         ax.set_title(f"{data['freqs'][i]:g} Hz", fontsize=9)
         ax.tick_params(labelsize=7)
     fig.suptitle(title)
-    return _save(fig, path)
+    return _finish(fig, path)
 
 
 def _kept(data, i):
@@ -122,8 +158,14 @@ def _kept(data, i):
     return slice(start, None)
 
 
-def plot_phase(data, path, component="X1"):
-    """[P14] Figs 7-8: phase diagrams X1-X1' or X2-X2' for each frequency."""
+def plot_phase(data, path=None, component="X1"):
+    """[P14] Figs 7-8: phase diagrams X1-X1' or X2-X2' for each frequency.
+
+    **Arguments:** `data` the dict of `load_sweep`; `path` PNG path or None;
+    `component` `"X1"` or `"X2"`.
+
+    **Returns:** the matplotlib `Figure`.
+    """
     key_v = f"{component}_dot"
 
     def draw(ax, i):
@@ -138,8 +180,14 @@ def plot_phase(data, path, component="X1"):
                           f"[P14 Fig. {fig_no}]", draw)
 
 
-def plot_poincare(data, path, component="X1"):
-    """[P14] Figs 9-10: Poincaré sections (state once per forcing period)."""
+def plot_poincare(data, path=None, component="X1"):
+    """[P14] Figs 9-10: Poincaré sections (state once per forcing period).
+
+    **Arguments:** `data` the dict of `load_sweep`; `path` PNG path or None;
+    `component` `"X1"` or `"X2"`.
+
+    **Returns:** the matplotlib `Figure`.
+    """
     j = 0 if component == "X1" else 1
 
     def draw(ax, i):
@@ -153,23 +201,39 @@ def plot_poincare(data, path, component="X1"):
                           f"[P14 Fig. {fig_no}]", draw)
 
 
-def plot_all(data, out) -> list[pathlib.Path]:
-    """Write every figure that the frequencies of `data` allow; return the paths."""
+def write_sweep_figures(data, out) -> list[pathlib.Path]:
+    """Write every [P14] figure that the frequencies of `data` allow, as PNGs.
+
+    Each figure is closed once saved (pyplot would keep them all alive).
+
+    **Arguments:**
+
+    - `data`: the dict of `tendax.string.load_sweep`.
+    - `out`: output folder (created if missing).
+
+    **Returns:** the paths written, `fig02_f0125.png` ... `fig10_poincare_X2.png`.
+    """
+    import matplotlib.pyplot as plt
+
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    paths = []
+    jobs = []
     if "low_ts" in data:
-        paths.append(plot_low_frequency(data, out / "fig02_f0125.png"))
+        jobs.append((plot_low_frequency, "fig02_f0125.png", ()))
     if len(_grid_indices(data)) >= 2:
-        paths.append(plot_surface(data, out / "fig03_X1_time_frequency.png", "X1"))
-        paths.append(plot_surface(data, out / "fig04_X2_time_frequency.png", "X2"))
+        jobs.append((plot_surface, "fig03_X1_time_frequency.png", ("X1",)))
+        jobs.append((plot_surface, "fig04_X2_time_frequency.png", ("X2",)))
     if _has(data, 1.5) or _has(data, 1.75):
-        paths.append(plot_beating(data, out / "fig05_X2_beating.png"))
+        jobs.append((plot_beating, "fig05_X2_beating.png", ()))
     if _has(data, 1.75):
-        paths.append(plot_quadrature(data, out / "fig06_quadrature_f175.png"))
+        jobs.append((plot_quadrature, "fig06_quadrature_f175.png", ()))
     if len(_grid_indices(data)) >= 1:
-        paths.append(plot_phase(data, out / "fig07_phase_X1.png", "X1"))
-        paths.append(plot_phase(data, out / "fig08_phase_X2.png", "X2"))
-        paths.append(plot_poincare(data, out / "fig09_poincare_X1.png", "X1"))
-        paths.append(plot_poincare(data, out / "fig10_poincare_X2.png", "X2"))
+        jobs.append((plot_phase, "fig07_phase_X1.png", ("X1",)))
+        jobs.append((plot_phase, "fig08_phase_X2.png", ("X2",)))
+        jobs.append((plot_poincare, "fig09_poincare_X1.png", ("X1",)))
+        jobs.append((plot_poincare, "fig10_poincare_X2.png", ("X2",)))
+    paths = []
+    for plot, name, args in jobs:
+        plt.close(plot(data, out / name, *args))
+        paths.append(out / name)
     return paths

@@ -1,15 +1,19 @@
 """The dissipative string model of a tendon pulling a mass [P14].
 
 Public namespace: `tendax.string.simulate`, `tendax.string.sweep`, the vector field
-and the result types. See `../shared/spec/MODELS.md` §1.
+and the result types, `save_sweep` / `load_sweep` (`sweep.npz`) and the Lyapunov /
+frequency-locking sweep `lyapunov_sweep`. See `docs/string.md`.
 """
 
+from .._internal import _x64 as _x64  # float64 before any array is made
 from ._io import load_sweep as load_sweep
 from ._io import save_sweep as save_sweep
+from ._lyapunov import lyapunov_sweep as lyapunov_sweep
+from ._lyapunov import lyapunov_verdict as lyapunov_verdict
 from ._model import FORCINGS as FORCINGS
-from ._model import StringParams as StringParams
 from ._model import muscle_command as muscle_command
 from ._model import vector_field as vector_field
+from ._params import StringParams as StringParams
 from ._solve import StringSolution as StringSolution
 from ._solve import SweepResult as SweepResult
 from ._solve import simulate as simulate

@@ -1,4 +1,4 @@
-"""Saving, loading and running the string-model sweep of the command line [P14].
+"""Saving and loading a string-model sweep as `sweep.npz` [P14] (pure I/O).
 
 `sweep.npz` array names (units):
 
@@ -17,28 +17,21 @@
 | `solver`, `forcing`, `tendax_version` | () str | run settings |
 | `low_freq`, `low_ts`, `low_X1`, `low_X2`, `low_z0` | (), (N,) | the f = 0.125 Hz case |
 
-The f = 0.125 Hz case of [P14] Fig. 2 runs as a second, short solve (`LOW_PERIODS`
-periods): inside the batched sweep its long period (8 s) would set the lock-step cost
-of every member (`../shared/spec/PERFORMANCE.md`).
+The `low_*` arrays hold the optional `low` sweep of `save_sweep`: `tendax string
+sweep` stores there the f = 0.125 Hz case of [P14] Fig. 2, run as a second, short
+solve: inside the batched sweep its long period (8 s) would set the lock-step cost
+of every member (`docs/performance.md`).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import pathlib
-import time
 
 import numpy as np
 
 from ._model import StringParams, muscle_command
-from ._solve import SweepResult, sweep
-
-#: Frequencies of the [P14] figures beyond the 0.25:3:0.25 grid: the 0.125 Hz-resolution
-#: look at 1.5-2 Hz (Fig. 5).
-EXTRA_FREQS = (1.625, 1.875)
-#: The low-frequency case of [P14] Fig. 2 and how many periods of it to simulate.
-LOW_FREQ = 0.125
-LOW_PERIODS = 4
+from ._solve import SweepResult
 
 
 def save_sweep(path, result: SweepResult, params: StringParams, *, low=None,
@@ -109,57 +102,4 @@ def load_sweep(path) -> dict[str, np.ndarray]:
     missing = {"freqs", "ts", "X1", "X2", "poincare"} - set(out)
     if missing:
         raise ValueError(f"{path} is not a tendax sweep file: missing {sorted(missing)}.")
-    return out
-
-
-def run_and_save(
-    *,
-    freqs,
-    n_periods: int = 30,
-    n_transient: int = 5,
-    samples_per_period: int = 64,
-    solver: str = "kvaerno5",
-    rtol: float = 1e-8,
-    atol: float = 1e-10,
-    out="tendax-out/string",
-    figures: bool = True,
-    params: StringParams | None = None,
-    progress: bool = True,
-) -> pathlib.Path:
-    """The `tendax string sweep` job: one batched sweep, `sweep.npz`, figures.
-
-    The requested frequencies and `EXTRA_FREQS` run together in one batched solve; the
-    `LOW_FREQ` case of Fig. 2 runs as a second short solve.
-
-    **Returns:** the output folder.
-    """
-    params = StringParams() if params is None else params
-    out = pathlib.Path(out)
-    requested = np.asarray(freqs, dtype=float)
-    all_freqs = np.unique(np.round(np.concatenate([requested, EXTRA_FREQS]), 12))
-    print(
-        f"tendax string sweep: {all_freqs.size} frequencies {all_freqs.min():g}-"
-        f"{all_freqs.max():g} Hz, {n_transient}+{n_periods} periods, rtol={rtol:g}, "
-        f"solver={solver} (one batched solve)",
-        flush=True,
-    )
-    start = time.perf_counter()
-    result = sweep(
-        params, all_freqs, n_periods=n_periods, n_transient=n_transient,
-        samples_per_period=samples_per_period, solver=solver, rtol=rtol, atol=atol,
-        progress=progress,
-    )
-    result.ys.block_until_ready()
-    print(f"solved in {time.perf_counter() - start:.1f} s "
-          f"(max {int(np.max(result.num_steps))} steps)", flush=True)
-    low = sweep(params, [LOW_FREQ], n_periods=LOW_PERIODS, n_transient=0,
-                samples_per_period=256, solver=solver, rtol=rtol, atol=atol)
-    path = save_sweep(out / "sweep.npz", result, params, low=low, solver=solver,
-                      rtol=rtol, atol=atol, forcing="additive")
-    print(f"wrote {path}", flush=True)
-    if figures:
-        from ..plot._string import plot_all
-
-        for fig_path in plot_all(load_sweep(path), out):
-            print(f"wrote {fig_path}", flush=True)
     return out

@@ -3,12 +3,10 @@
 `simulate` integrates [P14, eq. 17] for one forcing frequency; `sweep` runs a whole
 frequency sweep (optionally times a batch of parameter sets) as **one** jitted,
 vmapped diffrax solve and extracts the stroboscopic Poincaré sections
-(`t_k = (n_transient + k) / f`, see `../shared/spec/MODELS.md` §1).
+(`t_k = (n_transient + k) / f`, see `docs/string.md#poincare-sections`).
 """
 
 from __future__ import annotations
-
-import functools
 
 import diffrax
 import equinox as eqx
@@ -17,9 +15,10 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array
 
+from .._internal._batching import as_arrays
 from .._internal._errors import raise_if_failed
-from .._internal._validate import check_choice, check_positive, is_concrete
-from ..solvers._solvers import integrate, make_solver
+from .._internal._validate import check_choice, check_count, check_positive, is_concrete
+from ..solvers import integrate, make_solver
 from ._model import FORCINGS, StringParams, vector_field
 
 
@@ -59,30 +58,27 @@ class SweepResult(eqx.Module):
 
 def _default_y0(params: StringParams, forcing: str):
     if forcing == "parametric":
-        # X = 0 is invariant under parametric forcing (MODELS.md §1): start from a
+        # X = 0 is invariant under parametric forcing (docs/string.md): start from a
         # small transverse offset so the solution leaves the origin.
         return jnp.array([1e-3, 0.0, 0.0, 0.0])
     return jnp.zeros(4)
 
 
 def _solve(params, freq, t1, ts, y0, *, forcing, solver, rtol, atol, max_steps, throw,
-           progress=False):
+           progress=False, adjoint=None):
     """Jittable core: integrate [P14, eq. 17] from 0 to `t1`, saving at `ts`."""
     ys, num_steps, result = integrate(
         vector_field, y0, t1, ts, (params, freq, forcing), solver=solver, rtol=rtol,
         atol=atol, max_steps=max_steps, dt0=1e-4 / freq, throw=throw, progress=progress,
+        adjoint=adjoint,
     )
     return StringSolution(ts=ts, ys=ys, num_steps=num_steps, result=result)
 
 
-@functools.partial(
-    jax.jit,
-    static_argnames=("forcing", "solver", "rtol", "atol", "max_steps", "throw"),
-)
-def _simulate_jit(params, freq, t1, ts, y0, *, forcing, solver, rtol, atol, max_steps,
-                  throw):
-    return _solve(params, freq, t1, ts, y0, forcing=forcing, solver=solver, rtol=rtol,
-                  atol=atol, max_steps=max_steps, throw=throw)
+# filter_jit: the solver and the adjoint are pytrees passed as arguments; their arrays
+# are traced and everything else (the forcing name, tolerances, max_steps, throw) is
+# static, so the arrays of params, freq, t1, ts, y0 must come in as arrays.
+_simulate_jit = eqx.filter_jit(_solve)
 
 
 def _check_ts(ts, t1):
@@ -115,6 +111,7 @@ def simulate(
     atol: float = 1e-10,
     max_steps: int = 1_000_000,
     throw: bool = True,
+    adjoint=None,
 ) -> StringSolution:
     """Integrate the string model [P14, eq. 17] for one forcing frequency.
 
@@ -137,16 +134,20 @@ def simulate(
     - `rtol`, `atol`: tolerances of the PID controller.
     - `max_steps`: step budget.
     - `throw`: raise `SolverError` when the solve fails (out of steps); otherwise the
-      failure is reported in `.result` and the states are NaN.
+      failure is reported in `.result` and the states are NaN. Under a `jax.jit` of
+      the caller (any traced input) the error is diffrax's runtime error instead.
+    - `adjoint`: a diffrax adjoint; None = `RecursiveCheckpointAdjoint` (reverse
+      mode, `jax.grad`); pass `diffrax.ForwardMode()` for `jax.jvp`/`jacfwd`.
 
     **Returns:** a `StringSolution` with `.ts` `(N,)` and `.ys` `(N, 4)`.
 
     **Raises:** `ValueError` for `freq <= 0`, `t1 <= 0`, `ts` outside `[0, t1]`, a
-    negative or NaN parameter, an unknown forcing or solver; `SolverError` when the
-    solver runs out of steps.
+    negative or NaN parameter, an unknown forcing or solver, `rtol`/`atol` not finite
+    and > 0, `max_steps` not a positive integer; `SolverError` when the solver runs
+    out of steps.
     """
     check_choice("forcing", forcing, FORCINGS)
-    params.check()
+    params = params.check()
     check_positive("freq", freq, unit="Hz")
     check_positive("t1", t1, unit="s")
     _check_ts(ts, t1)
@@ -157,13 +158,15 @@ def simulate(
     y0 = jnp.asarray(y0, dtype=float)
     if y0.shape != (4,):
         raise ValueError(f"y0 must have shape (4,), got {y0.shape}.")
-    eager = all(is_concrete(x) for x in jax.tree_util.tree_leaves((params, freq, t1)))
+    # Every input: a traced ts or y0 alone (the caller's jit) makes the result traced.
+    inputs = (params, freq, t1, ts, y0, solver, adjoint)
+    eager = all(is_concrete(x) for x in jax.tree_util.tree_leaves(inputs))
     sol = _simulate_jit(
-        params, jnp.asarray(freq, dtype=float), jnp.asarray(t1, dtype=float), ts, y0,
-        forcing=forcing, solver=solver, rtol=rtol, atol=atol, max_steps=max_steps,
+        as_arrays(params), jnp.asarray(freq, dtype=float), jnp.asarray(t1, dtype=float),
+        ts, y0, forcing=forcing, solver=solver, rtol=rtol, atol=atol, max_steps=max_steps,
         # Eagerly we check the result code ourselves to raise a readable error; under
         # a user's jit diffrax's own runtime error (eqx.error_if) does the job.
-        throw=throw and not eager,
+        throw=throw and not eager, adjoint=adjoint,
     )
     if throw and eager:
         raise_if_failed(sol.result, what="tendax.string.simulate", max_steps=max_steps)
@@ -171,7 +174,7 @@ def simulate(
 
 
 def _sweep_solve(params, freqs, y0, *, n_transient, n_periods, spp, forcing, solver,
-                 rtol, atol, max_steps, batched_params, progress):
+                 rtol, atol, max_steps, batched_params, progress, adjoint=None):
     """Jittable sweep core: vmap over frequencies (and a params batch axis)."""
     n_total = n_transient + n_periods
     k = jnp.arange(n_total * spp + 1, dtype=float)
@@ -181,7 +184,8 @@ def _sweep_solve(params, freqs, y0, *, n_transient, n_periods, spp, forcing, sol
         # t1 is the last save time itself, so rounding cannot put a save time past t1.
         t1 = ts[-1]
         sol = _solve(p, f, t1, ts, y0, forcing=forcing, solver=solver, rtol=rtol,
-                     atol=atol, max_steps=max_steps, throw=False, progress=progress)
+                     atol=atol, max_steps=max_steps, throw=False, progress=progress,
+                     adjoint=adjoint)
         return ts, sol.ys, sol.num_steps, sol.result
 
     over_f = jax.vmap(one, in_axes=(None, 0))
@@ -192,11 +196,8 @@ def _sweep_solve(params, freqs, y0, *, n_transient, n_periods, spp, forcing, sol
     return over_f(params, freqs)
 
 
-_sweep_jit = jax.jit(
-    _sweep_solve,
-    static_argnames=("n_transient", "n_periods", "spp", "forcing", "solver", "rtol",
-                     "atol", "max_steps", "batched_params", "progress"),
-)
+# As `_simulate_jit`: the counts, names, tolerances and flags are static.
+_sweep_jit = eqx.filter_jit(_sweep_solve)
 
 
 def _params_batch_size(params: StringParams) -> int | None:
@@ -226,13 +227,14 @@ def sweep(
     max_steps: int = 2_000_000,
     progress: bool = False,
     throw: bool = True,
+    adjoint=None,
 ) -> SweepResult:
     """Sweep the string model [P14, eq. 17] over forcing frequencies in one batched solve.
 
     Every frequency `f` is integrated from 0 to `(n_transient + n_periods)/f` and saved
     `samples_per_period` times per forcing period; the Poincaré section is the state
     at `t_k = (n_transient + k)/f`, `k = 0 .. n_periods - 1` (stroboscopic map,
-    `../shared/spec/MODELS.md` §1). All frequencies — and, if the fields of `params`
+    `docs/string.md#poincare-sections`). All frequencies — and, if the fields of `params`
     carry a leading batch axis `B`, all parameter sets — run in one jitted, vmapped
     diffrax solve.
 
@@ -245,6 +247,8 @@ def sweep(
     - `samples_per_period`: save points per forcing period.
     - `y0`, `forcing`, `solver`, `rtol`, `atol`, `max_steps`, `throw`: as `simulate`.
     - `progress`: show a progress bar of the batched solve.
+    - `adjoint`: a diffrax adjoint; None = `RecursiveCheckpointAdjoint` (reverse
+      mode, `jax.grad`); pass `diffrax.ForwardMode()` for `jax.jvp`/`jacfwd`.
 
     **Returns:** a `SweepResult` with `.freqs` `(F,)`, `.ts` `(F, T)`, `.ys`
     `(F, T, 4)`, `.poincare` `(F, n_periods, 4)`, each with a leading `(B,)` for a
@@ -254,15 +258,14 @@ def sweep(
     bad parameters; `SolverError` when a member runs out of steps.
     """
     check_choice("forcing", forcing, FORCINGS)
-    params.check()
+    params = params.check()
     freqs = jnp.asarray(freqs, dtype=float)
     if freqs.ndim != 1 or freqs.size == 0:
         raise ValueError(f"freqs must be a non-empty 1-D array, got shape {freqs.shape}.")
     check_positive("freqs", freqs, unit="Hz")
-    for name, value, low in (("n_periods", n_periods, 1), ("n_transient", n_transient, 0),
-                             ("samples_per_period", samples_per_period, 1)):
-        if int(value) != value or value < low:
-            raise ValueError(f"{name} must be an integer >= {low}, got {value!r}.")
+    n_periods = check_count("n_periods", n_periods, 1)
+    n_transient = check_count("n_transient", n_transient, 0)
+    samples_per_period = check_count("samples_per_period", samples_per_period, 1)
     batch = _params_batch_size(params)
     solver = make_solver(solver)
     if y0 is None:
@@ -275,9 +278,9 @@ def sweep(
         params, freqs, y0, n_transient=int(n_transient), n_periods=int(n_periods),
         spp=int(samples_per_period), forcing=forcing, solver=solver, rtol=rtol,
         atol=atol, max_steps=max_steps, batched_params=batch is not None,
-        progress=progress,
+        progress=progress, adjoint=adjoint,
     )
-    if throw and is_concrete(ys):
+    if throw:  # a traced result (the caller's jit) is left to the caller
         raise_if_failed(result, what="tendax.string.sweep", max_steps=max_steps)
     start, spp = int(n_transient) * int(samples_per_period), int(samples_per_period)
     poincare = ys[..., start : start + int(n_periods) * spp : spp, :]

@@ -1,29 +1,36 @@
 """The multiscale collagen-fiber tendon law and its viscoelastic response [M12 §2].
 
-Public namespace (see `../shared/spec/MODELS.md` §2): `TendonParams` and its
+Public namespace (see `docs/tendon.md`): `TendonParams` and its
 presets, the collagen laws, the crimped-fiber averages and apparent modulus
 [M12, eq. 3], the stress--strain law, stiffness [M12, eq. 1], force [M12, eq. 10],
 the linear bound [M12, eq. 11], force--stiffness curves [M12, Fig. 2], force
-tables for use inside other ODEs, and the Kelvin--Voigt load cycle and hysteresis
-[M12, Fig. 3].
+tables for use inside other ODEs, the Kelvin--Voigt load cycle and hysteresis
+[M12, Fig. 3], the trained tendon [M12 §2.3] and the curves of the tendon figures
+(`figure_curves`, drawn by `tendax.plot`).
 """
 
+from .._internal import _x64 as _x64  # float64 before any array is made
 from ._collagen import ConstantCollagen as ConstantCollagen
 from ._collagen import WormLikeChainCollagen as WormLikeChainCollagen
 from ._fiber import CrimpAverages as CrimpAverages
 from ._fiber import apparent_modulus as apparent_modulus
 from ._fiber import arc_length as arc_length
 from ._fiber import crimp_averages as crimp_averages
+from ._figures import figure_curves as figure_curves
+from ._figures import figure_parameter_sets as figure_parameter_sets
+from ._figures import stack_params as stack_params
 from ._force import TendonTable as TendonTable
 from ._force import force_stiffness as force_stiffness
 from ._force import force_table as force_table
 from ._force import linear_force_table as linear_force_table
+from ._params import TendonParams as TendonParams
 from ._stress_strain import StressStrain as StressStrain
-from ._stress_strain import TendonParams as TendonParams
 from ._stress_strain import force as force
 from ._stress_strain import linear_stiffness as linear_stiffness
 from ._stress_strain import stiffness as stiffness
 from ._stress_strain import stress_strain as stress_strain
+from ._training import TRAINED_CHANGES as TRAINED_CHANGES
+from ._training import trained_tendon as trained_tendon
 from ._viscoelastic import LoadCycle as LoadCycle
 from ._viscoelastic import hysteresis as hysteresis
 from ._viscoelastic import load_cycle as load_cycle

@@ -10,17 +10,18 @@ fields are differentiable parameters like the others.
 
 from __future__ import annotations
 
-import equinox as eqx
+import jax
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import ArrayLike
 
-from .._internal._validate import check_module_fields
+from .._internal._params import Params, param
 
 BOLTZMANN = 1.380649e-23
 """Boltzmann constant (J/K), exact in SI 2019."""
 
 
-class ConstantCollagen(eqx.Module):
+class ConstantCollagen(Params):
     """`E_c = E_hat`: the default law of [M12] (Table 1 gives one modulus).
 
     With it the straight-fiber response is the linear upper bound of [M12, eq. 11].
@@ -30,12 +31,8 @@ class ConstantCollagen(eqx.Module):
         """`E_c = E_hat` (Pa) at every strain."""
         return jnp.asarray(E_hat) * jnp.ones_like(jnp.asarray(strain, dtype=float))
 
-    def check(self) -> ConstantCollagen:
-        """Nothing to check; returns `self`."""
-        return self
 
-
-class WormLikeChainCollagen(eqx.Module):
+class WormLikeChainCollagen(Params):
     """Entropic kink straightening in series with backbone stretching (reconstruction).
 
         1/E_c = 1/E_s(eps) + 1/E_hat
@@ -43,8 +40,8 @@ class WormLikeChainCollagen(eqx.Module):
 
     `E_s` is the tangent of the Marko--Siggia (1995) worm-like-chain force
     `F(rho) = k_B T / l_p [1/(4 (1-rho)^2) - 1/4 + rho]` divided by the molecular
-    area, with `rho` the end-to-end / contour ratio (`../shared/spec/MODELS.md` §2;
-    the slides of the [M12] seed derive the molecular tangent modulus from it). The
+    area, with `rho` the end-to-end / contour ratio (`docs/tendon.md#collagen-material-law`;
+    the [M12] lecture slides derive the molecular tangent modulus from it). The
     contour length cancels from the tangent modulus with respect to the strain
     `eps = r / r_o - 1`, so it is not a parameter. For `rho >= 1` the kinks are gone
     and `E_c = E_hat`; `(1 - rho)^3` is clipped at 0, which keeps `E_c` twice
@@ -52,16 +49,18 @@ class WormLikeChainCollagen(eqx.Module):
     E_hat)` at zero strain to `E_hat`: a heel region on top of the geometric toe.
     """
 
-    persistence_length: ArrayLike = 14.5e-9
+    persistence_length: ArrayLike = param(
+        14.5e-9, unit="m", domain="positive", typical=(1e-10, 1e-6))
     """`l_p` (m): 14.5 nm for the type-I collagen monomer, Sun, Luo, Fertala & An,
     Biochem. Biophys. Res. Commun. 295 (2002) 382--386."""
-    molecule_area: ArrayLike = 1.767e-18
+    molecule_area: ArrayLike = param(
+        1.767e-18, unit="m^2", domain="positive", typical=(1e-20, 1e-15))
     """`A_m` (m^2): `pi (0.75 nm)^2` for the 1.5 nm diameter of the triple helix
     (Buehler, PNAS 103 (2006) 12285)."""
-    rho_o: ArrayLike = 0.9
+    rho_o: ArrayLike = param(0.9, unit="-", domain="fraction", typical=(1e-3, 1.0))
     """End-to-end / contour ratio at zero strain (-), **assumed** (no source in
-    the seed): 0.9 gives `E_s(0) = 75 MPa` and straight kinks at 11 % strain."""
-    temperature: ArrayLike = 310.0
+    [M12]): 0.9 gives `E_s(0) = 75 MPa` and straight kinks at 11 % strain."""
+    temperature: ArrayLike = param(310.0, unit="K", domain="positive", typical=(250.0, 350.0))
     """Absolute temperature `T` (K): body temperature, 37 C."""
 
     def modulus(self, strain: ArrayLike, E_hat: ArrayLike):
@@ -77,15 +76,11 @@ class WormLikeChainCollagen(eqx.Module):
         return 1 / compliance
 
     def check(self) -> WormLikeChainCollagen:
-        """Raise `ValueError` for a non-positive or NaN field, `rho_o` outside (0, 1]."""
-        check_module_fields(
-            self,
-            {
-                "persistence_length": "positive",
-                "molecule_area": "positive",
-                "rho_o": "positive",
-                "temperature": "positive",
-            },
-        )
-        check_module_fields(self, {"rho_o": "fraction"})
-        return self
+        """Check every field (`rho_o` in (0, 1]); return the (guarded) Module.
+
+        **Raises:** `ValueError` naming a bad field.
+        """
+        out = super().check()
+        if not isinstance(self.rho_o, jax.core.Tracer) and np.any(np.asarray(self.rho_o) <= 0):
+            raise ValueError(f"WormLikeChainCollagen.rho_o must lie in (0, 1], got {self.rho_o!r}.")
+        return out

@@ -1,7 +1,7 @@
 """Crimped collagen-fiber geometry: arc averages and the apparent modulus [M12 eq. 3].
 
 One period of the fiber centre line is the sinusoid `f(x) = H sin(2 pi x / L_c)`
-over the chord `L_c` (`../shared/spec/MODELS.md` §2). With `theta = 2 pi x / L_c`,
+over the chord `L_c` (`docs/tendon.md#apparent-fiber-modulus`). With `theta = 2 pi x / L_c`,
 `k = 2 pi H / L_c` (the crimp slope amplitude) and `g(theta) = sqrt(1 + k^2 cos^2
 theta) = ds/dx`, the averages along the arc `<q> = (1/l) int q ds` are
 

@@ -1,17 +1,15 @@
 """Force-side views of the tendon law: force--stiffness curves and force tables.
 
-`force_stiffness` integrates the geometry-update ODE of `tendax._tendon` with the
+`force_stiffness` integrates the geometry-update ODE of `tendax.tendon.stress_strain` with the
 tissue stress as the independent variable (`d/d sigma_t = (1/E_t) d/d eps`), so
 stiffness at given forces [M12, Fig. 2] needs no root finding. `force_table`
 tabulates `sigma_t(eps)` and `E_t(eps)` once and returns a cubic-Hermite
 interpolant (`TendonTable`; `linear_force_table` gives the same type for the
 linear bound [M12, eq. 11]), cheap enough for another ODE's right-hand side (the
-Kelvin--Voigt cycle here, the muscle--tendon unit of MODELS.md §3).
+Kelvin--Voigt cycle here, the muscle--tendon unit of docs/mtu.md).
 """
 
 from __future__ import annotations
-
-import functools
 
 import equinox as eqx
 import jax
@@ -19,7 +17,7 @@ import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike
 
 from .._internal._errors import raise_if_failed
-from .._internal._validate import check_positive, is_concrete
+from .._internal._validate import check_positive
 from ._stress_strain import (
     TendonParams,
     _prepare,
@@ -41,7 +39,8 @@ def _stress_rates(tau, z, p: TendonParams):
     return jnp.concatenate([jnp.ones(1), r]) / E_t_hat
 
 
-@functools.partial(jax.jit, static_argnames=("rtol", "atol", "max_steps", "adjoint"))
+# filter_jit: the tolerances, `max_steps` and the adjoint are static (not arrays).
+@eqx.filter_jit
 def _force_stiffness_sorted(p, f_sorted, *, rtol, atol, max_steps, adjoint):
     tau = jnp.maximum(f_sorted, 0.0) / (p.A_t * p.E_hat)
     z0 = jnp.concatenate([jnp.zeros(1), initial_state(p)])
@@ -66,7 +65,7 @@ def force_stiffness(
     rtol: float = 1e-10,
     atol: float = 1e-12,
     max_steps: int = 16_384,
-    adjoint: str = "reverse",
+    adjoint="reverse",
     throw: bool = True,
 ):
     """Tendon stiffness `k_t` (N/m) at given elastic forces `F_kt` (N) [M12, Fig. 2].
@@ -98,7 +97,7 @@ def force_stiffness(
         ),
         p, flat[order],
     )
-    if throw and is_concrete(result._value):
+    if throw:  # a traced result (the caller's jit) is left to the caller
         raise_if_failed(result, what="tendax.tendon.force_stiffness", max_steps=max_steps)
     lead = batch_shape(p)
     k, eps = (jnp.take(v, inverse, axis=-1).reshape(lead + shape) for v in (k, eps))
@@ -232,7 +231,7 @@ def _tabulate(params, eps_max, n, law):
     `law(q, grid) -> (sigma_t, E_t, energy density)` at the nodes of one parameter set."""
     if n < 2:
         raise ValueError(f"n must be >= 2 nodes, got {n}.")
-    params.check()
+    params = params.check()
     if eps_max is not None:
         check_positive("eps_max", eps_max)
 

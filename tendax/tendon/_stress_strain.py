@@ -1,10 +1,10 @@
-"""The multiscale collagen-fiber tendon law [M12 §2] (`../shared/spec/MODELS.md` §2).
+"""The multiscale collagen-fiber tendon law [M12 §2] (`docs/tendon.md`).
 
 The tendon is a 1-D Kelvin--Voigt element: an elastic spring of stiffness
 `k_t(x) = E_t A_t / x_o` [M12, eq. 1] beside a dashpot `eta_t`. The tissue modulus
 is the mixture `E_t = V_f E_f + (1 - V_f) E_m`, with `E_f` the apparent modulus of
-a crimped collagen fiber [M12, eq. 3] (`tendax._fiber`). Under chord strain the
-crimp flattens; the strain-controlled geometry update of MODELS.md §2
+a crimped collagen fiber [M12, eq. 3] (`tendax.tendon.apparent_modulus`). Under chord strain the
+crimp flattens; the strain-controlled geometry update of docs/tendon.md
 (reconstruction of [M12 §3.4]) is the ODE in strain, with
 `lambda = (L_c / (pi r_f))^2` and `L_c = L_o (1 + eps)`,
 
@@ -14,7 +14,8 @@ crimp flattens; the strain-controlled geometry update of MODELS.md §2
 
 from `sigma_f = 0`, `H = r_a L_o`, `eps_c = 0`. `ln H` rather than `H` makes the
 straight-fiber limit non-stiff (`H` decays exponentially once bending no longer
-dominates); `eps_c` feeds the collagen law `E_c(eps_c)` (`tendax._collagen`).
+dominates); `eps_c` feeds the collagen law `E_c(eps_c)`
+(`tendax.tendon.ConstantCollagen`, `WormLikeChainCollagen`).
 
 Compression (`eps_t < 0`): crimped fibers buckle and carry no compressive load, so
 the matrix alone responds, `sigma_t = (1 - V_f) E_m eps_t`, `sigma_f = E_f = 0` and
@@ -24,8 +25,8 @@ is continuous.
 
 from __future__ import annotations
 
-import functools
 import math
+import warnings
 
 import diffrax
 import equinox as eqx
@@ -34,91 +35,16 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike
 
+from .._internal._batching import as_arrays, batch_shape, map_over_batch, require
 from .._internal._errors import raise_if_failed
-from .._internal._validate import check_choice, check_finite, check_module_fields, is_concrete
-from ._collagen import ConstantCollagen
+from .._internal._params import UnitWarning
+from .._internal._validate import check_choice, check_finite, check_positive, is_concrete
+from ..solvers import integrate, make_solver
 from ._fiber import compliance_factor, crimp_averages
+from ._params import TendonParams
 
 METHODS = ("ode", "increment")
 _FLOOR_RA = 1e-12  # a straight fiber: ln H must stay finite
-
-
-class TendonParams(eqx.Module):
-    """Parameters of the multiscale tendon law [M12, Table 1]; defaults: cat soleus.
-
-    Every float field may be a scalar or an array (a batch of parameter sets,
-    broadcast together); `stress_strain` and friends then map over the batch.
-    """
-
-    r_a: ArrayLike = 0.075
-    """Crimp aspect ratio `H_o / L_o` (-), Yamamoto et al. (2007) [M12, Table 1]."""
-    L_o: ArrayLike = 200e-6
-    """Crimp period (chord of one period at rest) (m), Hansen et al. (2002)."""
-    r_f: ArrayLike = 4e-6
-    """Collagen fiber radius (m), Kannus (2000)."""
-    E_hat: ArrayLike = 1e9
-    """Collagen modulus `Ê` (Pa), Fung (1981)."""
-    V_f: ArrayLike = 0.5
-    """Collagen volume fraction (-), Sasaki & Odajima (1996)."""
-    E_m: ArrayLike = 1e6
-    """Matrix modulus (Pa) [M12, Table 1]."""
-    x_o: ArrayLike = 0.055
-    """Tendon rest length (m), Rack & Westbury (1984)."""
-    A_t: ArrayLike = 2.4e-6
-    """Tendon cross-section area (m^2), Rack & Westbury (1984)."""
-    eta_t: ArrayLike = 4.0
-    """Kelvin--Voigt dashpot (N s/m): the middle of the 2--6 N s/m that gives the
-    physiological 10--30 % hysteresis in [M12, Fig. 3b] (Table 1 has no value)."""
-    collagen: eqx.Module = eqx.field(default_factory=ConstantCollagen)
-    """Collagen material law (`ConstantCollagen()`: `E_c = Ê`, the [M12] default)."""
-
-    @classmethod
-    def cat_soleus(cls, **changes) -> TendonParams:
-        """Cat soleus tendon, [M12, Table 1] (the defaults); `changes` override fields."""
-        return cls(**changes)
-
-    @classmethod
-    def human_patellar(cls, **changes) -> TendonParams:
-        """Human patellar tendon, [M12, Table 1]: `L_o` 100 µm, `r_f` 10 µm (Yahia &
-        Drouin 1988), `Ê` 2.5 GPa, `x_o` 48 mm, `A_t` 84 mm^2 (Maganaris et al. 2004)."""
-        base = dict(L_o=100e-6, r_f=10e-6, E_hat=2.5e9, x_o=0.048, A_t=84.0e-6)
-        return cls(**{**base, **changes})
-
-    @classmethod
-    def slides_tendon(cls, **changes) -> TendonParams:
-        """The tendon set of M. Marino's lecture slides (seed 001): `L_o` 240 µm
-        (Hansen et al. 2002), `H_o` 10.8 µm (`r_a = 0.045`, Maceri et al. 2009),
-        `r_f` 4 µm (Kannus 2000), `V_f` 50 % (Silver et al. 2001), `E_m` 1 MPa
-        (Lavagnino et al. 2008). `Ê` 1 GPa is **assumed** inside the slides'
-        0.1--40 GPa (Fratzl 2008); `x_o`, `A_t` (not given) are the cat soleus ones."""
-        base = dict(r_a=10.8 / 240.0, L_o=240e-6, r_f=4e-6, E_hat=1e9)
-        return cls(**{**base, **changes})
-
-    @property
-    def crimp_amplitude_o(self):
-        """Rest crimp amplitude `H_o = r_a L_o` (m)."""
-        return jnp.asarray(self.r_a) * self.L_o
-
-    @property
-    def toe_strain(self):
-        """Toe-region extent `eps*_f = pi^2 r_a^2` (-) [M12, eq. 2]."""
-        return math.pi**2 * jnp.asarray(self.r_a) ** 2
-
-    def check(self) -> TendonParams:
-        """Raise `ValueError` for a bad field (see **Raises:** of `stress_strain`)."""
-        check_module_fields(
-            self,
-            {
-                "r_a": "nonnegative", "L_o": "positive", "r_f": "positive",
-                "E_hat": "positive", "V_f": "fraction", "E_m": "positive",
-                "x_o": "positive", "A_t": "positive", "eta_t": "nonnegative",
-            },
-        )
-        if hasattr(self.collagen, "check"):
-            self.collagen.check()
-        if not hasattr(self.collagen, "modulus"):
-            raise ValueError("TendonParams.collagen needs a method modulus(strain, E_hat).")
-        return self
 
 
 class StressStrain(eqx.Module):
@@ -165,7 +91,7 @@ def fiber_state(eps, y, p: TendonParams):
 
 
 def strain_rates(eps, y, p: TendonParams):
-    """`dy/d eps` of the geometry update (module docstring; MODELS.md §2)."""
+    """`dy/d eps` of the geometry update (module docstring; docs/tendon.md#geometry-update)."""
     E_f, E_c, mean_cos, _ = fiber_state(eps, y, p)
     ratio = E_f / E_c
     lam = (p.L_o * (1 + eps) / (math.pi * p.r_f)) ** 2
@@ -178,22 +104,27 @@ def initial_state(p: TendonParams):
     return jnp.stack([jnp.zeros_like(log_ra), log_ra, jnp.zeros_like(log_ra)])
 
 
-def _adjoint(adjoint: str):
+def _adjoint(adjoint):
+    """A diffrax adjoint from `"reverse"`, `"forward"`, None or a diffrax adjoint."""
+    if adjoint is None or isinstance(adjoint, diffrax.AbstractAdjoint):
+        return adjoint
     check_choice("adjoint", adjoint, ("reverse", "forward"))
-    # integrate() in _solvers has no adjoint argument; forward mode (jvp, used by
-    # Gauss-Newton fits) needs diffrax.ForwardMode, hence the direct diffeqsolve.
     return diffrax.ForwardMode() if adjoint == "forward" else diffrax.RecursiveCheckpointAdjoint()
 
 
+#: The strain ODE is not stiff in `ln H` (module docstring), so it takes the explicit
+#: Tsit5 by name (the `"nonstiff"` preset accepts it).
+_SOLVER = make_solver("tsit5", preset="nonstiff")
+
+
 def _solve(vf, y0, t1, ts, args, *, rtol, atol, max_steps, adjoint):
-    """Adaptive explicit solve (the strain ODE is not stiff in `ln H`)."""
-    sol = diffrax.diffeqsolve(
-        diffrax.ODETerm(vf), diffrax.Tsit5(), t0=0.0, t1=t1, dt0=None, y0=y0, args=args,
-        saveat=diffrax.SaveAt(ts=ts),
-        stepsize_controller=diffrax.PIDController(rtol=rtol, atol=atol),
-        max_steps=max_steps, throw=False, adjoint=_adjoint(adjoint),
+    """Adaptive explicit solve (Tsit5) of the strain ODE through `solvers.integrate`."""
+    # diffrax's I controller (pcoeff 0, icoeff 1) and its automatic first step: the
+    # settings this explicit solve was tuned with (the PI default suits the stiff ones).
+    return integrate(
+        vf, y0, t1, ts, args, solver=_SOLVER, rtol=rtol, atol=atol, max_steps=max_steps,
+        dt0=None, pcoeff=0, icoeff=1, throw=False, adjoint=_adjoint(adjoint),
     )
-    return sol.ys, sol.stats["num_steps"], sol.result
 
 
 def _observables(eps, y, p: TendonParams, num_steps):
@@ -229,10 +160,9 @@ def _increments(p: TendonParams, eps_sorted, d_eps, n_steps):
     return jax.vmap(lambda col: jnp.interp(eps_sorted, grid, col), in_axes=1, out_axes=1)(ys)
 
 
-@functools.partial(
-    jax.jit,
-    static_argnames=("method", "rtol", "atol", "max_steps", "n_steps", "adjoint"),
-)
+# filter_jit: `method`, the tolerances, `max_steps`, `n_steps` are static (not arrays);
+# `d_eps` comes in as an array, so a new increment reuses the compiled solve.
+@eqx.filter_jit
 def _stress_strain_sorted(p, eps_sorted, *, method, rtol, atol, max_steps, d_eps, n_steps,
                           adjoint):
     ts = jnp.maximum(eps_sorted, 0.0)
@@ -248,33 +178,42 @@ def _stress_strain_sorted(p, eps_sorted, *, method, rtol, atol, max_steps, d_eps
     return _observables(eps_sorted, ys, p, num_steps), result
 
 
-def as_arrays(params: TendonParams) -> TendonParams:
-    """Float leaves as float64 arrays (one compile for every parameter value)."""
-    return jax.tree.map(lambda v: jnp.asarray(v, dtype=float), params)
-
-
-def batch_shape(params: TendonParams) -> tuple[int, ...]:
-    """Common broadcast shape of the parameter leaves (`()` for one parameter set)."""
-    return jnp.broadcast_shapes(*(jnp.shape(v) for v in jax.tree.leaves(params)))
-
-
-def map_over_batch(fn, params: TendonParams, *args):
-    """Apply `fn(params, *args)` to every parameter set of a batched `params`."""
-    shape = batch_shape(params)
-    if shape == ():
-        return fn(params, *args)
-    size = int(np.prod(shape))
-    flat = jax.tree.map(lambda v: jnp.broadcast_to(v, shape).reshape(size), params)
-    out = jax.vmap(lambda q: fn(q, *args))(flat)
-    return jax.tree.map(lambda v: v.reshape(shape + v.shape[1:]), out)
-
-
 def _prepare(params, values, what):
-    if not isinstance(params, TendonParams):
-        raise ValueError(f"params must be a TendonParams, got {type(params).__name__}.")
-    params.check()
+    require(params, TendonParams, "params")
+    params = params.check()
     check_finite(what, values)
-    return as_arrays(params), jnp.asarray(values, dtype=float)
+    values = jnp.asarray(values, dtype=float)
+    if values.size == 0:
+        raise ValueError(f"{what} must contain at least one value, got an empty array.")
+    if what == "eps":
+        values = check_strain(values)
+    return as_arrays(params), values
+
+
+def check_strain(eps, name: str = "eps"):
+    """Check tissue strains: `eps > -1` (a length stays positive), a warning above 1.
+
+    Strains are fractions (0.05 is 5 %); `eps >= 1` is read as a doubled length,
+    which usually means percent were passed. Traced strains get an `eqx.error_if`.
+
+    **Raises:** `ValueError` for `eps <= -1`.
+    """
+    if not is_concrete(eps):
+        return eqx.error_if(eps, jnp.any(eps <= -1),
+                            f"{name}: tissue strains must be > -1 (-100 %).")
+    e = np.asarray(eps)
+    if np.any(e <= -1):
+        raise ValueError(
+            f"{name} must be > -1 (a strain of -100 % is zero length); got min "
+            f"{float(e.min())!r}. Strains are fractions: 0.05 is 5 %."
+        )
+    if np.any(np.abs(e) >= 1):
+        warnings.warn(
+            f"{name} has |strain| >= 1 (max {float(np.abs(e).max())!r}): strains are "
+            "fractions (0.05 is 5 %), not percent; tendons fail below ~0.2.",
+            UnitWarning, stacklevel=4,
+        )
+    return eps
 
 
 def stress_strain(
@@ -286,7 +225,7 @@ def stress_strain(
     rtol: float = 1e-10,
     atol: float = 1e-12,
     max_steps: int = 16_384,
-    adjoint: str = "reverse",
+    adjoint="reverse",
     throw: bool = True,
 ) -> StressStrain:
     """Tissue stress--strain law of the multiscale tendon [M12 §2, eqs. 1--3, 10].
@@ -307,14 +246,18 @@ def stress_strain(
       fixed-increment scheme with steps `d_eps` (first order in `d_eps`).
     - `rtol`, `atol`: tolerances on `(sigma_f/Ê, ln(H/L_o), eps_c)`.
     - `max_steps`: step budget of the ODE solve.
-    - `adjoint`: `"reverse"` (for `jax.grad`) or `"forward"` (for `jax.jvp`/`jacfwd`).
+    - `adjoint`: `"reverse"` or None (`diffrax.RecursiveCheckpointAdjoint`, for
+      `jax.grad`), `"forward"` (`diffrax.ForwardMode()`, for `jax.jvp`/`jacfwd`), or
+      any diffrax adjoint.
     - `throw`: raise `SolverError` if the solve fails (eager calls only).
 
     **Returns:** a `StressStrain` with arrays of the shape of `eps`.
 
     **Raises:** `ValueError` for `V_f` outside [0, 1]; a non-positive length
     (`L_o`, `x_o`), radius `r_f`, modulus (`E_hat`, `E_m`) or area `A_t`; negative
-    `r_a` or `eta_t`; a NaN anywhere (parameters or `eps`); an unknown method.
+    `r_a` or `eta_t`; a NaN anywhere (parameters or `eps`); an unknown method or
+    adjoint; `rtol`/`atol` not finite and > 0 or `max_steps` not a positive integer
+    (method `"ode"`).
     `SolverError` when the ODE runs out of steps.
     """
     check_choice("method", method, METHODS)
@@ -327,6 +270,11 @@ def stress_strain(
     if method == "increment":
         if not is_concrete(flat):
             raise ValueError("method='increment' needs concrete strains (its step count).")
+        if not (isinstance(d_eps, int | float) and np.isfinite(d_eps) and d_eps > 0):
+            raise ValueError(
+                f"d_eps (the strain increment of method='increment') must be a finite "
+                f"number > 0, got {d_eps!r}; e.g. 1e-4."
+            )
         n_steps = max(int(np.ceil(float(np.max(flat)) / d_eps)), 1)
     order = jnp.argsort(flat)
     inverse = jnp.argsort(order)
@@ -334,12 +282,14 @@ def stress_strain(
     def one(q, eps_sorted):
         out, result = _stress_strain_sorted(
             q, eps_sorted, method=method, rtol=rtol, atol=atol, max_steps=max_steps,
-            d_eps=d_eps, n_steps=n_steps, adjoint=adjoint,
+            # An array, so a new increment reuses the compiled solve (unused by "ode").
+            d_eps=jnp.asarray(d_eps, dtype=float) if method == "increment" else None,
+            n_steps=n_steps, adjoint=_adjoint(adjoint),
         )
         return out, result
 
     out, result = map_over_batch(one, p, flat[order])
-    if throw and is_concrete(result._value):
+    if throw:  # a traced result (the caller's jit) is left to the caller
         raise_if_failed(result, what="tendax.tendon.stress_strain", max_steps=max_steps)
     lead = batch_shape(p)
     return jax.tree.map(lambda v: jnp.take(v, inverse, axis=-1).reshape(lead + shape), out)
@@ -347,10 +297,9 @@ def stress_strain(
 
 def _at_lengths(params: TendonParams, x: ArrayLike, kwargs, value):
     """`value(q, StressStrain)` at tendon lengths `x`, per parameter set."""
-    if not isinstance(params, TendonParams):
-        raise ValueError(f"params must be a TendonParams, got {type(params).__name__}.")
-    params.check()
-    check_finite("x", x)
+    require(params, TendonParams, "params")
+    params = params.check()
+    check_positive("x (tendon length)", x, unit="m")
     x = jnp.asarray(x, dtype=float)
 
     def one(q):

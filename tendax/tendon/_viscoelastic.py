@@ -4,7 +4,7 @@ Tendon equilibrium without inertia [M12, eqs. 10, 20]:
 
     F(t) = F_kt(x) + eta_t x'      =>      x' = (F(t) - F_kt(x)) / eta_t
 
-with `F_kt` from `force_table` (the multiscale law of `tendax._tendon`). The
+with `F_kt` from `force_table` (the multiscale law of `tendax.tendon.stress_strain`). The
 state carries three work integrals so the energy balance comes with the solve:
 `W = int F x' dt` (work in), `D = int eta_t x'^2 dt` (dissipated), and
 `W_load = int F max(x', 0) dt` (area beneath the loading branch). Over a closed
@@ -19,10 +19,8 @@ tendon follows the elastic curve, `x = F_kt^-1(F(t))`, and the hysteresis is 0.
 
 from __future__ import annotations
 
-import functools
 import math
 
-import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -31,7 +29,7 @@ from jaxtyping import Array, ArrayLike
 
 from .._internal._errors import raise_if_failed
 from .._internal._validate import check_finite, check_positive, is_concrete
-from ..solvers._solvers import integrate, make_solver
+from ..solvers import integrate, make_solver
 from ._force import TendonTable, force_stiffness, force_table
 from ._stress_strain import TendonParams, as_arrays
 
@@ -41,7 +39,7 @@ def running_force(t: ArrayLike, peak: ArrayLike = 10.0, contact_time: ArrayLike 
 
     One smooth stance phase (zero force and zero rate at touch-down and toe-off),
     after which the tendon is unloaded. Stands in for the simulated-running profile
-    of De Zee et al. (2000) used in [M12, Fig. 3], which the seed text does not
+    of De Zee et al. (2000) used in [M12, Fig. 3], which the paper does not
     tabulate. Defaults: `peak` 10 N (the top of the [M12, Fig. 2] force range, 4.2
     MPa in the cat soleus: the loop crosses toe, heel and linear regions) and
     `contact_time` 0.15 s, a running stance (0.1--0.3 s from galloping cats to
@@ -117,12 +115,15 @@ def _rhs(t, y, args):
     return jnp.stack([v, f * v, eta * v**2, f * jnp.maximum(v, 0.0)])
 
 
-@functools.partial(jax.jit, static_argnames=("fn", "solver", "rtol", "atol", "max_steps"))
-def _viscous(table, eta, t1, ts, samples, *, fn, solver, rtol, atol, max_steps):
+# filter_jit: the force function `fn`, the tolerances and `max_steps` are static (not
+# arrays); the solver and the adjoint pass as arguments.
+@eqx.filter_jit
+def _viscous(table, eta, t1, ts, samples, *, fn, solver, rtol, atol, max_steps,
+             adjoint=None):
     eta = eqx.error_if(eta, eta <= 0, "eta_t = 0 under jit/vmap: call load_cycle eagerly.")
     ys, _, result = integrate(
         _rhs, jnp.zeros(4), t1, ts, (table, eta, fn, samples), solver=solver, rtol=rtol,
-        atol=atol, max_steps=max_steps, dt0=1e-5 * t1,
+        atol=atol, max_steps=max_steps, dt0=1e-5 * t1, adjoint=adjoint,
     )
     f = jax.vmap(lambda t: _applied(fn, samples, t))(ts)
     x = table.x_o + ys[:, 0]
@@ -142,6 +143,7 @@ def load_cycle(
     atol: float = 1e-13,
     max_steps: int = 100_000,
     throw: bool = True,
+    adjoint=None,
 ) -> LoadCycle:
     """Elongation and force of the Kelvin--Voigt tendon under a force history.
 
@@ -157,16 +159,21 @@ def load_cycle(
       `(times, forces)`; samples are linearly interpolated.
     - `t1`: end time (s), > 0; `ts`: save times (s) in `[0, t1]`, non-decreasing.
     - `table`: a precomputed `force_table(params)` (default: built here).
-    - `solver`: `"tsit5"` (explicit, default), None (Kvaerno5), an implicit solver
-      name (`"kvaerno3"`, `"trbdf2"`, ...) or a diffrax solver instance.
+    - `solver`: `"tsit5"` (explicit, default: this equation is only mildly stiff, see
+      the module docstring), None (Kvaerno5), an implicit solver name (`"kvaerno3"`,
+      `"trbdf2"`, ...) or a diffrax solver instance (the `"nonstiff"` preset).
     - `rtol`, `atol` (m and J), `max_steps`, `throw`: solver settings.
+    - `adjoint`: a diffrax adjoint; None = `RecursiveCheckpointAdjoint` (reverse
+      mode, `jax.grad`); pass `diffrax.ForwardMode()` for `jax.jvp`/`jacfwd`. Also
+      used for the tendon table built here.
 
     **Returns:** a `LoadCycle`.
 
-    **Raises:** `ValueError` for bad parameters, `t1 <= 0`, bad `ts` or samples;
-    `SolverError` if the solve fails.
+    **Raises:** `ValueError` for bad parameters, `t1 <= 0`, bad `ts` or samples, an
+    unknown solver, `rtol`/`atol` not finite and > 0, `max_steps` not a positive
+    integer; `SolverError` if the solve fails.
     """
-    params.check()
+    params = params.check()
     check_positive("t1", t1, unit="s")
     check_finite("ts", ts)
     p = as_arrays(params)
@@ -177,15 +184,19 @@ def load_cycle(
         if ts_np.ndim != 1 or np.any(np.diff(ts_np) < 0) or ts_np[0] < 0 or ts_np[-1] > t1:
             raise ValueError("ts must be 1-D, non-decreasing and inside [0, t1].")
     fn, samples = _force_spec(force_fn_or_samples, t1)
+    # The tendon-law solves take the same adjoint (forward mode must reach them too).
+    law_kwargs = {} if adjoint is None else {"adjoint": adjoint}
     if table is None:
-        table = force_table(p)
+        table = force_table(p, **law_kwargs)
     if is_concrete(p.eta_t) and float(p.eta_t) == 0.0:
-        return _elastic(p, table, jax.vmap(lambda t: _applied(fn, samples, t))(ts), ts)
+        forces = jax.vmap(lambda t: _applied(fn, samples, t))(ts)
+        return _elastic(p, table, forces, ts, law_kwargs)
     ys, f, fk, v, stored, result = _viscous(
-        table, p.eta_t, t1, ts, samples, fn=fn, solver=_make_solver(solver), rtol=rtol,
-        atol=atol, max_steps=max_steps,
+        table, p.eta_t, t1, ts, samples, fn=fn,
+        solver=make_solver(solver, preset="nonstiff"), rtol=rtol, atol=atol,
+        max_steps=max_steps, adjoint=adjoint,
     )
-    if throw and is_concrete(result._value):
+    if throw:  # a traced result (the caller's jit) is left to the caller
         raise_if_failed(result, what="tendax.tendon.load_cycle", max_steps=max_steps)
     return LoadCycle(
         ts=ts, force=f, elongation=ys[:, 0], strain=ys[:, 0] / p.x_o, velocity=v,
@@ -194,17 +205,9 @@ def load_cycle(
     )
 
 
-def _make_solver(solver):
-    if isinstance(solver, str) and solver.lower() == "tsit5":
-        return diffrax.Tsit5()
-    if isinstance(solver, diffrax.AbstractSolver):
-        return solver
-    return make_solver(solver)
-
-
-def _elastic(p, table, f, ts):
+def _elastic(p, table, f, ts, law_kwargs):
     """`eta_t = 0`: `x` on the elastic curve, no dissipation (`f` the forces at `ts`)."""
-    _, eps = force_stiffness(p, f, return_strain=True)
+    _, eps = force_stiffness(p, f, return_strain=True, **law_kwargs)
     x = p.x_o * (1 + eps)
     stored = table.strain_energy(x)
     # Work in equals the stored energy; the loading work is its running maximum

@@ -1,0 +1,251 @@
+"""Parameter Modules whose fields declare their unit, domain and typical range once.
+
+Every tendax parameter class (`StringParams`, `TendonParams`, `MuscleParams`, ...)
+declares each physical field with `param(default, unit=..., domain=..., typical=...)`.
+From that single declaration follow:
+
+- `check()`: a non-finite or out-of-domain value raises `ValueError` naming the
+  field, its unit and what to pass (concrete values), or is guarded by
+  `eqx.error_if` (traced values, under `jax.jit`/`vmap`/`grad`), so a bad value
+  never runs silently into the solver;
+- the unit-mistake warning: a concrete value far outside the field's typical range
+  (`E = 20` for 20 MPa, `r_f = 4.0` for 4 µm) warns with the SI unit and the range;
+- the calibration transforms (`tendax.calibrate` optimises a `"positive"` field in
+  log space, a `"fraction"` through a logit, ...);
+- `repr(params)` and `params.summary()`, which show every value with its unit.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import warnings
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+#: Domains a field may declare, with the rule in words (for messages).
+DOMAINS = {
+    "positive": "finite and > 0",
+    "nonnegative": "finite and >= 0",
+    "negative": "finite and < 0",
+    "fraction": "in [0, 1]",
+    "open_fraction": "in (0, 1)",
+    "real": "finite",
+}
+
+#: How far outside its typical range a value must lie to warn of a unit mistake.
+UNIT_WARNING_FACTOR = 1.0
+
+
+class UnitWarning(UserWarning):
+    """A parameter value far outside its typical range: probably the wrong unit."""
+
+
+def param(default=dataclasses.MISSING, *, unit: str, domain: str, typical=None, **kwargs):
+    """Declare a physical parameter field of an `equinox.Module`.
+
+    **Arguments:**
+
+    - `default`: the default value (SI units).
+    - `unit`: its SI unit, e.g. `"Pa"`, `"m"`, `"N s/m"`, `"-"` for dimensionless.
+    - `domain`: one of `DOMAINS` (`"positive"`, `"nonnegative"`, `"negative"`,
+      `"fraction"`, `"open_fraction"`, `"real"`).
+    - `typical`: `(lo, hi)` of physiologically typical magnitudes in SI units; a
+      concrete value outside it warns (`UnitWarning`). None: no warning.
+    - `kwargs`: passed to `eqx.field` (e.g. `default_factory`).
+
+    **Returns:** an `eqx.field` carrying `{"unit", "domain", "typical"}` metadata.
+    """
+    if domain not in DOMAINS:
+        raise ValueError(f"domain must be one of {sorted(DOMAINS)}, got {domain!r}.")
+    metadata = {"unit": unit, "domain": domain, "typical": typical}
+    if default is not dataclasses.MISSING:
+        kwargs["default"] = default
+    return eqx.field(metadata=metadata, **kwargs)
+
+
+def param_fields(module_or_cls) -> list[dataclasses.Field]:
+    """The fields of a Module declared with `param` (those carrying a domain)."""
+    return [f for f in dataclasses.fields(module_or_cls) if "domain" in f.metadata]
+
+
+def field_spec(module_or_cls, name: str) -> dict:
+    """`{"unit", "domain", "typical"}` of field `name`, or `{}` if undeclared."""
+    for f in dataclasses.fields(module_or_cls):
+        if f.name == name:
+            return dict(f.metadata)
+    return {}
+
+
+def _is_traced(x) -> bool:
+    return isinstance(x, jax.core.Tracer)
+
+
+def _violations(domain: str, v):
+    """Boolean mask of entries of `v` (numpy or jax) outside `domain`."""
+    xp = jnp if _is_traced(v) else np
+    bad = ~xp.isfinite(v)
+    if domain == "positive":
+        bad = bad | (v <= 0)
+    elif domain == "nonnegative":
+        bad = bad | (v < 0)
+    elif domain == "negative":
+        bad = bad | (v >= 0)
+    elif domain == "fraction":
+        bad = bad | (v < 0) | (v > 1)
+    elif domain == "open_fraction":
+        bad = bad | (v <= 0) | (v >= 1)
+    return bad
+
+
+def _message(cls: str, name: str, spec: dict, got) -> str:
+    unit = spec["unit"]
+    u = "" if unit in ("-", "") else f" {unit}"
+    msg = f"{cls}.{name} must be {DOMAINS[spec['domain']]}{u}"
+    if got is not None:
+        msg += f", got {got!r}"
+    typical = spec.get("typical")
+    if typical is not None:
+        msg += f". Typical values lie in [{typical[0]:g}, {typical[1]:g}]{u}"
+    return msg + "."
+
+
+def _warn_unit(cls: str, name: str, spec: dict, v: np.ndarray, stacklevel: int) -> None:
+    typical = spec.get("typical")
+    if typical is None or v.size == 0:
+        return
+    lo, hi = typical
+    mag = np.abs(v[v != 0]) if spec["domain"] in ("real", "nonnegative") else np.abs(v)
+    if mag.size and (np.any(mag < lo / UNIT_WARNING_FACTOR)
+                     or np.any(mag > hi * UNIT_WARNING_FACTOR)):
+        unit = spec["unit"]
+        warnings.warn(
+            f"{cls}.{name} = {v.tolist() if v.ndim else float(v)!r} lies outside its "
+            f"typical range [{lo:g}, {hi:g}] {unit}: the value is read in SI units "
+            f"({unit}); check that it was not given in another unit (MPa for Pa, mm or "
+            "µm for m, % for a fraction).",
+            UnitWarning,
+            stacklevel=stacklevel,
+        )
+
+
+def check_value(cls: str, name: str, spec: dict, value, *, warn: bool = True,
+                stacklevel: int = 4):
+    """Check one field value against its declared domain.
+
+    **Arguments:**
+
+    - `cls`, `name`: class and field names for the message.
+    - `spec`: the field's `{"unit", "domain", "typical"}`.
+    - `value`: a Python number, numpy or jax array, or a tracer.
+    - `warn`: warn (`UnitWarning`) for a concrete value outside `typical`.
+
+    **Returns:** `value`, with an `eqx.error_if` guard attached when it is traced.
+
+    **Raises:** `ValueError` for a concrete value outside the domain.
+    """
+    if value is None:
+        return value
+    if _is_traced(value):
+        v = jnp.asarray(value)
+        return eqx.error_if(v, _violations(spec["domain"], v),
+                            _message(cls, name, spec, None))
+    try:
+        v = np.asarray(jax.device_get(value), dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"{cls}.{name} must be a number or an array of numbers ({spec['unit']}), "
+            f"got {type(value).__name__} {value!r}."
+        ) from None
+    if np.any(_violations(spec["domain"], v)):
+        raise ValueError(_message(cls, name, spec, v.tolist() if v.ndim else float(v)))
+    if warn:
+        _warn_unit(cls, name, spec, v, stacklevel)
+    return value
+
+
+def check_fields(module, *, warn: bool = True, stacklevel: int = 5):
+    """Check every `param` field of `module` (see `check_value`); nested Modules too.
+
+    **Returns:** `module`, with traced fields guarded by `eqx.error_if` (use the
+    returned Module so the guards run).
+
+    **Raises:** `ValueError` naming the first bad field.
+    """
+    cls = type(module).__name__
+    names, values = [], []
+    for f in dataclasses.fields(module):
+        value = getattr(module, f.name)
+        if "domain" in f.metadata:
+            new = check_value(cls, f.name, f.metadata, value, warn=warn,
+                              stacklevel=stacklevel)
+        elif isinstance(value, eqx.Module) and hasattr(value, "check"):
+            new = value.check()
+        else:
+            continue
+        if new is not value:
+            names.append(f.name)
+            values.append(new)
+    if not names:
+        return module
+    return eqx.tree_at(lambda m: [getattr(m, n) for n in names], module, values,
+                       is_leaf=lambda x: x is None)
+
+
+def _format_value(v) -> str:
+    if _is_traced(v):
+        return f"<traced {jnp.shape(v)}>"
+    try:
+        a = np.asarray(jax.device_get(v))
+    except (TypeError, ValueError):
+        return repr(v)
+    if a.ndim == 0:
+        return f"{float(a):.6g}" if np.issubdtype(a.dtype, np.number) else repr(v)
+    if a.size <= 4:
+        return "[" + ", ".join(f"{float(x):.6g}" for x in a.ravel()) + "]"
+    return f"array{a.shape}[{float(a.min()):.4g} .. {float(a.max()):.4g}]"
+
+
+class Params(eqx.Module):
+    """Base of the tendax parameter Modules: checks, repr and summary from the fields.
+
+    Subclasses declare their fields with `param(...)`; nothing else is inherited.
+    """
+
+    def check(self):
+        """Check every field against its declared domain; return the (guarded) Module.
+
+        Concrete values are checked now; traced values (inside `jax.jit`, `vmap`,
+        `grad`) get an `eqx.error_if` guard, so use the returned Module.
+
+        **Raises:** `ValueError` naming the field, its unit and its allowed range.
+        """
+        return check_fields(self)
+
+    def __repr__(self) -> str:
+        parts = []
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            unit = f.metadata.get("unit")
+            text = repr(v) if isinstance(v, eqx.Module) else _format_value(v)
+            parts.append(f"{f.name}={text}" + (f" {unit}" if unit not in (None, "-") else ""))
+        return f"{type(self).__name__}(" + ", ".join(parts) + ")"
+
+    def summary(self) -> str:
+        """A table of every field: name, value, SI unit, domain, typical range."""
+        rows = [f"{type(self).__name__}"]
+        width = max([len(f.name) for f in dataclasses.fields(self)] + [4])
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, eqx.Module):
+                sub = v.summary() if hasattr(v, "summary") else repr(v)
+                rows.append(f"  {f.name:<{width}} " + sub.replace("\n", "\n  "))
+                continue
+            md = f.metadata
+            typical = md.get("typical")
+            rng = "" if typical is None else f"typical [{typical[0]:g}, {typical[1]:g}]"
+            rows.append(f"  {f.name:<{width}} {_format_value(v):>14}  {md.get('unit', ''):<8} "
+                        f"{md.get('domain', ''):<12} {rng}")
+        return "\n".join(rows)

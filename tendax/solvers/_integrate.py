@@ -1,0 +1,156 @@
+"""`integrate`: the one place where tendax calls `diffrax.diffeqsolve`.
+
+Solver settings shared by all models live here: the PI step-size controller, the
+floors of the Newton tolerances, the stiff error filter, and the input checks of the
+tolerances and the step budget.
+"""
+
+from __future__ import annotations
+
+import numbers
+
+import diffrax
+import equinox as eqx
+import jax
+import numpy as np
+import optimistix as optx
+
+from .._internal._validate import check_count, check_tolerances
+from ._filter import StiffErrorFilter
+
+#: Default PI coefficients of the step-size controller (Hairer & Wanner II, IV.2;
+#: diffrax's suggestion for stiff problems). Measured on the string model at rtol
+#: 1e-8: 2x fewer steps than the I controller (`pcoeff = 0, icoeff = 1`), 15x fewer
+#: rejections, similar accuracy.
+PCOEFF = 0.3
+ICOEFF = 0.3
+
+#: Floors of the Newton (stage-equation) tolerances. By default the root finder takes
+#: the step-size controller's tolerances, but below ~1e-8 relative the residual of the
+#: stiff stage equations ([P14]: `beta h ~ 1e4`) sits at round-off and Newton never
+#: converges: on the string model (2 s at 1.75 Hz) at rtol 1e-10 with atol 1e-12 or
+#: 1e-13 every step was rejected until `max_steps`; floors of 1e-9/1e-11 still failed
+#: at atol 1e-12. With these floors it takes 1275-2037 steps and lands 5e-9 of the
+#: amplitude from Radau at rtol 1e-11; at rtol >= 1e-8, atol >= 1e-10 nothing
+#: changes. (Hairer & Wanner's RADAU5 bounds its Newton tolerance the same way.)
+NEWTON_RTOL_MIN = 1e-8
+NEWTON_ATOL_MIN = 1e-10
+
+
+def _takes_controller_tols(finder) -> bool:
+    # `diffrax.with_stepsize_controller_tols` marks rtol/atol/norm with a sentinel that
+    # diffeqsolve swaps for the controller's. The sentinel itself is private
+    # (diffrax._root_finder.use_stepsize_tol), so test what it is not: a root finder
+    # with its own tolerances holds a number (or an array) there.
+    rtol = getattr(finder, "rtol", None)
+    return rtol is not None and not isinstance(rtol, (numbers.Number, np.ndarray, jax.Array))
+
+
+def _with_newton_floors(solver, rtol: float, atol: float, norm):
+    """Give a controller-tolerance root finder concrete, floored tolerances."""
+    finder = getattr(solver, "root_finder", None)
+    if finder is None or not _takes_controller_tols(finder):
+        return solver
+    return eqx.tree_at(
+        lambda s: (s.root_finder.rtol, s.root_finder.atol, s.root_finder.norm),
+        solver,
+        (max(rtol, NEWTON_RTOL_MIN), max(atol, NEWTON_ATOL_MIN), norm),
+    )
+
+
+def _is_diagonally_implicit(solver) -> bool:
+    tableau = getattr(solver, "tableau", None)
+    return (isinstance(solver, diffrax.AbstractImplicitSolver)
+            and not isinstance(solver, StiffErrorFilter)
+            and tableau is not None and hasattr(tableau, "a_diagonal")
+            and tableau.a_diagonal is not None and float(np.max(tableau.a_diagonal)) > 0)
+
+
+def integrate(
+    vector_field,
+    y0,
+    t1,
+    ts,
+    args,
+    *,
+    solver: diffrax.AbstractSolver,
+    rtol: float,
+    atol: float,
+    max_steps: int,
+    dt0,
+    t0=0.0,
+    throw: bool = False,
+    progress: bool = False,
+    jump_ts=None,
+    pcoeff: float = PCOEFF,
+    icoeff: float = ICOEFF,
+    dcoeff: float = 0.0,
+    norm=None,
+    filter_error: bool = True,
+    adjoint=None,
+):
+    """Integrate `y' = vector_field(t, y, args)` from `t0` to `t1`, saving at `ts`.
+
+    The one place where every tendax model calls diffrax, so solver settings (step
+    controller, Newton settings) are tuned once for all models. Jittable and
+    vmappable (`t1`, `ts`, `args` may be batched).
+
+    **Arguments:**
+
+    - `vector_field`: `f(t, y, args)`.
+    - `y0`: initial state; `t0`, `t1`: time span; `ts`: save times.
+    - `solver`: a diffrax solver (`make_solver`); `rtol`, `atol`: PID tolerances,
+      finite and > 0.
+    - `max_steps`: step budget, an integer >= 1.
+    - `dt0`: initial step, or None for diffrax's automatic choice.
+    - `throw`: raise inside jit (diffrax runtime error) on failure.
+    - `progress`: show a tqdm progress bar.
+    - `jump_ts`: times of discontinuities of the right-hand side, handed to the
+      step-size controller so no step straddles them.
+    - `pcoeff`, `icoeff`, `dcoeff`: PID coefficients of the step-size controller
+      (default PI 0.3/0.3, see `PCOEFF`; `0, 1, 0` is diffrax's I controller).
+    - `norm`: norm of the scaled error estimate (default diffrax's RMS norm).
+    - `filter_error`: wrap a diagonally implicit RK solver in `StiffErrorFilter`
+      (filtered error estimate on stiff components).
+    - `adjoint`: a diffrax adjoint; None = `RecursiveCheckpointAdjoint` (reverse
+      mode); pass `diffrax.ForwardMode()` for `jax.jvp`/`jacfwd` (cheap forward-mode
+      Jacobians, e.g. for calibration).
+
+    **Returns:** `(ys, num_steps, result)`.
+
+    **Raises:** `ValueError` (at trace time) for a tolerance that is not finite and
+    > 0, a `max_steps` that is not a positive integer, or an `adjoint` that is not a
+    diffrax adjoint.
+    """
+    check_tolerances(rtol, atol)
+    max_steps = check_count("max_steps", max_steps, 1)
+    if adjoint is not None and not isinstance(adjoint, diffrax.AbstractAdjoint):
+        raise ValueError(
+            f"adjoint must be None or a diffrax adjoint (e.g. diffrax.ForwardMode()), got "
+            f"{adjoint!r}."
+        )
+    controller = diffrax.PIDController(
+        rtol=rtol, atol=atol, jump_ts=jump_ts, pcoeff=pcoeff, icoeff=icoeff,
+        dcoeff=dcoeff, **({} if norm is None else {"norm": norm}),
+    )
+    solver = _with_newton_floors(solver, rtol, atol, norm or optx.rms_norm)
+    if filter_error and _is_diagonally_implicit(solver):
+        solver = StiffErrorFilter(solver)
+    sol = diffrax.diffeqsolve(
+        diffrax.ODETerm(vector_field),
+        solver,
+        t0=t0,
+        t1=t1,
+        dt0=dt0,
+        y0=y0,
+        args=args,
+        saveat=diffrax.SaveAt(ts=ts),
+        stepsize_controller=controller,
+        max_steps=max_steps,
+        throw=throw,
+        **({} if adjoint is None else {"adjoint": adjoint}),
+        progress_meter=(
+            diffrax.TqdmProgressMeter() if progress else diffrax.NoProgressMeter()
+        ),
+    )
+    return sol.ys, sol.stats["num_steps"], sol.result

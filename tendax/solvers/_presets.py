@@ -1,0 +1,185 @@
+"""Solver presets: the Newton (stage-equation) recipes of the models, chosen by name.
+
+Every model picks its solver through `make_solver(solver, preset=...)`: `solver` names
+the Runge--Kutta method (`SOLVERS`; None is `DEFAULT_SOLVER`, Kvaerno5) and `preset`
+the root finder its stages use (`PRESETS`). The recipes differ because the models do,
+and each was measured on its model (see the functions below):
+
+- `"chord"`: diffrax's `VeryChord` (one Jacobian per step), `kappa = 0.1`; the string
+  model, the dynamics helpers and every default not listed below;
+- `"newton"`: full Newton; the muscle--tendon unit, whose Jacobian changes fast when
+  the activation switches;
+- `"lyapunov"`: full Newton stopping on the size of its update only; the tangent
+  systems of `tendax.dynamics.lyapunov_spectrum`;
+- `"fit"`: the chord iteration with diffrax's `kappa = 0.01`; the calibration fits,
+  whose line search needs a loss smooth in the parameters;
+- `"nonstiff"`: the chord recipe for implicit methods, and in addition the explicit
+  methods of `EXPLICIT_SOLVERS` (`"tsit5"`) by name or instance, for the models that
+  are not stiff (the tendon strain ODE, the Kelvin--Voigt cycle).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+from collections.abc import Callable
+
+import diffrax
+import optimistix as optx
+
+from ._lu import SmallDenseSolver
+from ._trbdf2 import TRBDF2
+
+#: Newton stopping constant of `default_root_finder` (diffrax's default is 0.01).
+#: Measured on the string sweep (12 frequencies x 10 s, rtol 1e-8): 0.1 halves the
+#: lock-step steps (6.8k vs 12.3k) -- at 0.01 the chord iteration often runs out of
+#: iterations and the step is rejected -- at an error of 1.1e-6 vs 5e-7 of the
+#: amplitude (Radau at rtol 1e-11).
+NEWTON_KAPPA = 0.1
+
+#: Newton stopping constant of the `"fit"` preset: diffrax's 0.01, not the speed
+#: default 0.1. A fit's line search needs a loss smooth in the parameters, and the
+#: looser Newton stop leaves solver noise that stalled the string fit (measured: no
+#: convergence at 0.1).
+FIT_KAPPA = 0.01
+
+
+def default_root_finder(kappa: float = NEWTON_KAPPA) -> optx.AbstractRootFinder:
+    """diffrax's `VeryChord` (one Jacobian per step) with `SmallDenseSolver`.
+
+    The `"chord"` preset. Its tolerances are those of the step-size controller.
+
+    **Arguments:** `kappa`: the convergence constant (`NEWTON_KAPPA`).
+
+    **Returns:** an optimistix root finder.
+    """
+    return diffrax.with_stepsize_controller_tols(diffrax.VeryChord)(
+        kappa=kappa, linear_solver=SmallDenseSolver()
+    )
+
+
+def newton_root_finder() -> optx.AbstractRootFinder:
+    """Full Newton (Jacobian refreshed every iteration) with `SmallDenseSolver`.
+
+    The `"newton"` preset, for the muscle--tendon unit: the Jacobian of its vector
+    field changes fast when the activation switches, and `VeryChord` (Jacobian frozen
+    per step) then needs ~4x more steps: measured with the PI controller at rtol 1e-8
+    on the cat soleus, 341 steps against 1279 (same wall time within 2x, since each
+    Newton step is cheap). Fewer steps make reverse-mode gradients cheaper (their cost
+    and memory scale with the steps).
+    """
+    return diffrax.with_stepsize_controller_tols(optx.Newton)(
+        linear_solver=SmallDenseSolver()
+    )
+
+
+def lyapunov_root_finder() -> optx.AbstractRootFinder:
+    """Full Newton that stops on the size of its update (`cauchy_termination=False`).
+
+    The `"lyapunov"` preset. On the tangent systems of `lyapunov_spectrum` (and the
+    [P14] string model itself) the chord recipe rejects about half of its steps
+    because its frozen Jacobian fails to converge; full Newton takes 6-10x fewer steps
+    (measured: string model at 1.75 Hz, 20 s, rtol 1e-8: 4.3k against 27.8k steps;
+    Lorenz 100 time units, rtol 1e-6: 5.9k against 50k). The default Cauchy test also
+    asks for a residual below `atol`, which the round-off of a stiff Jacobian (a -1e6
+    1/s eigenvalue) never reaches, so every step would be rejected. lineax's default
+    linear solver: the tangent states are larger than `SmallDenseSolver` unrolls.
+    """
+    return diffrax.with_stepsize_controller_tols(optx.Newton)(cauchy_termination=False)
+
+
+@dataclasses.dataclass(frozen=True)
+class Preset:
+    """A named solver recipe (see `PRESETS`).
+
+    **Arguments:**
+
+    - `root_finder`: makes the stage-equation root finder of an implicit method.
+    - `explicit`: also accept the explicit methods of `EXPLICIT_SOLVERS` (for a model
+      that is not stiff).
+    """
+
+    root_finder: Callable[[], optx.AbstractRootFinder]
+    explicit: bool = False
+
+
+PRESETS: dict[str, Preset] = {
+    "chord": Preset(default_root_finder),
+    "newton": Preset(newton_root_finder),
+    "lyapunov": Preset(lyapunov_root_finder),
+    "fit": Preset(functools.partial(default_root_finder, kappa=FIT_KAPPA)),
+    "nonstiff": Preset(default_root_finder, explicit=True),
+}
+
+#: Implicit methods by name (`make_solver` normalises case, `-` and `_`).
+SOLVERS: dict[str, Callable[..., diffrax.AbstractSolver]] = {
+    "kvaerno3": diffrax.Kvaerno3,
+    "kvaerno4": diffrax.Kvaerno4,
+    "kvaerno5": diffrax.Kvaerno5,
+    "trbdf2": TRBDF2,
+}
+
+#: Explicit methods by name, accepted only by a preset with `explicit=True`. Tsit5 for
+#: the non-stiff models: the tendon strain ODE is non-stiff in `ln H`, and the
+#: Kelvin--Voigt cycle is mildly stiff only (600 Tsit5 steps for the cat soleus cycle
+#: against ~9000 for Kvaerno5 at the same tolerance).
+EXPLICIT_SOLVERS: dict[str, Callable[..., diffrax.AbstractSolver]] = {
+    "tsit5": diffrax.Tsit5,
+}
+
+#: The method `make_solver(None)` returns.
+DEFAULT_SOLVER = "kvaerno5"
+
+
+def _normalise(name: str) -> str:
+    return name.lower().replace("-", "").replace("_", "")
+
+
+def get_preset(preset: str) -> Preset:
+    """The `Preset` named `preset`.
+
+    **Raises:** `ValueError` for an unknown name, listing the choices.
+    """
+    if not isinstance(preset, str) or preset not in PRESETS:
+        raise ValueError(f"unknown solver preset {preset!r}; choose one of {sorted(PRESETS)}.")
+    return PRESETS[preset]
+
+
+def make_solver(solver=None, preset: str = "chord") -> diffrax.AbstractSolver:
+    """Return a diffrax solver from a method name, an instance, or None.
+
+    **Arguments:**
+
+    - `solver`: None (`DEFAULT_SOLVER`, Kvaerno5: 5th-order, L-stable ESDIRK), a name
+      in `SOLVERS` (or in `EXPLICIT_SOLVERS` for an `explicit` preset), or a diffrax
+      solver instance, returned as it is.
+    - `preset`: a name in `PRESETS`: the root finder of a solver made from a name (or
+      None), e.g. `make_solver(None, preset="newton")`.
+
+    **Returns:** a diffrax solver (implicit unless the preset accepts explicit ones).
+
+    **Raises:** `ValueError` for an unknown preset or method name, or an explicit
+    solver where the preset needs an implicit one.
+    """
+    spec = get_preset(preset)
+    if solver is None:
+        solver = DEFAULT_SOLVER
+    if isinstance(solver, str):
+        key = _normalise(solver)
+        if key in SOLVERS:
+            return SOLVERS[key](root_finder=spec.root_finder())
+        if spec.explicit and key in EXPLICIT_SOLVERS:
+            return EXPLICIT_SOLVERS[key]()
+        names = sorted(SOLVERS) + (sorted(EXPLICIT_SOLVERS) if spec.explicit else [])
+        raise ValueError(
+            f"unknown solver {solver!r}; choose one of {names} or pass a diffrax "
+            "implicit solver instance."
+        )
+    if spec.explicit and isinstance(solver, diffrax.AbstractSolver):
+        return solver
+    if not isinstance(solver, diffrax.AbstractImplicitSolver):
+        raise ValueError(
+            f"{type(solver).__name__} is not an implicit solver; the models are stiff, "
+            "pass e.g. diffrax.Kvaerno5() or tendax.TRBDF2()."
+        )
+    return solver
