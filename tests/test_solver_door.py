@@ -19,6 +19,7 @@ from helpers import ROOT, assert_close_rel
 
 import tendax
 from tendax import MuscleParams, StringParams, TendonParams
+from tendax._internal._errors import raise_if_failed, result_code
 from tendax.mtu import fixed_end_contraction
 from tendax.solvers import (
     PRESETS,
@@ -182,9 +183,10 @@ def string_eager():
     return np.asarray(simulate(P, 1.75, 0.3, ts=TS, **KW).ys)
 
 
-# The caller's jit compiles another XLA program, whose round-off the adaptive steps
-# carry up to the solver tolerance: agreement to 1e-6 of each component's amplitude.
-TRACED_RTOL = 1e-6
+# integrate's optimization barrier keeps XLA from folding the caller's constants into
+# the solve, so traced and eager solves run the same arithmetic: 1e-12 of the amplitude
+# (without it, 1e-7: round-off carried by the adaptive steps up to the tolerance).
+TRACED_RTOL = 1e-12
 
 
 def test_traced_y0_under_jit_matches_eager(string_eager):
@@ -255,6 +257,29 @@ def test_jacfwd_load_cycle_wrt_E_hat_matches_finite_differences():
     E_hat = jnp.asarray(float(T.E_hat))
     jac = jax.jacfwd(_cycle_E_hat)(E_hat)
     assert_close_rel(jac, _central(_cycle_E_hat, E_hat, 1e-4), FD_RTOL, "d x / d E_hat")
+
+
+# ------------------------------------------------------------------ result codes
+
+
+def _results(codes):
+    R = diffrax.RESULTS
+    return jax.vmap(lambda i: R.where(i == 0, R.successful, R.where(
+        i == 1, R.max_steps_reached, R.singular)))(jnp.asarray(codes))
+
+
+def test_result_code_from_public_comparisons():
+    np.testing.assert_array_equal(result_code(_results([0, 1, 2, 0])), [0, 1, 2, 0])
+    assert int(result_code(diffrax.RESULTS.successful)) == 0
+
+
+def test_raise_if_failed_names_the_member_and_lets_traced_results_through():
+    with pytest.raises(tendax.SolverError, match="out of steps .* batch member 1"):
+        raise_if_failed(_results([0, 1]), what="x", max_steps=3)
+    with pytest.raises(tendax.SolverError, match="batch member 2"):
+        raise_if_failed(_results([0, 0, 2]), what="x", max_steps=3)
+    # Traced (the caller's jit): nothing to read now, no TracerArrayConversionError.
+    jax.jit(lambda c: raise_if_failed(_results(c), what="x", max_steps=3))(jnp.array([1]))
 
 
 # ------------------------------------------------------------- public diffrax only

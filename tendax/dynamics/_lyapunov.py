@@ -107,11 +107,11 @@ def _augmented(vector_field):
 
 
 def _core(vector_field, y0, args, t0, t_transient, t1, dt0, *, n_qr, saves, k, solver,
-          rtol, atol, max_steps):
+          rtol, atol, max_steps, throw=False):
     n = y0.shape[0]
     y_start, steps0, result0 = integrate(
         vector_field, y0, t_transient, t_transient[None], args, solver=solver,
-        rtol=rtol, atol=atol, max_steps=max_steps, dt0=dt0, t0=t0,
+        rtol=rtol, atol=atol, max_steps=max_steps, dt0=dt0, t0=t0, throw=throw,
     )
     y_start = y_start[0]
     interval = (t1 - t_transient) / n_qr
@@ -127,7 +127,7 @@ def _core(vector_field, y0, args, t0, t_transient, t1, dt0, *, n_qr, saves, k, s
         zs, steps, result = integrate(
             field, (y, frame, jnp.zeros(())), t_b, t_save, args,
             solver=solver, rtol=rtol, atol=atol, max_steps=max_steps,
-            dt0=dt0, t0=t_a,
+            dt0=dt0, t0=t_a, throw=throw,
         )
         y_traj, frames, traces = zs
         q, r = jnp.linalg.qr(frames[-1])
@@ -219,12 +219,13 @@ def lyapunov_spectrum(
     - `max_steps`: step budget per interval (and for the transient).
     - `dt0`: initial step of each solve; default None: diffrax's automatic choice
       (Hairer's estimate from two evaluations of `f`), made afresh every interval.
-    - `throw`: raise `SolverError` (eagerly) when a solve fails.
+    - `throw`: raise `SolverError` when a solve fails (under the caller's `jax.jit`,
+      diffrax's runtime error).
 
     **Returns:** a `LyapunovSpectrum`.
 
     **Raises:** `ValueError` for a bad `y0`, times out of order, or bad counts;
-    `SolverError` when a solve runs out of steps (with `throw=True`, outside jit).
+    `SolverError` when a solve runs out of steps (with `throw=True`).
     """
     check_choice("last_exponent", last_exponent, LAST_EXPONENT)
     y0 = jnp.asarray(y0, dtype=float)
@@ -251,10 +252,13 @@ def lyapunov_spectrum(
     dt0 = None if dt0 is None else jnp.asarray(dt0, dtype=float)
     args = _floats_to_arrays(args)
     solver = make_solver(solver, preset=SOLVER_PRESET)
+    # Eagerly our readable error after the solve; under the caller's jit diffrax's.
+    inputs = (y0, args, t0, t_transient, t1, dt0, solver)
+    eager = all(is_concrete(x) for x in jtu.tree_leaves(inputs))
     logr, trace_int, ts, ys, steps, results, steps0, result0, interval = _core_jit(
         vector_field, y0, args, t0, t_transient, t1, dt0, n_qr=int(n_qr),
         saves=int(saves_per_interval), k=k, solver=solver, rtol=rtol, atol=atol,
-        max_steps=int(max_steps),
+        max_steps=int(max_steps), throw=throw and not eager,
     )
     elapsed = interval * jnp.arange(1, int(n_qr) + 1, dtype=float)
     running = jnp.cumsum(logr, axis=0) / elapsed[:, None]
@@ -265,7 +269,7 @@ def lyapunov_spectrum(
     result = diffrax.RESULTS.where(
         result0 == diffrax.RESULTS.successful, _first_failure(results), result0
     )
-    if throw and is_concrete(logr):
+    if throw and eager:
         raise_if_failed(result, what="tendax.dynamics.lyapunov_spectrum",
                         max_steps=int(max_steps))
     return LyapunovSpectrum(

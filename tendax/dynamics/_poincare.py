@@ -9,12 +9,13 @@ points, a quasi-periodic torus a closed curve, chaos a fractal cloud.
 from __future__ import annotations
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array
 
 from .._internal._errors import raise_if_failed
-from .._internal._validate import check_positive
+from .._internal._validate import check_positive, is_concrete
 from ..solvers import integrate, make_solver
 
 
@@ -87,10 +88,12 @@ def poincare_section(
     n_total = n_transient + n_periods
     k = jnp.arange(n_transient * spp, n_total * spp + 1, dtype=float)
     ts = k * period / spp
+    # Under the caller's jit the result cannot be read: diffrax raises instead.
+    traced = not all(is_concrete(x) for x in jax.tree_util.tree_leaves((y0, args, period)))
     ys, _, result = integrate(
         vector_field, jnp.asarray(y0, dtype=float), n_total * period, ts, args,
         solver=make_solver(solver), rtol=rtol, atol=atol, max_steps=max_steps,
-        dt0=period * 1e-4, adjoint=adjoint,
+        dt0=period * 1e-4, adjoint=adjoint, throw=traced,
     )
     raise_if_failed(result, what="poincare_section", max_steps=max_steps)
     section = PoincareSection(ts=ts[:-1:spp], points=ys[:-1:spp])

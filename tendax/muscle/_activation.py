@@ -9,6 +9,7 @@ The paper's tetanus is `u(t) = h(t) - h(t - 0.5)` [M12 §3.3].
 from __future__ import annotations
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike
@@ -201,10 +202,12 @@ def activation(params, u_fn=None, ts=None, *, solver=None, rtol=1e-10, atol=1e-1
     _check_ts(ts)
     if jump_ts is None:
         jump_ts = command_jump_ts(u_fn)
+    # Under the caller's jit the result cannot be read: diffrax raises instead.
+    traced = not all(is_concrete(x) for x in jax.tree_util.tree_leaves((params, u_fn, ts)))
     ys, _, result = integrate(
         _activation_field, jnp.zeros(2), ts[-1], ts, (params, u_fn),
         solver=make_solver(solver), rtol=rtol, atol=atol, max_steps=max_steps,
-        dt0=1e-4, jump_ts=jump_ts, adjoint=adjoint,
+        dt0=1e-4, jump_ts=jump_ts, adjoint=adjoint, throw=traced,
     )
     raise_if_failed(result, what="tendax.muscle.activation", max_steps=max_steps)
     return ys[:, 0], ys[:, 1]

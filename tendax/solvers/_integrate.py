@@ -12,6 +12,7 @@ import numbers
 import diffrax
 import equinox as eqx
 import jax
+import jax.numpy as jnp
 import numpy as np
 import optimistix as optx
 
@@ -116,7 +117,8 @@ def integrate(
       mode); pass `diffrax.ForwardMode()` for `jax.jvp`/`jacfwd` (cheap forward-mode
       Jacobians, e.g. for calibration).
 
-    **Returns:** `(ys, num_steps, result)`.
+    **Returns:** `(ys, num_steps, result)`: the states at `ts` (NaN at the save times
+    a failed solve did not reach), the number of steps, the diffrax result.
 
     **Raises:** `ValueError` (at trace time) for a tolerance that is not finite and
     > 0, a `max_steps` that is not a positive integer, or an `adjoint` that is not a
@@ -129,6 +131,15 @@ def integrate(
             f"adjoint must be None or a diffrax adjoint (e.g. diffrax.ForwardMode()), got "
             f"{adjoint!r}."
         )
+    # Under the caller's jax.jit the inputs it closes over are constants, which XLA
+    # folds into the vector field: other round-off, which the adaptive steps carry up
+    # to the tolerance (measured: 1e-7 relative on the string model at rtol 1e-8 with a
+    # traced y0). Behind the barrier the solve compiles to the same arithmetic traced or
+    # eager (measured: identical), so tracing an input does not change the numbers.
+    arrays, rest = eqx.partition((y0, t0, t1, ts, args, dt0, jump_ts), eqx.is_array)
+    y0, t0, t1, ts, args, dt0, jump_ts = eqx.combine(
+        jax.lax.optimization_barrier(arrays), rest
+    )
     controller = diffrax.PIDController(
         rtol=rtol, atol=atol, jump_ts=jump_ts, pcoeff=pcoeff, icoeff=icoeff,
         dcoeff=dcoeff, **({} if norm is None else {"norm": norm}),
@@ -153,4 +164,10 @@ def integrate(
             diffrax.TqdmProgressMeter() if progress else diffrax.NoProgressMeter()
         ),
     )
-    return sol.ys, sol.stats["num_steps"], sol.result
+    # A failed solve leaves inf at the save times it did not reach; NaN says "no value"
+    # (and a finite value saved before the failure stays).
+    ok = sol.result == diffrax.RESULTS.successful
+    ys = jax.tree_util.tree_map(
+        lambda y: jnp.where(ok | jnp.isfinite(y), y, jnp.nan), sol.ys
+    )
+    return ys, sol.stats["num_steps"], sol.result

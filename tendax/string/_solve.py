@@ -17,7 +17,13 @@ from jaxtyping import Array
 
 from .._internal._batching import as_arrays
 from .._internal._errors import raise_if_failed
-from .._internal._validate import check_choice, check_count, check_positive, is_concrete
+from .._internal._validate import (
+    check_choice,
+    check_count,
+    check_finite,
+    check_positive,
+    is_concrete,
+)
 from ..solvers import integrate, make_solver
 from ._model import FORCINGS, StringParams, vector_field
 
@@ -51,6 +57,9 @@ class SweepResult(eqx.Module):
     """State at `t_k = (n_transient + k)/f`, `k < n_periods`: `(F, n_periods, 4)`."""
     num_steps: Array
     """Solver steps per trajectory, shape `(F,)`."""
+    result: diffrax.RESULTS
+    """diffrax result of each trajectory, shape `(F,)` (success unless `throw=False`
+    and that solve failed; its states are then NaN from the failure on)."""
     n_transient: int = eqx.field(static=True)
     n_periods: int = eqx.field(static=True)
     samples_per_period: int = eqx.field(static=True)
@@ -134,17 +143,18 @@ def simulate(
     - `rtol`, `atol`: tolerances of the PID controller.
     - `max_steps`: step budget.
     - `throw`: raise `SolverError` when the solve fails (out of steps); otherwise the
-      failure is reported in `.result` and the states are NaN. Under a `jax.jit` of
-      the caller (any traced input) the error is diffrax's runtime error instead.
+      failure is reported in `.result` and the states it did not reach are NaN. Under
+      a `jax.jit` of the caller (any traced input) the error is diffrax's runtime
+      error instead.
     - `adjoint`: a diffrax adjoint; None = `RecursiveCheckpointAdjoint` (reverse
       mode, `jax.grad`); pass `diffrax.ForwardMode()` for `jax.jvp`/`jacfwd`.
 
     **Returns:** a `StringSolution` with `.ts` `(N,)` and `.ys` `(N, 4)`.
 
     **Raises:** `ValueError` for `freq <= 0`, `t1 <= 0`, `ts` outside `[0, t1]`, a
-    negative or NaN parameter, an unknown forcing or solver, `rtol`/`atol` not finite
-    and > 0, `max_steps` not a positive integer; `SolverError` when the solver runs
-    out of steps.
+    negative or NaN parameter, a NaN `y0`, an unknown forcing or solver, `rtol`/`atol`
+    not finite and > 0, `max_steps` not a positive integer; `SolverError` when the
+    solver runs out of steps.
     """
     check_choice("forcing", forcing, FORCINGS)
     params = params.check()
@@ -158,6 +168,7 @@ def simulate(
     y0 = jnp.asarray(y0, dtype=float)
     if y0.shape != (4,):
         raise ValueError(f"y0 must have shape (4,), got {y0.shape}.")
+    y0 = check_finite("y0", y0)
     # Every input: a traced ts or y0 alone (the caller's jit) makes the result traced.
     inputs = (params, freq, t1, ts, y0, solver, adjoint)
     eager = all(is_concrete(x) for x in jax.tree_util.tree_leaves(inputs))
@@ -174,7 +185,8 @@ def simulate(
 
 
 def _sweep_solve(params, freqs, y0, *, n_transient, n_periods, spp, forcing, solver,
-                 rtol, atol, max_steps, batched_params, progress, adjoint=None):
+                 rtol, atol, max_steps, batched_params, progress, throw=False,
+                 adjoint=None):
     """Jittable sweep core: vmap over frequencies (and a params batch axis)."""
     n_total = n_transient + n_periods
     k = jnp.arange(n_total * spp + 1, dtype=float)
@@ -184,7 +196,7 @@ def _sweep_solve(params, freqs, y0, *, n_transient, n_periods, spp, forcing, sol
         # t1 is the last save time itself, so rounding cannot put a save time past t1.
         t1 = ts[-1]
         sol = _solve(p, f, t1, ts, y0, forcing=forcing, solver=solver, rtol=rtol,
-                     atol=atol, max_steps=max_steps, throw=False, progress=progress,
+                     atol=atol, max_steps=max_steps, throw=throw, progress=progress,
                      adjoint=adjoint)
         return ts, sol.ys, sol.num_steps, sol.result
 
@@ -255,7 +267,8 @@ def sweep(
     batched `params`.
 
     **Raises:** `ValueError` for non-positive or non-finite frequencies, bad counts,
-    bad parameters; `SolverError` when a member runs out of steps.
+    bad parameters or settings (as `simulate`); `SolverError` when a member runs out
+    of steps (with `throw=True`; otherwise see `.result`).
     """
     check_choice("forcing", forcing, FORCINGS)
     params = params.check()
@@ -273,20 +286,25 @@ def sweep(
     y0 = jnp.asarray(y0, dtype=float)
     if y0.shape != (4,):
         raise ValueError(f"y0 must have shape (4,), got {y0.shape}.")
+    y0 = check_finite("y0", y0)
     params = jax.tree_util.tree_map(lambda x: jnp.asarray(x, dtype=float), params)
+    inputs = (params, freqs, y0, solver, adjoint)
+    eager = all(is_concrete(x) for x in jax.tree_util.tree_leaves(inputs))
     ts, ys, num_steps, result = _sweep_jit(
         params, freqs, y0, n_transient=int(n_transient), n_periods=int(n_periods),
         spp=int(samples_per_period), forcing=forcing, solver=solver, rtol=rtol,
         atol=atol, max_steps=max_steps, batched_params=batch is not None,
         progress=progress, adjoint=adjoint,
+        # As `simulate`: our readable error eagerly, diffrax's under the caller's jit.
+        throw=throw and not eager,
     )
-    if throw:  # a traced result (the caller's jit) is left to the caller
+    if throw and eager:
         raise_if_failed(result, what="tendax.string.sweep", max_steps=max_steps)
     start, spp = int(n_transient) * int(samples_per_period), int(samples_per_period)
     poincare = ys[..., start : start + int(n_periods) * spp : spp, :]
     out_freqs = freqs if batch is None else jnp.broadcast_to(freqs, (batch,) + freqs.shape)
     return SweepResult(
         freqs=out_freqs, ts=ts, ys=ys, poincare=poincare, num_steps=num_steps,
-        n_transient=int(n_transient), n_periods=int(n_periods),
+        result=result, n_transient=int(n_transient), n_periods=int(n_periods),
         samples_per_period=int(samples_per_period),
     )

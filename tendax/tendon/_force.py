@@ -17,7 +17,7 @@ import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike
 
 from .._internal._errors import raise_if_failed
-from .._internal._validate import check_positive
+from .._internal._validate import check_positive, is_concrete
 from ._stress_strain import (
     TendonParams,
     _prepare,
@@ -41,12 +41,12 @@ def _stress_rates(tau, z, p: TendonParams):
 
 # filter_jit: the tolerances, `max_steps` and the adjoint are static (not arrays).
 @eqx.filter_jit
-def _force_stiffness_sorted(p, f_sorted, *, rtol, atol, max_steps, adjoint):
+def _force_stiffness_sorted(p, f_sorted, *, rtol, atol, max_steps, adjoint, throw=False):
     tau = jnp.maximum(f_sorted, 0.0) / (p.A_t * p.E_hat)
     z0 = jnp.concatenate([jnp.zeros(1), initial_state(p)])
     zs, num_steps, result = _solve(
         lambda t, z, args: _stress_rates(t, z, args), z0, jnp.maximum(tau[-1], 1e-14), tau,
-        p, rtol=rtol, atol=atol, max_steps=max_steps, adjoint=adjoint,
+        p, rtol=rtol, atol=atol, max_steps=max_steps, adjoint=adjoint, throw=throw,
     )
     r = jax.vmap(strain_rates, in_axes=(0, 0, None))(zs[:, 0], zs[:, 1:], p)
     E_t = p.V_f * r[:, 0] * p.E_hat + (1 - p.V_f) * p.E_m
@@ -91,13 +91,16 @@ def force_stiffness(
     flat = f.reshape(-1)
     order = jnp.argsort(flat)
     inverse = jnp.argsort(order)
+    # As `stress_strain`: diffrax's runtime error under the caller's jit.
+    eager = all(is_concrete(x) for x in jax.tree.leaves((p, flat)))
     k, eps, result = map_over_batch(
         lambda q, fs: _force_stiffness_sorted(
-            q, fs, rtol=rtol, atol=atol, max_steps=max_steps, adjoint=adjoint
+            q, fs, rtol=rtol, atol=atol, max_steps=max_steps, adjoint=adjoint,
+            throw=throw and not eager,
         ),
         p, flat[order],
     )
-    if throw:  # a traced result (the caller's jit) is left to the caller
+    if throw and eager:
         raise_if_failed(result, what="tendax.tendon.force_stiffness", max_steps=max_steps)
     lead = batch_shape(p)
     k, eps = (jnp.take(v, inverse, axis=-1).reshape(lead + shape) for v in (k, eps))

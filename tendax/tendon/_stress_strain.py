@@ -117,13 +117,13 @@ def _adjoint(adjoint):
 _SOLVER = make_solver("tsit5", preset="nonstiff")
 
 
-def _solve(vf, y0, t1, ts, args, *, rtol, atol, max_steps, adjoint):
+def _solve(vf, y0, t1, ts, args, *, rtol, atol, max_steps, adjoint, throw=False):
     """Adaptive explicit solve (Tsit5) of the strain ODE through `solvers.integrate`."""
     # diffrax's I controller (pcoeff 0, icoeff 1) and its automatic first step: the
     # settings this explicit solve was tuned with (the PI default suits the stiff ones).
     return integrate(
         vf, y0, t1, ts, args, solver=_SOLVER, rtol=rtol, atol=atol, max_steps=max_steps,
-        dt0=None, pcoeff=0, icoeff=1, throw=False, adjoint=_adjoint(adjoint),
+        dt0=None, pcoeff=0, icoeff=1, throw=throw, adjoint=_adjoint(adjoint),
     )
 
 
@@ -164,13 +164,13 @@ def _increments(p: TendonParams, eps_sorted, d_eps, n_steps):
 # `d_eps` comes in as an array, so a new increment reuses the compiled solve.
 @eqx.filter_jit
 def _stress_strain_sorted(p, eps_sorted, *, method, rtol, atol, max_steps, d_eps, n_steps,
-                          adjoint):
+                          adjoint, throw=False):
     ts = jnp.maximum(eps_sorted, 0.0)
     if method == "ode":
         t1 = jnp.maximum(ts[-1], 1e-12)
         ys, num_steps, result = _solve(
             lambda e, y, args: strain_rates(e, y, args), initial_state(p), t1, ts, p,
-            rtol=rtol, atol=atol, max_steps=max_steps, adjoint=adjoint,
+            rtol=rtol, atol=atol, max_steps=max_steps, adjoint=adjoint, throw=throw,
         )
     else:
         ys = _increments(p, ts, d_eps, n_steps)
@@ -249,7 +249,8 @@ def stress_strain(
     - `adjoint`: `"reverse"` or None (`diffrax.RecursiveCheckpointAdjoint`, for
       `jax.grad`), `"forward"` (`diffrax.ForwardMode()`, for `jax.jvp`/`jacfwd`), or
       any diffrax adjoint.
-    - `throw`: raise `SolverError` if the solve fails (eager calls only).
+    - `throw`: raise `SolverError` if the solve fails (diffrax's runtime error under
+      the caller's `jax.jit`); otherwise the stresses it did not reach are NaN.
 
     **Returns:** a `StressStrain` with arrays of the shape of `eps`.
 
@@ -278,18 +279,21 @@ def stress_strain(
         n_steps = max(int(np.ceil(float(np.max(flat)) / d_eps)), 1)
     order = jnp.argsort(flat)
     inverse = jnp.argsort(order)
+    # Eagerly our readable error after the solve; under the caller's jit (a traced
+    # parameter or strain) diffrax's runtime error, since the result cannot be read.
+    eager = all(is_concrete(x) for x in jax.tree.leaves((p, flat)))
 
     def one(q, eps_sorted):
         out, result = _stress_strain_sorted(
             q, eps_sorted, method=method, rtol=rtol, atol=atol, max_steps=max_steps,
             # An array, so a new increment reuses the compiled solve (unused by "ode").
             d_eps=jnp.asarray(d_eps, dtype=float) if method == "increment" else None,
-            n_steps=n_steps, adjoint=_adjoint(adjoint),
+            n_steps=n_steps, adjoint=_adjoint(adjoint), throw=throw and not eager,
         )
         return out, result
 
     out, result = map_over_batch(one, p, flat[order])
-    if throw:  # a traced result (the caller's jit) is left to the caller
+    if throw and eager:
         raise_if_failed(result, what="tendax.tendon.stress_strain", max_steps=max_steps)
     lead = batch_shape(p)
     return jax.tree.map(lambda v: jnp.take(v, inverse, axis=-1).reshape(lead + shape), out)

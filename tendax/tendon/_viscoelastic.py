@@ -119,11 +119,11 @@ def _rhs(t, y, args):
 # arrays); the solver and the adjoint pass as arguments.
 @eqx.filter_jit
 def _viscous(table, eta, t1, ts, samples, *, fn, solver, rtol, atol, max_steps,
-             adjoint=None):
+             adjoint=None, throw=False):
     eta = eqx.error_if(eta, eta <= 0, "eta_t = 0 under jit/vmap: call load_cycle eagerly.")
     ys, _, result = integrate(
         _rhs, jnp.zeros(4), t1, ts, (table, eta, fn, samples), solver=solver, rtol=rtol,
-        atol=atol, max_steps=max_steps, dt0=1e-5 * t1, adjoint=adjoint,
+        atol=atol, max_steps=max_steps, dt0=1e-5 * t1, adjoint=adjoint, throw=throw,
     )
     f = jax.vmap(lambda t: _applied(fn, samples, t))(ts)
     x = table.x_o + ys[:, 0]
@@ -191,12 +191,15 @@ def load_cycle(
     if is_concrete(p.eta_t) and float(p.eta_t) == 0.0:
         forces = jax.vmap(lambda t: _applied(fn, samples, t))(ts)
         return _elastic(p, table, forces, ts, law_kwargs)
+    solver = make_solver(solver, preset="nonstiff")
+    # Eagerly our readable error after the solve; under the caller's jit diffrax's.
+    inputs = (table, p.eta_t, t1, ts, samples, solver, adjoint)
+    eager = all(is_concrete(x) for x in jax.tree_util.tree_leaves(inputs))
     ys, f, fk, v, stored, result = _viscous(
-        table, p.eta_t, t1, ts, samples, fn=fn,
-        solver=make_solver(solver, preset="nonstiff"), rtol=rtol, atol=atol,
-        max_steps=max_steps, adjoint=adjoint,
+        table, p.eta_t, t1, ts, samples, fn=fn, solver=solver, rtol=rtol, atol=atol,
+        max_steps=max_steps, adjoint=adjoint, throw=throw and not eager,
     )
-    if throw:  # a traced result (the caller's jit) is left to the caller
+    if throw and eager:
         raise_if_failed(result, what="tendax.tendon.load_cycle", max_steps=max_steps)
     return LoadCycle(
         ts=ts, force=f, elongation=ys[:, 0], strain=ys[:, 0] / p.x_o, velocity=v,
