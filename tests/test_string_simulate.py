@@ -174,7 +174,7 @@ def test_sweep_bad_input(params, kwargs, match):
 
 
 def test_sweep_inconsistent_param_shapes(params):
-    with pytest.raises(ValueError, match="batch length"):
+    with pytest.raises(ValueError, match="batch shape"):
         sweep(StringParams(E=jnp.ones(2) * 2e7, eta=jnp.ones(3) * 2e8), [1.0], n_periods=1)
 
 

@@ -342,7 +342,7 @@ def multistart(
         if int(n_starts) != n_starts or n_starts < 1:
             raise ValueError(f"n_starts must be an integer >= 1, got {n_starts!r}.")
         noise = jax.random.normal(jax.random.PRNGKey(seed), (int(n_starts), z0.size))
-        zs = z0 + spread * noise.at[0].set(0.0)
+        zs = z0[None, :] + spread * noise.at[0].set(0.0)
     ev = evaluator(residuals, spec, jac_mode)
     norm = _start_norm(ev, params0, scales, data, z0)
     ctx = (params0, scales, norm)

@@ -47,25 +47,17 @@ def _scale(values, noise, name):
     return rms
 
 
-def _forward_solve(vector_field, y0, t1, ts, args, *, solver, rtol, atol, max_steps, dt0,
-                   jump_ts=None):
-    """`tendax.solvers.integrate` with `diffrax.ForwardMode()` as the adjoint.
+def _fit_solver(solver):
+    """The solver of a fit: the `"fit"` preset (diffrax's Newton constant 0.01, for a
+    loss smooth in the parameters; see `tendax.solvers.FIT_KAPPA`)."""
+    from ..solvers import make_solver
 
-    The Gauss--Newton Jacobian of a few parameters wants forward mode: on the string
-    model it compiles in half the time of the reverse-mode Jacobian and runs 4x faster.
-    The solver comes from the `"fit"` preset (diffrax's Newton constant 0.01, for a
-    loss smooth in the parameters; see `tendax.solvers.FIT_KAPPA`).
-    """
-    import diffrax
+    return make_solver(solver, preset="fit")
 
-    from ..solvers import integrate, make_solver
 
-    ys, _, _ = integrate(
-        vector_field, y0, t1, ts, args, solver=make_solver(solver, preset="fit"),
-        rtol=rtol, atol=atol, max_steps=max_steps, dt0=dt0, jump_ts=jump_ts,
-        adjoint=diffrax.ForwardMode(),
-    )
-    return ys
+# The Gauss--Newton Jacobian of a few parameters wants forward mode: on the string
+# model it compiles in half the time of the reverse-mode Jacobian and runs 4x faster.
+# So the residuals run each model's public core solve with diffrax.ForwardMode().
 
 
 def _run(residuals, params0, data, free, n_starts, kwargs):
@@ -81,7 +73,7 @@ def _run(residuals, params0, data, free, n_starts, kwargs):
 class StringResiduals:
     """Scaled residuals of `X1`, `X2` against the string model [P14, eq. 17]: the solve
     of `tendax.string.simulate` (same vector field, solver and controller) in forward
-    mode (`_forward_solve`)."""
+    mode (`tendax.string.solve` with `diffrax.ForwardMode()`)."""
 
     forcing: str = "additive"
     solver: str | None = None
@@ -92,18 +84,20 @@ class StringResiduals:
 
     def predict(self, params, data):
         """Model `(X1, X2)` at `data["ts"]`, shape `(N, 2)`."""
-        from ..string._model import vector_field
+        import diffrax
 
-        freq = data["freq"]
-        ys = _forward_solve(
-            vector_field, data["y0"], data["t1"], data["ts"], (params, freq, self.forcing),
-            solver=self.solver, rtol=self.rtol, atol=self.atol, max_steps=self.max_steps,
-            dt0=1e-4 / freq,
+        from ..string import solve
+
+        sol = solve(
+            params, data["freq"], data["t1"], data["ts"], data["y0"], forcing=self.forcing,
+            solver=_fit_solver(self.solver), rtol=self.rtol, atol=self.atol,
+            max_steps=self.max_steps, adjoint=diffrax.ForwardMode(),
         )
-        return ys[:, :2]
+        return sol.ys[:, :2]
 
     def __call__(self, params, data):
-        r = (self.predict(params, data) - data["obs"]) / data["scale"]
+        # scale (2,) is per channel: explicit broadcast over the N samples.
+        r = (self.predict(params, data) - data["obs"]) / data["scale"][None, :]
         return r.reshape(-1)
 
 
@@ -250,30 +244,18 @@ class MTUResiduals:
 
     def predict(self, params, data):
         """Model MTU force `F = F_kt(x) + eta_t x'` (N) at `data["ts"]` [M12, eq. 20]."""
-        import jax
+        import diffrax
 
-        from ..mtu import _fixed_end as _mtu
-        from ..muscle._activation import tetanus
-        from ..tendon._force import force_table
+        from ..mtu import solve
 
-        muscle, tendon = params.muscle, params.tendon
-        if self.tendon_model == "linear":
-            table = _mtu.tendon_table(tendon, "linear")
-        else:
-            # _mtu.tendon_table, with the strain ODE in forward mode too.
-            table = force_table(tendon, _mtu.EPS_TABLE_MAX, _mtu.N_TABLE, adjoint="forward",
-                                throw=False)
-        u_fn = tetanus()
-        x_o, eta_t = tendon.x_o, tendon.eta_t
-        ys = _forward_solve(
-            _mtu.fec_vector_field, jnp.zeros(3), data["t1"], data["ts"],
-            (muscle, table, x_o, eta_t, u_fn), solver=None, rtol=self.rtol, atol=self.atol,
-            max_steps=self.max_steps, dt0=1e-4, jump_ts=u_fn.jump_ts(),
+        # table_throw=False: a failed table solve gives a NaN loss (the line search
+        # backs off) instead of an error in the middle of a fit.
+        res = solve(
+            params, data["ts"], data["t1"], tendon_model=self.tendon_model,
+            solver=_fit_solver(None), rtol=self.rtol, atol=self.atol,
+            max_steps=self.max_steps, adjoint=diffrax.ForwardMode(), table_throw=False,
         )
-        eps_t, n_a = ys[:, 0], ys[:, 2]
-        v = jax.vmap(lambda a, e: _mtu.muscle_velocity(muscle, table, x_o, eta_t, a, e))(
-            n_a, eps_t)
-        return _mtu.elastic_force(table, eps_t) - eta_t * v
+        return res.force
 
     def __call__(self, params, data):
         return (self.predict(params, data) - data["force"]) / data["scale"]

@@ -28,7 +28,7 @@ from .._internal._errors import CODE_SUCCESS, result_code
 from .._internal._validate import check_choice, check_count, check_positive
 from ..solvers import make_solver
 from ..string._model import FORCINGS, StringParams
-from ..string._solve import _default_y0, _solve
+from ..string._solve import default_y0, solve
 
 PARAM_FIELDS = tuple(f.name for f in dataclasses.fields(StringParams))
 AXIS_NAMES = ("freq",) + PARAM_FIELDS
@@ -159,7 +159,7 @@ def _solve_one(p, f, y0, *, n_transient, n_periods, spp, forcing, solver, rtol, 
     # Save only the last n_periods periods (spp samples each): the output of a chunk
     # is O(chunk * n_periods * spp), whatever the transient length.
     ts = (n_transient + jnp.arange(n_periods * spp, dtype=float) / spp) / f
-    sol = _solve(p, f, ts[-1], ts, y0, forcing=forcing, solver=solver, rtol=rtol,
+    sol = solve(p, f, ts[-1], ts, y0, forcing=forcing, solver=solver, rtol=rtol,
                  atol=atol, max_steps=max_steps, throw=False)
     code = result_code(sol.result)
     # A failed solve leaves inf in the unsaved samples: report NaN instead.
@@ -323,7 +323,7 @@ def sweep_grid(
             for k in PARAM_FIELDS}
     StringParams(**full).check()
     solver = make_solver(solver)
-    y0 = np.asarray(_default_y0(params, forcing) if y0 is None else y0, dtype=np.float64)
+    y0 = np.asarray(default_y0(forcing) if y0 is None else y0, dtype=np.float64)
     if y0.shape != (4,):
         raise ValueError(f"y0 must have shape (4,), got {y0.shape}.")
     meta = _meta(axes, params, n_periods=n_periods, n_transient=n_transient, spp=spp,

@@ -22,5 +22,6 @@ from ._fixed_end import elastic_force as elastic_force
 from ._fixed_end import fec_vector_field as fec_vector_field
 from ._fixed_end import fixed_end_contraction as fixed_end_contraction
 from ._fixed_end import muscle_velocity as muscle_velocity
+from ._fixed_end import solve as solve
 from ._fixed_end import tendon_table as tendon_table
 from ._params import MTUParams as MTUParams

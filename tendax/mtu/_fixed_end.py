@@ -23,12 +23,16 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array
 
+from .._internal._batching import as_arrays, map_over_batch, require
 from .._internal._errors import raise_if_failed
-from .._internal._validate import check_choice, check_nonnegative, check_positive, is_concrete
+from .._internal._validate import check_choice, check_positive, is_concrete
 from ..muscle._activation import Command, Samples, _check_ts, activation_rate, tetanus
-from ..muscle._hill import MuscleParams, force_length, passive_force, solve_velocity
+from ..muscle._hill import force_length, passive_force, solve_velocity
+from ..muscle._params import MuscleParams
 from ..solvers import integrate, make_solver
 from ..tendon._force import TendonTable, force_table, linear_force_table
+from ..tendon._params import TendonParams
+from ._params import MTUParams
 
 TENDON_MODELS = ("multiscale", "linear")
 
@@ -127,10 +131,6 @@ def _fec_core(muscle, table, x_o, eta_t, u_fn, ts, t1, jump_ts, *, solver, rtol,
     )
 
 
-# filter_jit: the solver, the adjoint and a plain-callable command are arguments like
-# the rest; what is not an array (tolerances, max_steps, throw, Python floats) is
-# static, so the parameters come in as arrays (`_floats_as_arrays`).
-_fec_jit = eqx.filter_jit(_fec_core)
 
 
 def _floats_as_arrays(tree):
@@ -187,17 +187,69 @@ def _as_command(u):
     )
 
 
-def _check_tendon(tendon):
-    if hasattr(tendon, "check"):
-        tendon.check()
-    for name in ("x_o", "A_t"):
-        check_positive(f"{type(tendon).__name__}.{name}", getattr(tendon, name), unit="m")
-    check_nonnegative(f"{type(tendon).__name__}.eta_t", tendon.eta_t, unit="N s/m")
+def solve(
+    params: MTUParams,
+    ts,
+    t1,
+    *,
+    tendon_model: str = "multiscale",
+    u=None,
+    solver=None,
+    rtol: float = 1e-8,
+    atol: float = 1e-10,
+    max_steps: int = 100_000,
+    throw: bool = False,
+    adjoint=None,
+    table_throw: bool = True,
+) -> FECResult:
+    """The core solve of one fixed-end contraction [M12 §3.3, eqs. 19-22].
+
+    The one solve of the MTU that `fixed_end_contraction`, the calibration residuals
+    (`tendax.calibrate.MTUResiduals`), the CLI and the benchmarks call: builds the
+    tendon table, then integrates `(eps_t, n_e, n_a)` from rest through
+    `tendax.solvers.integrate`. Pure and jittable; no input checks (those are
+    `fixed_end_contraction`'s) and no batching (`jax.vmap` it, or use
+    `fixed_end_contraction`).
+
+    **Arguments:**
+
+    - `params`: an unbatched `MTUParams` (its float fields as arrays).
+    - `ts`: save times (s) in `[0, t1]`; `t1`: final time (s).
+    - `tendon_model`, `u`, `solver`, `rtol`, `atol`, `max_steps`, `adjoint`: as
+      `fixed_end_contraction`.
+    - `throw`: raise inside jit (diffrax's runtime error) when the solve fails.
+    - `table_throw`: let a failed tendon-table solve raise (False: NaN table).
+
+    **Returns:** an `FECResult`.
+    """
+    muscle, tendon = params.muscle, params.tendon
+    u_fn = _as_command(u)
+    jump_ts = u_fn.jump_ts() if isinstance(u_fn, Command) else None
+    if tendon_model == "linear":
+        table = linear_force_table(tendon, EPS_TABLE_MAX, N_TABLE)
+    else:
+        table = force_table(tendon, EPS_TABLE_MAX, N_TABLE,
+                            adjoint="reverse" if adjoint is None else adjoint,
+                            throw=table_throw)
+    return _fec_core(
+        muscle, table, jnp.asarray(tendon.x_o, float), jnp.asarray(tendon.eta_t, float),
+        u_fn, ts, t1, jump_ts, solver=make_solver(solver, preset=SOLVER_PRESET),
+        rtol=rtol, atol=atol, max_steps=max_steps, throw=throw, adjoint=adjoint,
+    )
+
+
+def _solve_batch(params, ts, t1, u, **settings):
+    return map_over_batch(lambda q: solve(q, ts, t1, u=u, **settings), params)
+
+
+# filter_jit: the solver, the adjoint and a plain-callable command are arguments like
+# the rest; what is not an array (tolerances, max_steps, throw, names) is static.
+_solve_batch_jit = eqx.filter_jit(_solve_batch)
 
 
 def fixed_end_contraction(
     muscle: MuscleParams,
-    tendon,
+    tendon: TendonParams,
     *,
     t1=1.0,
     ts=None,
@@ -215,8 +267,10 @@ def fixed_end_contraction(
     Starts from rest (`l = l_o`, `n_e = n_a = 0`), holds `l + x = l_o + x_o`, and
     integrates `(eps_t, n_e, n_a)` with an adaptive implicit diffrax solver; `l'`
     solves [M12, eq. 22] inside the vector field. The jumps of a `Command` go to
-    the step-size controller. Jittable, vmappable over `muscle`/`tendon` pytrees
-    and differentiable (implicit-function theorem for `l'`).
+    the step-size controller. Jittable and differentiable (implicit-function
+    theorem for `l'`). Batched fields of `muscle` and `tendon` (one common batch
+    shape `S`, scalars shared) are mapped over: every array of the result gains `S`
+    in front (see the README, "Architecture").
 
     **Arguments:**
 
@@ -238,16 +292,20 @@ def fixed_end_contraction(
       mode, `jax.grad`); pass `diffrax.ForwardMode()` for `jax.jvp`/`jacfwd`.
 
     **Returns:** an `FECResult` (`ts`, `force`, `muscle_length`, `muscle_velocity`,
-    `n_e`, `n_a`, `tendon_elongation`, ...).
+    `n_e`, `n_a`, `tendon_elongation`, ...), each with the batch shape in front.
 
-    **Raises:** `ValueError` for `t1 <= 0`, bad `ts`, bad muscle or tendon
-    parameters (non-positive `F_max`, lengths, time constants, `v_m >= 0`,
-    `eta_m + eta_t <= 0`), an unknown tendon model or solver, `rtol`/`atol` not
-    finite and > 0, `max_steps` not a positive integer; `SolverError` on failure.
+    **Raises:** `TypeError` when `muscle` is not a `MuscleParams` or `tendon` not a
+    `TendonParams` (e.g. swapped); `ValueError` for `t1 <= 0`, bad `ts`, bad muscle
+    or tendon parameters (non-positive `F_max`, lengths, time constants,
+    `v_m >= 0`, `eta_m + eta_t <= 0`), an unknown tendon model or solver,
+    `rtol`/`atol` not finite and > 0, `max_steps` not a positive integer;
+    `SolverError` on failure.
     """
+    require(muscle, MuscleParams, "muscle")
+    require(tendon, TendonParams, "tendon")
     check_choice("tendon_model", tendon_model, TENDON_MODELS)
     muscle = muscle.check()
-    _check_tendon(tendon)
+    tendon = tendon.check()
     if is_concrete(muscle.eta_m) and is_concrete(tendon.eta_t):
         # The dampers make e strictly increasing in l' even at zero activation.
         check_positive("eta_m + eta_t", np.asarray(muscle.eta_m) + np.asarray(tendon.eta_t),
@@ -257,18 +315,16 @@ def fixed_end_contraction(
         ts = jnp.linspace(0.0, t1, 1001)
     ts = jnp.asarray(ts, dtype=float)
     _check_ts(ts, t1)
-    u_fn = _as_command(u)
-    jump_ts = u_fn.jump_ts() if isinstance(u_fn, Command) else None
-    table = tendon_table(tendon, tendon_model, adjoint="reverse" if adjoint is None else adjoint)
+    u_fn = _floats_as_arrays(_as_command(u))
     solver = make_solver(solver, preset=SOLVER_PRESET)
+    params = as_arrays(MTUParams(muscle, tendon))
     # Every input: a traced ts alone (the caller's jit) makes the result traced.
-    leaves = jax.tree_util.tree_leaves((muscle, tendon, t1, ts, u_fn, solver, adjoint))
+    leaves = jax.tree_util.tree_leaves((params, t1, ts, u_fn, solver, adjoint))
     eager = all(is_concrete(x) for x in leaves)
-    res = _fec_jit(
-        _floats_as_arrays(muscle), table, jnp.asarray(tendon.x_o, float),
-        jnp.asarray(tendon.eta_t, float), _floats_as_arrays(u_fn), ts,
-        jnp.asarray(t1, float), jump_ts, solver=solver, rtol=rtol, atol=atol,
-        max_steps=max_steps, throw=throw and not eager, adjoint=adjoint,
+    res = _solve_batch_jit(
+        params, ts, jnp.asarray(t1, float), u_fn, tendon_model=tendon_model, solver=solver,
+        rtol=rtol, atol=atol, max_steps=max_steps, throw=throw and not eager,
+        adjoint=adjoint,
     )
     if throw and eager:
         raise_if_failed(res.result, what="tendax.mtu.fixed_end_contraction",

@@ -16,5 +16,7 @@ from ._model import vector_field as vector_field
 from ._params import StringParams as StringParams
 from ._solve import StringSolution as StringSolution
 from ._solve import SweepResult as SweepResult
+from ._solve import default_y0 as default_y0
 from ._solve import simulate as simulate
+from ._solve import solve as solve
 from ._solve import sweep as sweep

@@ -28,7 +28,7 @@ from ..dynamics import (
 )
 from ._model import FORCINGS, vector_field
 from ._params import StringParams
-from ._solve import _default_y0
+from ._solve import default_y0
 
 
 def window_periods(freqs, window: float, total_samples: int, min_spp: int = 8) -> list[int]:
@@ -164,7 +164,7 @@ def lyapunov_sweep(params: StringParams, freqs, *, window: float = 400.0,
     params = params.check()
     total = int(n_qr) * int(saves)
     periods = np.array(window_periods(freqs, window, total))
-    y0 = _default_y0(params, forcing)
+    y0 = default_y0(forcing)
 
     def one(f, n_f, t_tr):
         return lyapunov_spectrum(

@@ -15,7 +15,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array
 
-from .._internal._batching import as_arrays
+from .._internal._batching import as_arrays, batch_shape, map_over_batch, require
 from .._internal._errors import raise_if_failed
 from .._internal._validate import (
     check_choice,
@@ -44,7 +44,7 @@ class StringSolution(eqx.Module):
 class SweepResult(eqx.Module):
     """A frequency sweep: time series and Poincaré sections for every frequency.
 
-    With a batched `params` (leading axis `B`) every array gains a leading `(B,)`.
+    With batched `params` (batch shape `S`) every array gains `S` in front.
     """
 
     freqs: Array
@@ -65,29 +65,74 @@ class SweepResult(eqx.Module):
     samples_per_period: int = eqx.field(static=True)
 
 
-def _default_y0(params: StringParams, forcing: str):
+def default_y0(forcing: str = "additive"):
+    """The default initial state `(X1, X2, X1', X2')` of `forcing` (m, m/s).
+
+    Zeros for additive forcing; `X1 = 1 mm` for parametric forcing, whose origin is
+    invariant (`docs/string.md#forcing-additive-or-parametric`).
+    """
+    check_choice("forcing", forcing, FORCINGS)
     if forcing == "parametric":
-        # X = 0 is invariant under parametric forcing (docs/string.md): start from a
-        # small transverse offset so the solution leaves the origin.
+        # X = 0 is invariant under parametric forcing: start from a small transverse
+        # offset so the solution leaves the origin.
         return jnp.array([1e-3, 0.0, 0.0, 0.0])
     return jnp.zeros(4)
 
 
-def _solve(params, freq, t1, ts, y0, *, forcing, solver, rtol, atol, max_steps, throw,
-           progress=False, adjoint=None):
-    """Jittable core: integrate [P14, eq. 17] from 0 to `t1`, saving at `ts`."""
+def solve(
+    params: StringParams,
+    freq,
+    t1,
+    ts,
+    y0=None,
+    *,
+    forcing: str = "additive",
+    solver=None,
+    rtol: float = 1e-8,
+    atol: float = 1e-10,
+    max_steps: int = 1_000_000,
+    throw: bool = False,
+    adjoint=None,
+    progress: bool = False,
+) -> StringSolution:
+    """The core solve of the string model [P14, eq. 17]: one trajectory, 0 to `t1`.
+
+    The one solve of the model that `simulate`, `sweep`, `tendax.sweep_grid`, the
+    calibration residuals (`tendax.calibrate.StringResiduals`), the CLI and the
+    benchmarks call; it integrates through `tendax.solvers.integrate` (first step
+    `1e-4 / freq`). Pure and jittable; no input checks (those are `simulate`'s) and
+    no batching (`jax.vmap` it, or use `simulate`/`sweep`).
+
+    **Arguments:**
+
+    - `params`: an unbatched `StringParams`; `freq`: forcing frequency (Hz);
+      `t1`: final time (s); `ts`: save times (s) in `[0, t1]`.
+    - `y0`: initial state; None: `default_y0(forcing)`.
+    - `forcing`, `solver`, `rtol`, `atol`, `max_steps`, `adjoint`: as `simulate`.
+    - `throw`: raise inside jit (diffrax's runtime error) when the solve fails.
+    - `progress`: a tqdm progress bar of the solve.
+
+    **Returns:** a `StringSolution` (`ys` NaN at save times a failed solve did not
+    reach).
+    """
+    if y0 is None:
+        y0 = default_y0(forcing)
     ys, num_steps, result = integrate(
-        vector_field, y0, t1, ts, (params, freq, forcing), solver=solver, rtol=rtol,
-        atol=atol, max_steps=max_steps, dt0=1e-4 / freq, throw=throw, progress=progress,
-        adjoint=adjoint,
+        vector_field, y0, t1, ts, (params, freq, forcing), solver=make_solver(solver),
+        rtol=rtol, atol=atol, max_steps=max_steps, dt0=1e-4 / freq, throw=throw,
+        progress=progress, adjoint=adjoint,
     )
     return StringSolution(ts=ts, ys=ys, num_steps=num_steps, result=result)
+
+
+def _simulate_batch(params, freq, t1, ts, y0, **settings):
+    return map_over_batch(lambda q: solve(q, freq, t1, ts, y0, **settings), params)
 
 
 # filter_jit: the solver and the adjoint are pytrees passed as arguments; their arrays
 # are traced and everything else (the forcing name, tolerances, max_steps, throw) is
 # static, so the arrays of params, freq, t1, ts, y0 must come in as arrays.
-_simulate_jit = eqx.filter_jit(_solve)
+_simulate_jit = eqx.filter_jit(_simulate_batch)
 
 
 def _check_ts(ts, t1):
@@ -131,7 +176,8 @@ def simulate(
 
     **Arguments:**
 
-    - `params`: a `StringParams`.
+    - `params`: a `StringParams`; fields with a common batch shape `S` (scalars
+      shared) are mapped over and every array of the result gains `S` in front.
     - `freq`: forcing frequency `f` (Hz), > 0.
     - `t1`: final time (s), > 0.
     - `ts`: save times (s), 1-D, non-decreasing, inside `[0, t1]`.
@@ -149,22 +195,26 @@ def simulate(
     - `adjoint`: a diffrax adjoint; None = `RecursiveCheckpointAdjoint` (reverse
       mode, `jax.grad`); pass `diffrax.ForwardMode()` for `jax.jvp`/`jacfwd`.
 
-    **Returns:** a `StringSolution` with `.ts` `(N,)` and `.ys` `(N, 4)`.
+    **Returns:** a `StringSolution` with `.ts` `(N,)` and `.ys` `(N, 4)` (`S + (N, 4)`
+    for batched `params`).
 
-    **Raises:** `ValueError` for `freq <= 0`, `t1 <= 0`, `ts` outside `[0, t1]`, a
+    **Raises:** `TypeError` when `params` is not a `StringParams`; `ValueError` for
+    fields of incompatible batch shapes, `freq <= 0`, `t1 <= 0`, `ts` outside `[0, t1]`, a
     negative or NaN parameter, a NaN `y0`, an unknown forcing or solver, `rtol`/`atol`
     not finite and > 0, `max_steps` not a positive integer; `SolverError` when the
     solver runs out of steps.
     """
     check_choice("forcing", forcing, FORCINGS)
+    require(params, StringParams, "params")
     params = params.check()
+    batch_shape(params)  # a clear error for fields of incompatible batch shapes
     check_positive("freq", freq, unit="Hz")
     check_positive("t1", t1, unit="s")
     _check_ts(ts, t1)
     solver = make_solver(solver)
     ts = jnp.asarray(ts, dtype=float)
     if y0 is None:
-        y0 = _default_y0(params, forcing)
+        y0 = default_y0(forcing)
     y0 = jnp.asarray(y0, dtype=float)
     if y0.shape != (4,):
         raise ValueError(f"y0 must have shape (4,), got {y0.shape}.")
@@ -184,44 +234,23 @@ def simulate(
     return sol
 
 
-def _sweep_solve(params, freqs, y0, *, n_transient, n_periods, spp, forcing, solver,
-                 rtol, atol, max_steps, batched_params, progress, throw=False,
-                 adjoint=None):
-    """Jittable sweep core: vmap over frequencies (and a params batch axis)."""
+def _sweep_solve(params, freqs, y0, *, n_transient, n_periods, spp, **settings):
+    """Jittable sweep core: `solve` vmapped over frequencies (and the params batch)."""
     n_total = n_transient + n_periods
     k = jnp.arange(n_total * spp + 1, dtype=float)
 
     def one(p, f):
         ts = k / (spp * f)
         # t1 is the last save time itself, so rounding cannot put a save time past t1.
-        t1 = ts[-1]
-        sol = _solve(p, f, t1, ts, y0, forcing=forcing, solver=solver, rtol=rtol,
-                     atol=atol, max_steps=max_steps, throw=throw, progress=progress,
-                     adjoint=adjoint)
+        sol = solve(p, f, ts[-1], ts, y0, **settings)
         return ts, sol.ys, sol.num_steps, sol.result
 
     over_f = jax.vmap(one, in_axes=(None, 0))
-    if batched_params:
-        # Map the fields that carry the batch axis; scalar fields are shared.
-        axes = jax.tree_util.tree_map(lambda x: 0 if jnp.ndim(x) else None, params)
-        return jax.vmap(over_f, in_axes=(axes, None))(params, freqs)
-    return over_f(params, freqs)
+    return map_over_batch(lambda p: over_f(p, freqs), params)
 
 
 # As `_simulate_jit`: the counts, names, tolerances and flags are static.
 _sweep_jit = eqx.filter_jit(_sweep_solve)
-
-
-def _params_batch_size(params: StringParams) -> int | None:
-    """Leading batch size of a params pytree, or None when every field is scalar."""
-    shapes = [jnp.shape(x) for x in jax.tree_util.tree_leaves(params)]
-    sizes = {s[0] for s in shapes if len(s) > 0}
-    if any(len(s) > 1 for s in shapes) or len(sizes) > 1:
-        raise ValueError(
-            "params fields must be scalars or 1-D arrays sharing one batch length; got "
-            f"shapes {shapes}."
-        )
-    return sizes.pop() if sizes else None
 
 
 def sweep(
@@ -252,7 +281,8 @@ def sweep(
 
     **Arguments:**
 
-    - `params`: a `StringParams`, scalar fields or 1-D fields of one length `B`.
+    - `params`: a `StringParams`; fields with a common batch shape `S` (scalars
+      shared) are mapped over.
     - `freqs`: forcing frequencies (Hz), 1-D, all > 0.
     - `n_periods`: periods kept after the transient (Poincaré points per frequency).
     - `n_transient`: periods discarded before the Poincaré section starts.
@@ -263,14 +293,15 @@ def sweep(
       mode, `jax.grad`); pass `diffrax.ForwardMode()` for `jax.jvp`/`jacfwd`.
 
     **Returns:** a `SweepResult` with `.freqs` `(F,)`, `.ts` `(F, T)`, `.ys`
-    `(F, T, 4)`, `.poincare` `(F, n_periods, 4)`, each with a leading `(B,)` for a
-    batched `params`.
+    `(F, T, 4)`, `.poincare` `(F, n_periods, 4)`, `.result` `(F,)`, each with `S` in
+    front for batched `params`.
 
     **Raises:** `ValueError` for non-positive or non-finite frequencies, bad counts,
     bad parameters or settings (as `simulate`); `SolverError` when a member runs out
     of steps (with `throw=True`; otherwise see `.result`).
     """
     check_choice("forcing", forcing, FORCINGS)
+    require(params, StringParams, "params")
     params = params.check()
     freqs = jnp.asarray(freqs, dtype=float)
     if freqs.ndim != 1 or freqs.size == 0:
@@ -279,21 +310,21 @@ def sweep(
     n_periods = check_count("n_periods", n_periods, 1)
     n_transient = check_count("n_transient", n_transient, 0)
     samples_per_period = check_count("samples_per_period", samples_per_period, 1)
-    batch = _params_batch_size(params)
+    batch = batch_shape(params)
     solver = make_solver(solver)
     if y0 is None:
-        y0 = _default_y0(params, forcing)
+        y0 = default_y0(forcing)
     y0 = jnp.asarray(y0, dtype=float)
     if y0.shape != (4,):
         raise ValueError(f"y0 must have shape (4,), got {y0.shape}.")
     y0 = check_finite("y0", y0)
-    params = jax.tree_util.tree_map(lambda x: jnp.asarray(x, dtype=float), params)
+    params = as_arrays(params)
     inputs = (params, freqs, y0, solver, adjoint)
     eager = all(is_concrete(x) for x in jax.tree_util.tree_leaves(inputs))
     ts, ys, num_steps, result = _sweep_jit(
         params, freqs, y0, n_transient=int(n_transient), n_periods=int(n_periods),
         spp=int(samples_per_period), forcing=forcing, solver=solver, rtol=rtol,
-        atol=atol, max_steps=max_steps, batched_params=batch is not None,
+        atol=atol, max_steps=max_steps,
         progress=progress, adjoint=adjoint,
         # As `simulate`: our readable error eagerly, diffrax's under the caller's jit.
         throw=throw and not eager,
@@ -302,7 +333,7 @@ def sweep(
         raise_if_failed(result, what="tendax.string.sweep", max_steps=max_steps)
     start, spp = int(n_transient) * int(samples_per_period), int(samples_per_period)
     poincare = ys[..., start : start + int(n_periods) * spp : spp, :]
-    out_freqs = freqs if batch is None else jnp.broadcast_to(freqs, (batch,) + freqs.shape)
+    out_freqs = jnp.broadcast_to(freqs, batch + freqs.shape)
     return SweepResult(
         freqs=out_freqs, ts=ts, ys=ys, poincare=poincare, num_steps=num_steps,
         result=result, n_transient=int(n_transient), n_periods=int(n_periods),
