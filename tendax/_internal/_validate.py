@@ -135,3 +135,31 @@ def check_count(name: str, value, low: int = 0) -> int:
     if not ok:
         raise ValueError(f"{name} must be an integer >= {low}, got {value!r}.")
     return int(value)
+
+
+def check_ts(ts, t1=None, *, name: str = "ts") -> None:
+    """Raise `ValueError` unless concrete save times are usable.
+
+    `ts` must be a non-empty, finite, non-decreasing 1-D array inside `[0, t1]`
+    (`t1` defaults to the last save time, which must then be > 0). Traced `ts` or
+    `t1` (the caller's jit) are left to the solver.
+
+    **Raises:** `ValueError` saying which condition failed and the values found.
+    """
+    if not (is_concrete(ts) and (t1 is None or is_concrete(t1))):
+        return
+    t = np.asarray(ts, dtype=np.float64)
+    if t.ndim != 1 or t.size == 0:
+        raise ValueError(f"{name} must be a non-empty 1-D array, got shape {t.shape}.")
+    if not np.all(np.isfinite(t)):
+        raise ValueError(f"{name} must be finite.")
+    end = float(t[-1]) if t1 is None else float(np.asarray(t1, dtype=np.float64))
+    if end <= 0:
+        raise ValueError(f"the final time must be > 0 s, got {end}.")
+    if np.any(t < 0) or np.any(t > end * (1 + 1e-12)):
+        raise ValueError(
+            f"{name} must lie in [0, t1] = [0, {end}] s; got values in "
+            f"[{t.min()}, {t.max()}]."
+        )
+    if np.any(np.diff(t) < 0):
+        raise ValueError(f"{name} must be non-decreasing.")

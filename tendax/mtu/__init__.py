@@ -25,3 +25,16 @@ from ._fixed_end import muscle_velocity as muscle_velocity
 from ._fixed_end import solve as solve
 from ._fixed_end import tendon_table as tendon_table
 from ._params import MTUParams as MTUParams
+
+_MOVED = {"plot_fec": "tendax.plot.plot_fec",
+          "plot_muscle_curves": "tendax.plot.plot_muscle_curves",
+          "plot_tendon_tables": "tendax.plot.plot_tendon_tables"}
+
+
+def __getattr__(name):
+    if name in _MOVED:
+        raise AttributeError(
+            f"tendax.mtu.{name} moved to {_MOVED[name]} (the model packages do not import "
+            "matplotlib)."
+        )
+    raise AttributeError(f"module 'tendax.mtu' has no attribute {name!r}")

@@ -25,8 +25,8 @@ from jaxtyping import Array
 
 from .._internal._batching import as_arrays, map_over_batch, require
 from .._internal._errors import raise_if_failed
-from .._internal._validate import check_choice, check_positive, is_concrete
-from ..muscle._activation import Command, Samples, _check_ts, activation_rate, tetanus
+from .._internal._validate import check_choice, check_positive, check_ts, is_concrete
+from ..muscle._activation import Command, Samples, activation_rate, tetanus
 from ..muscle._hill import force_length, passive_force, solve_velocity
 from ..muscle._params import MuscleParams
 from ..solvers import integrate, make_solver
@@ -314,7 +314,7 @@ def fixed_end_contraction(
     if ts is None:
         ts = jnp.linspace(0.0, t1, 1001)
     ts = jnp.asarray(ts, dtype=float)
-    _check_ts(ts, t1)
+    check_ts(ts, t1)
     u_fn = _floats_as_arrays(_as_command(u))
     solver = make_solver(solver, preset=SOLVER_PRESET)
     params = as_arrays(MTUParams(muscle, tendon))

@@ -15,7 +15,13 @@ import numpy as np
 from jaxtyping import Array, ArrayLike
 
 from .._internal._errors import raise_if_failed
-from .._internal._validate import check_finite, check_nonnegative, check_positive, is_concrete
+from .._internal._validate import (
+    check_finite,
+    check_nonnegative,
+    check_positive,
+    check_ts,
+    is_concrete,
+)
 from ..solvers import integrate, make_solver
 
 
@@ -199,7 +205,7 @@ def activation(params, u_fn=None, ts=None, *, solver=None, rtol=1e-10, atol=1e-1
     if ts is None:
         raise ValueError("activation needs ts, the save times (s).")
     ts = jnp.asarray(ts, dtype=float)
-    _check_ts(ts)
+    check_ts(ts)
     if jump_ts is None:
         jump_ts = command_jump_ts(u_fn)
     # Under the caller's jit the result cannot be read: diffrax raises instead.
@@ -211,18 +217,3 @@ def activation(params, u_fn=None, ts=None, *, solver=None, rtol=1e-10, atol=1e-1
     )
     raise_if_failed(result, what="tendax.muscle.activation", max_steps=max_steps)
     return ys[:, 0], ys[:, 1]
-
-
-def _check_ts(ts, t1=None):
-    """Raise `ValueError` unless concrete `ts` is 1-D, finite, sorted, in [0, t1]."""
-    if not is_concrete(ts):
-        return
-    t = np.asarray(ts, dtype=np.float64)
-    if t.ndim != 1 or t.size == 0 or not np.all(np.isfinite(t)):
-        raise ValueError(f"ts must be a non-empty, finite 1-D array, got shape {t.shape}.")
-    end = t[-1] if t1 is None else float(t1)
-    if end <= 0:
-        raise ValueError(f"the final time must be > 0 s, got {end}.")
-    if np.any(t < 0) or np.any(t > end * (1 + 1e-12)) or np.any(np.diff(t) < 0):
-        raise ValueError(f"ts must be non-decreasing and lie in [0, {end}] s.")
-

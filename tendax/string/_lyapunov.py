@@ -18,7 +18,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._internal._errors import raise_if_failed
-from .._internal._validate import check_choice, check_nonnegative, check_positive
+from .._internal._validate import check_choice, check_count, check_nonnegative, check_positive
 from ..dynamics import (
     frequency_ratio,
     locked_period,
@@ -115,8 +115,7 @@ def _check_sweep_args(freqs, window, transient, n_qr, saves, forcing):
     check_positive("window", window, unit="s")
     check_nonnegative("transient", transient, unit="s")
     for name, value in (("n_qr", n_qr), ("saves", saves)):
-        if int(value) != value or value < 1:
-            raise ValueError(f"{name} must be an integer >= 1, got {value!r}.")
+        check_count(name, value, 1)
 
 
 def lyapunov_sweep(params: StringParams, freqs, *, window: float = 400.0,

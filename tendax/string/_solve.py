@@ -12,7 +12,6 @@ import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-import numpy as np
 from jaxtyping import Array
 
 from .._internal._batching import as_arrays, batch_shape, map_over_batch, require
@@ -22,6 +21,7 @@ from .._internal._validate import (
     check_count,
     check_finite,
     check_positive,
+    check_ts,
     is_concrete,
 )
 from ..solvers import integrate, make_solver
@@ -135,23 +135,6 @@ def _simulate_batch(params, freq, t1, ts, y0, **settings):
 _simulate_jit = eqx.filter_jit(_simulate_batch)
 
 
-def _check_ts(ts, t1):
-    if is_concrete(ts) and is_concrete(t1):
-        ts_np = np.asarray(ts, dtype=np.float64)
-        t1_np = np.asarray(t1, dtype=np.float64)
-        if ts_np.ndim != 1 or ts_np.size == 0:
-            raise ValueError(f"ts must be a non-empty 1-D array, got shape {ts_np.shape}.")
-        if not np.all(np.isfinite(ts_np)):
-            raise ValueError("ts must be finite.")
-        if np.any(ts_np < 0) or np.any(ts_np > t1_np * (1 + 1e-12)):
-            raise ValueError(
-                f"ts must lie in [0, t1] = [0, {float(t1_np)}]; got values in "
-                f"[{ts_np.min()}, {ts_np.max()}]."
-            )
-        if np.any(np.diff(ts_np) < 0):
-            raise ValueError("ts must be non-decreasing.")
-
-
 def simulate(
     params: StringParams,
     freq,
@@ -210,7 +193,7 @@ def simulate(
     batch_shape(params)  # a clear error for fields of incompatible batch shapes
     check_positive("freq", freq, unit="Hz")
     check_positive("t1", t1, unit="s")
-    _check_ts(ts, t1)
+    check_ts(ts, t1)
     solver = make_solver(solver)
     ts = jnp.asarray(ts, dtype=float)
     if y0 is None:
