@@ -62,6 +62,16 @@ def as_arrays(params):
     return jax.tree.map(lambda v: jnp.asarray(v, dtype=float), params)
 
 
+def floats_as_arrays(tree):
+    """`tree` with every Python float leaf as a float64 array (other leaves kept).
+
+    Under `eqx.filter_jit` a Python float is static (one compile per value) and an
+    array is traced, so a sweep over values reuses one compiled solve.
+    """
+    return jax.tree.map(lambda x: jnp.asarray(x, dtype=float) if type(x) is float else x,
+                        tree)
+
+
 def batch_shape(params) -> tuple[int, ...]:
     """The common broadcast shape of the fields of `params` (`()`: one set).
 

@@ -25,8 +25,16 @@ def _as_numpy(x):
     return np.asarray(jax.device_get(x), dtype=np.float64)
 
 
-def _guard(value, bad, message):
-    return eqx.error_if(jnp.asarray(value), bad, message)
+def _check(name: str, value, ok, rule: str, hint: str = ""):
+    """Raise `ValueError` unless `ok(v)` holds everywhere on a concrete `value`; guard
+    a traced one with `eqx.error_if`. `ok` maps an array to a boolean mask."""
+    if not is_concrete(value):
+        v = jnp.asarray(value)
+        return eqx.error_if(v, ~ok(v), f"{name} must be {rule}.")
+    v = _as_numpy(value)
+    if not bool(np.all(np.asarray(ok(v)))):
+        raise ValueError(f"{name} must be {rule}, got {v!r}.{hint}")
+    return value
 
 
 def check_finite(name: str, value):
@@ -34,13 +42,7 @@ def check_finite(name: str, value):
 
     **Returns:** `value` (guarded by `eqx.error_if` when traced).
     """
-    if not is_concrete(value):
-        v = jnp.asarray(value)
-        return _guard(v, ~jnp.isfinite(v), f"{name} must be finite.")
-    v = _as_numpy(value)
-    if not np.all(np.isfinite(v)):
-        raise ValueError(f"{name} must be finite, got {v!r}.")
-    return value
+    return _check(name, value, lambda v: jnp.isfinite(v), "finite")
 
 
 def check_positive(name: str, value, *, unit: str = ""):
@@ -49,13 +51,8 @@ def check_positive(name: str, value, *, unit: str = ""):
     **Returns:** `value` (guarded by `eqx.error_if` when traced).
     """
     u = f" {unit}" if unit else ""
-    if not is_concrete(value):
-        v = jnp.asarray(value)
-        return _guard(v, ~(jnp.isfinite(v) & (v > 0)), f"{name} must be finite and > 0{u}.")
-    v = _as_numpy(value)
-    if not np.all(np.isfinite(v)) or np.any(v <= 0):
-        raise ValueError(f"{name} must be finite and > 0{u}, got {v!r}. Pass a positive value.")
-    return value
+    return _check(name, value, lambda v: (jnp.isfinite(v)) & (v > 0), f"finite and > 0{u}",
+                  " Pass a positive value.")
 
 
 def check_nonnegative(name: str, value, *, unit: str = ""):
@@ -64,21 +61,7 @@ def check_nonnegative(name: str, value, *, unit: str = ""):
     **Returns:** `value` (guarded by `eqx.error_if` when traced).
     """
     u = f" {unit}" if unit else ""
-    if not is_concrete(value):
-        v = jnp.asarray(value)
-        return _guard(v, ~(jnp.isfinite(v) & (v >= 0)), f"{name} must be finite and >= 0{u}.")
-    v = _as_numpy(value)
-    if not np.all(np.isfinite(v)) or np.any(v < 0):
-        raise ValueError(f"{name} must be finite and >= 0{u}, got {v!r}.")
-    return value
-
-
-def check_in_range(name: str, value, lo: float, hi: float) -> None:
-    """Raise `ValueError` if a concrete `value` lies outside [lo, hi] or is NaN."""
-    if is_concrete(value):
-        v = _as_numpy(value)
-        if not np.all(np.isfinite(v)) or np.any(v < lo) or np.any(v > hi):
-            raise ValueError(f"{name} must lie in [{lo}, {hi}], got {v!r}.")
+    return _check(name, value, lambda v: (jnp.isfinite(v)) & (v >= 0), f"finite and >= 0{u}")
 
 
 def check_choice(name: str, value: str, choices: tuple[str, ...]) -> None:

@@ -38,6 +38,7 @@ import jax.tree_util as jtu
 import numpy as np
 from jaxtyping import Array
 
+from .._internal._batching import floats_as_arrays
 from .._internal._errors import raise_if_failed
 from .._internal._validate import check_choice, check_count, check_finite, is_concrete
 from ..solvers import integrate, make_solver
@@ -149,13 +150,6 @@ def _core(vector_field, y0, args, t0, t_transient, t1, dt0, *, n_qr, saves, k, s
 _core_jit = eqx.filter_jit(_core)
 
 
-def _floats_to_arrays(tree):
-    # Python floats would be static under filter_jit (one compile per value); arrays
-    # are traced, so a frequency sweep reuses one compiled solve.
-    return jtu.tree_map(lambda x: jnp.asarray(x, dtype=float) if type(x) is float else x,
-                        tree)
-
-
 def _first_failure(results):
     bad = results != diffrax.RESULTS.successful
     index = jnp.argmax(bad)
@@ -250,7 +244,7 @@ def lyapunov_spectrum(
     from_trace = m == n and last_exponent == "trace" and n > 1
     k = n - 1 if from_trace else int(m)
     dt0 = None if dt0 is None else jnp.asarray(dt0, dtype=float)
-    args = _floats_to_arrays(args)
+    args = floats_as_arrays(args)
     solver = make_solver(solver, preset=SOLVER_PRESET)
     # Eagerly our readable error after the solve; under the caller's jit diffrax's.
     inputs = (y0, args, t0, t_transient, t1, dt0, solver)

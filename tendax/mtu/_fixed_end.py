@@ -23,7 +23,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array
 
-from .._internal._batching import as_arrays, map_over_batch, require
+from .._internal._batching import as_arrays, floats_as_arrays, map_over_batch, require
 from .._internal._errors import raise_if_failed
 from .._internal._validate import check_choice, check_positive, check_ts, is_concrete
 from ..muscle._activation import Command, Samples, activation_rate, tetanus
@@ -133,20 +133,13 @@ def _fec_core(muscle, table, x_o, eta_t, u_fn, ts, t1, jump_ts, *, solver, rtol,
 
 
 
-def _floats_as_arrays(tree):
-    # Python floats would be static under filter_jit (a compile per value).
-    return jax.tree_util.tree_map(
-        lambda x: jnp.asarray(x, dtype=float) if isinstance(x, float) else x, tree
-    )
-
-
 @eqx.filter_jit
-def _multiscale_table_jit(tendon, n, adjoint):
-    return force_table(tendon, EPS_TABLE_MAX, n, adjoint=adjoint)
+def _multiscale_table_jit(tendon, n, adjoint, throw):
+    return force_table(tendon, EPS_TABLE_MAX, n, adjoint=adjoint, throw=throw)
 
 
 def tendon_table(tendon, tendon_model: str = "multiscale", *, n: int = N_TABLE,
-                 adjoint="reverse") -> TendonTable:
+                 adjoint="reverse", throw: bool = True) -> TendonTable:
     """The tendon force table of the FEC for `tendon_model` (`"multiscale"` or `"linear"`).
 
     A `tendax.tendon.TendonTable` on `[0, EPS_TABLE_MAX]` with `n` nodes: the multiscale
@@ -156,13 +149,17 @@ def tendon_table(tendon, tendon_model: str = "multiscale", *, n: int = N_TABLE,
     compression it is the matrix-only branch; the FEC reaches `eps_t < 0` only by a
     rounding-sized overshoot after relaxation. Differentiable with respect to the
     tendon parameters; `adjoint` (as for `tendax.tendon.stress_strain`: `"reverse"`,
-    `"forward"` or a diffrax adjoint) is that of the strain ODE of the multiscale law.
+    `"forward"` or a diffrax adjoint) is that of the strain ODE of the multiscale law;
+    `throw=False` gives a NaN table instead of raising when that solve fails.
+
+    **Raises:** `ValueError` for an unknown `tendon_model`; `SolverError` when the
+    multiscale table's solve fails (with `throw=True`).
     """
     check_choice("tendon_model", tendon_model, TENDON_MODELS)
     if tendon_model == "linear":
         return linear_force_table(tendon, EPS_TABLE_MAX, n)
     # n fixes array shapes: an int, static under filter_jit like the adjoint.
-    return _multiscale_table_jit(_floats_as_arrays(tendon), int(n), adjoint)
+    return _multiscale_table_jit(floats_as_arrays(tendon), int(n), adjoint, throw)
 
 
 def elastic_force(table: TendonTable, eps):
@@ -225,12 +222,8 @@ def solve(
     muscle, tendon = params.muscle, params.tendon
     u_fn = _as_command(u)
     jump_ts = u_fn.jump_ts() if isinstance(u_fn, Command) else None
-    if tendon_model == "linear":
-        table = linear_force_table(tendon, EPS_TABLE_MAX, N_TABLE)
-    else:
-        table = force_table(tendon, EPS_TABLE_MAX, N_TABLE,
-                            adjoint="reverse" if adjoint is None else adjoint,
-                            throw=table_throw)
+    table = tendon_table(tendon, tendon_model,
+                         adjoint="reverse" if adjoint is None else adjoint, throw=table_throw)
     return _fec_core(
         muscle, table, jnp.asarray(tendon.x_o, float), jnp.asarray(tendon.eta_t, float),
         u_fn, ts, t1, jump_ts, solver=make_solver(solver, preset=SOLVER_PRESET),
@@ -315,7 +308,7 @@ def fixed_end_contraction(
         ts = jnp.linspace(0.0, t1, 1001)
     ts = jnp.asarray(ts, dtype=float)
     check_ts(ts, t1)
-    u_fn = _floats_as_arrays(_as_command(u))
+    u_fn = floats_as_arrays(_as_command(u))
     solver = make_solver(solver, preset=SOLVER_PRESET)
     params = as_arrays(MTUParams(muscle, tendon))
     # Every input: a traced ts alone (the caller's jit) makes the result traced.
