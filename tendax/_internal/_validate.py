@@ -27,12 +27,14 @@ def _as_numpy(x):
 
 def _check(name: str, value, ok, rule: str, hint: str = ""):
     """Raise `ValueError` unless `ok(v)` holds everywhere on a concrete `value`; guard
-    a traced one with `eqx.error_if`. `ok` maps an array to a boolean mask."""
+    a traced one with `eqx.error_if`. `ok(v, xp)` maps an array to a
+    boolean mask with `xp` = numpy (concrete: no JAX op, so nothing is traced inside
+    the caller's jit) or jax.numpy (traced)."""
     if not is_concrete(value):
         v = jnp.asarray(value)
-        return eqx.error_if(v, ~ok(v), f"{name} must be {rule}.")
+        return eqx.error_if(v, ~ok(v, jnp), f"{name} must be {rule}.")
     v = _as_numpy(value)
-    if not bool(np.all(np.asarray(ok(v)))):
+    if not np.all(ok(v, np)):
         raise ValueError(f"{name} must be {rule}, got {v!r}.{hint}")
     return value
 
@@ -42,7 +44,7 @@ def check_finite(name: str, value):
 
     **Returns:** `value` (guarded by `eqx.error_if` when traced).
     """
-    return _check(name, value, lambda v: jnp.isfinite(v), "finite")
+    return _check(name, value, lambda v, xp: xp.isfinite(v), "finite")
 
 
 def check_positive(name: str, value, *, unit: str = ""):
