@@ -53,7 +53,7 @@ def check_positive(name: str, value, *, unit: str = ""):
     **Returns:** `value` (guarded by `eqx.error_if` when traced).
     """
     u = f" {unit}" if unit else ""
-    return _check(name, value, lambda v: (jnp.isfinite(v)) & (v > 0), f"finite and > 0{u}",
+    return _check(name, value, lambda v, xp: xp.isfinite(v) & (v > 0), f"finite and > 0{u}",
                   " Pass a positive value.")
 
 
@@ -63,7 +63,7 @@ def check_nonnegative(name: str, value, *, unit: str = ""):
     **Returns:** `value` (guarded by `eqx.error_if` when traced).
     """
     u = f" {unit}" if unit else ""
-    return _check(name, value, lambda v: (jnp.isfinite(v)) & (v >= 0), f"finite and >= 0{u}")
+    return _check(name, value, lambda v, xp: xp.isfinite(v) & (v >= 0), f"finite and >= 0{u}")
 
 
 def check_choice(name: str, value: str, choices: tuple[str, ...]) -> None:
