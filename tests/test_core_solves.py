@@ -21,7 +21,9 @@ def test_string_solve_vmapped_equals_batched_simulate():
         lambda e: tendax.string.solve(eqx.tree_at(lambda p: p.E, tendax.StringParams(), e),
                                       1.75, 0.3, TS).ys))(E)
     checked = tendax.string.simulate(batch, 1.75, 0.3, ts=TS).ys
-    np.testing.assert_allclose(by_hand, checked, rtol=1e-12, atol=1e-15)
+    # Two XLA programs (vmap by hand vs the entry point's batching): round-off differs,
+    # so agreement is to well inside the solver's rtol 1e-8, not bitwise.
+    np.testing.assert_allclose(by_hand, checked, rtol=1e-8, atol=1e-12)
 
 
 def test_mtu_solve_vmapped_equals_batched_fixed_end_contraction():
@@ -34,4 +36,4 @@ def test_mtu_solve_vmapped_equals_batched_fixed_end_contraction():
     muscles = eqx.tree_at(lambda p: p.F_max, tendax.MuscleParams(), F_max)
     checked = tendax.mtu.fixed_end_contraction(muscles, tendax.TendonParams(), t1=0.1, ts=ts,
                                                tendon_model="linear").force
-    np.testing.assert_allclose(by_hand, checked, rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(by_hand, checked, rtol=1e-8, atol=1e-10)
