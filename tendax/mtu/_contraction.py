@@ -1,0 +1,363 @@
+"""The general muscle-tendon unit: any muscle model, any tendon law, a prescribed length.
+
+Muscle (fiber length `l`, pennation `alpha`) and tendon (length `l_T`) in series along
+a prescribed MTU length `l_MT(t)`, inertia neglected (`docs/mtu.md#general-mtu`):
+
+    l_MT = l_T + l cos(alpha),   l sin(alpha) = l_opt sin(alpha_opt)   (constant thickness)
+    (A f_v(l') + P(l) + c_m l') cos(alpha) = F_T(l_T) + eta_t l_T'     (equilibrium)
+
+with `l_T' = l_MT' - l' / cos(alpha)`. The state is `(l / l_opt, activation state)`;
+the fiber velocity `l'` solves the equilibrium, which is strictly increasing in `l'`
+(a bracketed Newton iteration, differentiated by the implicit-function theorem;
+for an undamped fiber and tendon, the closed-form inverse of `f_v` as in OpenSim's
+explicit DeGroote formulation). `solve_contraction` is the pure core;
+`simulate_contraction` checks and batches.
+"""
+
+from __future__ import annotations
+
+import diffrax
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+from jaxtyping import Array
+
+from .._internal._batching import as_arrays, floats_as_arrays, map_over_batch
+from .._internal._errors import raise_if_failed
+from .._internal._validate import check_positive, check_ts, is_concrete
+from ..muscle._activation import Command, Pulse
+from ..muscle._degroote import DeGrooteParams
+from ..muscle._params import MuscleParams
+from ..solvers import integrate, make_solver
+from . import _models as models
+from ._paths import FixedLength, LengthPath, SampledLength
+from ._tendons import CollagenTendon, DeGrooteTendon
+
+SOLVER_PRESET = "newton"
+"""Solver preset (as the fixed-end contraction: Kvaerno5 with full Newton stages)."""
+
+
+class MuscleTendonUnit(eqx.Module):
+    """A muscle model and a tendon law in series.
+
+    `muscle`: a `tendax.MuscleParams` ([M12]) or a `tendax.muscle.DeGrooteParams`;
+    `tendon`: a `DeGrooteTendon` or a `CollagenTendon` ([M12] multiscale or linear).
+    """
+
+    muscle: MuscleParams | DeGrooteParams
+    tendon: DeGrooteTendon | CollagenTendon
+
+    def __check_init__(self):
+        models._kind(self.muscle)
+        if not isinstance(self.tendon, (DeGrooteTendon, CollagenTendon)):
+            raise TypeError("tendon must be a DeGrooteTendon or a CollagenTendon, got "
+                            f"{type(self.tendon).__name__}.")
+
+    def check(self) -> MuscleTendonUnit:
+        """Check both parts (see `Params.check`)."""
+        return MuscleTendonUnit(self.muscle.check(), self.tendon.check())
+
+    def with_tendon(self, tendon) -> MuscleTendonUnit:
+        """The same muscle with another tendon law."""
+        return MuscleTendonUnit(self.muscle, tendon)
+
+    def fiber_width(self):
+        """`h = l_opt sin(alpha_opt)` (m), constant (the constant-thickness model)."""
+        return models.optimal_length(self.muscle) * jnp.sin(
+            models.pennation_at_optimal(self.muscle))
+
+    def slack_length(self):
+        """Tendon slack length (m)."""
+        return self.tendon.slack_length()
+
+
+class ContractionResult(eqx.Module):
+    """One contraction at the save times `ts`."""
+
+    ts: Array
+    """Save times (s)."""
+    tendon_force: Array
+    """MTU force `F_T(l_T) + eta_t l_T'` (N)."""
+    fiber_length: Array
+    """`l` (m)."""
+    fiber_velocity: Array
+    """`l'` (m/s), negative when shortening."""
+    pennation: Array
+    """Pennation angle (rad)."""
+    tendon_length: Array
+    """`l_T` (m)."""
+    mtu_length: Array
+    """Prescribed `l_MT` (m)."""
+    activation: Array
+    """Activation (-)."""
+    num_steps: Array
+    """Solver steps."""
+    result: diffrax.RESULTS
+    """diffrax result code."""
+
+    def peak_force(self):
+        """Largest saved `tendon_force` (N)."""
+        return jnp.max(self.tendon_force, axis=-1)
+
+
+def _geometry(h, l, l_MT):
+    along = jnp.sqrt(jnp.maximum(l**2 - h**2, 0.0))
+    return along / l, l_MT - along
+
+
+def _residual(v, A, G, c, muscle):
+    return A * models.force_velocity(muscle, v) + G + c * v
+
+
+def _newton(A, G, c, muscle):
+    """Root of `A f_v(v) + G + c v` for `c > 0`: Newton kept inside a sign bracket.
+
+    `f_v` increases and `f_v(0) = 1`, so the root lies between 0 and
+    `w = -(A + G)/c`; when `A > 0` also between 0 and the undamped root
+    `f_v^{-1}(-G/A)` (DeGroote). Bisection replaces a Newton step that leaves it.
+    """
+    w = -(A + G) / c
+    v_a = models.force_velocity_inverse(muscle, -G / jnp.where(A > 0, A, 1.0))
+    v_a = jnp.where((A > 0) & jnp.isfinite(v_a), v_a, w)
+    lo = jnp.where(w < 0, jnp.maximum(w, jnp.minimum(v_a, 0.0)), 0.0)
+    hi = jnp.where(w > 0, jnp.minimum(w, jnp.maximum(v_a, 0.0)), 0.0)
+    tol = 4 * jnp.finfo(float).eps * (jnp.abs(lo) + jnp.abs(hi) + 1e-300)
+
+    def cond(state):
+        _, _, _, dv, it = state
+        return (jnp.abs(dv) > tol) & (it < 100)
+
+    def body(state):
+        v, lo, hi, _, it = state
+        e = _residual(v, A, G, c, muscle)
+        lo = jnp.where(e < 0, v, lo)
+        hi = jnp.where(e > 0, v, hi)
+        new = v - e / (A * models.force_velocity_slope(muscle, v) + c)
+        new = jnp.where((new < lo) | (new > hi) | ~jnp.isfinite(new), 0.5 * (lo + hi), new)
+        new = jnp.where(e == 0, v, new)
+        return new, lo, hi, new - v, it + 1
+
+    init = (0.5 * (lo + hi), lo, hi, jnp.full_like(hi, jnp.inf), 0)
+    return jax.lax.while_loop(cond, body, init)[0]
+
+
+@jax.custom_jvp
+def fiber_velocity_root(A, G, c, muscle):
+    """Fiber velocity `v` (m/s) solving `A f_v(v) + G + c v = 0` (`docs/mtu.md#general-mtu`).
+
+    **Arguments:** `A` (N), >= 0, the active force along the tendon; `G` (N), the
+    velocity-independent rest; `c` (N s/m), >= 0, the damping; `muscle` (its `f_v`).
+    With `c = 0` the closed form `f_v^{-1}(-G/A)` (needs `A > 0`).
+
+    **Returns:** `v`; derivatives by the implicit-function theorem.
+    """
+    undamped = models.force_velocity_inverse(muscle, -G / A)
+    return jnp.where(c > 0, _newton(A, G, jnp.where(c > 0, c, 1.0), muscle), undamped)
+
+
+@fiber_velocity_root.defjvp
+def _fiber_velocity_root_jvp(primals, tangents):
+    A, G, c, muscle = primals
+    v = fiber_velocity_root(A, G, c, muscle)
+    _, de = jax.jvp(lambda *p: _residual(v, *p), primals, tangents)
+    return v, -de / (A * models.force_velocity_slope(muscle, v) + c)
+
+
+def _state_of(unit, table, path, t, y):
+    """Everything at time `t` and state `y`: `(v, cos, l_T, l_MT, F_T, a)`."""
+    muscle = unit.muscle
+    l_opt = models.optimal_length(muscle)
+    l = y[0] * l_opt
+    a = models.activation_of(muscle, y[1:])
+    l_MT, v_MT = path(t), path.velocity(t)
+    cos, l_T = _geometry(unit.fiber_width(), l, l_MT)
+    eta_t = table.damping()
+    F_el = table.elastic_force(l_T, muscle.F_max)
+    A, P, c_m = models.force_parts(muscle, a, l)
+    v = fiber_velocity_root(A * cos, P * cos - F_el - eta_t * v_MT,
+                            c_m * cos + eta_t / cos, muscle)
+    F_T = F_el + eta_t * (v_MT - v / cos)
+    return v, cos, l_T, l_MT, F_T, a
+
+
+def contraction_vector_field(t, y, args):
+    """Vector field of the general MTU, state `(l/l_opt, activation state)`.
+    `args = (unit, table, path, u_fn)` with `table = unit.tendon.prepare()`."""
+    unit, table, path, u_fn = args
+    v = _state_of(unit, table, path, t, y)[0]
+    dz = models.activation_rates(unit.muscle, u_fn(t), y[1:])
+    return jnp.concatenate([jnp.reshape(v / models.optimal_length(unit.muscle), (1,)), dz])
+
+
+def initial_fiber_length(unit, table, path, a, *, iterations=200):
+    """Fiber length (m) in equilibrium at `t = 0` with a still tendon (`l_T' = 0`).
+
+    As OpenSim's `computeInitialFiberEquilibrium`: the fiber takes the whole MTU
+    velocity. Bisection on the fiber length along the tendon, between the length
+    that leaves the tendon slack and one that stretches it by its slack length.
+    """
+    muscle = unit.muscle
+    h = unit.fiber_width()
+    l_MT, v_MT = path(0.0), path.velocity(0.0)
+    l_s = table.slack_length()
+
+    def residual(along):
+        l = jnp.sqrt(along**2 + h**2)
+        cos = along / l
+        A, P, c_m = models.force_parts(muscle, a, l)
+        v = v_MT * cos
+        F_M = A * models.force_velocity(muscle, v) + P + c_m * v
+        return F_M * cos - table.elastic_force(l_MT - along, muscle.F_max)
+
+    hi0 = l_MT - l_s
+    lo0 = jnp.maximum(l_MT - 2 * l_s, 1e-6 * hi0)
+
+    def body(_, bounds):
+        lo, hi = bounds
+        mid = 0.5 * (lo + hi)
+        neg = residual(mid) < 0
+        return jnp.where(neg, mid, lo), jnp.where(neg, hi, mid)
+
+    lo, hi = jax.lax.fori_loop(0, iterations, body, (lo0, hi0))
+    along = 0.5 * (lo + hi)
+    return jnp.sqrt(along**2 + h**2)
+
+
+def _as_excitation(u):
+    if u is None:
+        return Pulse(t_on=0.0, duration=0.5)
+    if isinstance(u, Command) or callable(u):
+        return u
+    if isinstance(u, int | float):
+        return Pulse(t_on=0.0, duration=1e9, amplitude=float(u))
+    raise ValueError("excitation must be None (the tetanus h(t) - h(t - 0.5)), a number (a "
+                     "constant excitation), a tendax.muscle command or a callable t -> u; "
+                     f"got {u!r}.")
+
+
+def _jump_ts(u_fn, path):
+    parts = [x for x in (u_fn.jump_ts() if isinstance(u_fn, Command) else None,
+                         path.jump_ts()) if x is not None]
+    return jnp.sort(jnp.concatenate(parts)) if parts else None
+
+
+def solve_contraction(unit: MuscleTendonUnit, path: LengthPath, ts, t1, *, excitation=None,
+                      solver=None, rtol: float = 1e-8, atol: float = 1e-10,
+                      max_steps: int = 100_000, throw: bool = False, adjoint=None,
+                      table_throw: bool = True) -> ContractionResult:
+    """The core solve of one contraction of the general MTU (`docs/mtu.md#general-mtu`).
+
+    Pure and jittable, no input checks and no batching (`simulate_contraction` has
+    both): prepares the tendon (the collagen law's table), finds the initial fiber
+    equilibrium (`initial_fiber_length`) and integrates `(l/l_opt, activation)`
+    through `tendax.solvers.integrate`, with the jumps of the excitation and of the
+    path's velocity handed to the step-size controller.
+
+    **Arguments:**
+
+    - `unit`: a `MuscleTendonUnit` (float fields as arrays, unbatched).
+    - `path`: the prescribed MTU length (`FixedLength`, `Isokinetic`, `Sinusoid`,
+      `SampledLength`).
+    - `ts`: save times (s) in `[0, t1]`; `t1`: final time (s).
+    - `excitation`: None (tetanus `h(t) - h(t - 0.5)`), a number (constant), a
+      `tendax.muscle` command or a callable `t -> u`.
+    - `solver`, `rtol`, `atol` (on `(l/l_opt, activation)`), `max_steps`, `throw`,
+      `adjoint`: as `fixed_end_contraction`; `table_throw`: let a failed tendon-table
+      solve raise (False: NaN table).
+
+    **Returns:** a `ContractionResult`.
+    """
+    u_fn = _as_excitation(excitation)
+    table = unit.tendon.prepare(adjoint="reverse" if adjoint is None else adjoint,
+                                throw=table_throw)
+    z0 = models.activation_init(unit.muscle)
+    l0 = initial_fiber_length(unit, table, path, models.activation_of(unit.muscle, z0))
+    y0 = jnp.concatenate([jnp.reshape(l0 / models.optimal_length(unit.muscle), (1,)), z0])
+    ys, num_steps, result = integrate(
+        contraction_vector_field, y0, t1, ts, (unit, table, path, u_fn),
+        solver=make_solver(solver, preset=SOLVER_PRESET), rtol=rtol, atol=atol,
+        max_steps=max_steps, dt0=1e-4, throw=throw, jump_ts=_jump_ts(u_fn, path),
+        adjoint=adjoint,
+    )
+    v, cos, l_T, l_MT, F_T, a = jax.vmap(
+        lambda t, y: _state_of(unit, table, path, t, y))(ts, ys)
+    return ContractionResult(
+        ts=ts, tendon_force=F_T, fiber_length=ys[:, 0] * models.optimal_length(unit.muscle),
+        fiber_velocity=v, pennation=jnp.arccos(jnp.clip(cos, -1.0, 1.0)), tendon_length=l_T,
+        mtu_length=l_MT, activation=a, num_steps=num_steps, result=result,
+    )
+
+
+class _Problem(eqx.Module):
+    unit: MuscleTendonUnit
+    path: LengthPath | None
+
+
+def _solve_batch(problem, shared_path, ts, t1, excitation, **settings):
+    def one(q):
+        path = shared_path if q.path is None else q.path
+        return solve_contraction(q.unit, path, ts, t1, excitation=excitation, **settings)
+
+    return map_over_batch(one, problem)
+
+
+_solve_batch_jit = eqx.filter_jit(_solve_batch)
+
+
+def simulate_contraction(unit: MuscleTendonUnit, path: LengthPath | None = None, *, t1=0.5,
+                         ts=None, excitation=None, solver=None, rtol: float = 1e-8,
+                         atol: float = 1e-10, max_steps: int = 100_000, throw: bool = True,
+                         adjoint=None) -> ContractionResult:
+    """A contraction of the general muscle-tendon unit, checked and batched.
+
+    Batched fields of `unit` and `path` (one common batch shape `S`, scalars shared)
+    are mapped over; every array of the result gains `S` in front.
+
+    **Arguments:**
+
+    - `unit`: a `MuscleTendonUnit`.
+    - `path`: the prescribed MTU length; None holds it at `l_opt cos(alpha_opt) + l_s`
+      (optimal fiber, slack tendon).
+    - `t1`: final time (s), > 0; `ts`: save times (s) in `[0, t1]`, default 501 points.
+    - `excitation`, `solver`, `rtol`, `atol`, `max_steps`, `throw`, `adjoint`: as
+      `solve_contraction`.
+
+    **Returns:** a `ContractionResult`.
+
+    **Raises:** `TypeError` for a muscle or tendon of another class; `ValueError` for
+    bad parameters, `t1 <= 0`, bad `ts`, an [M12] muscle with `eta_m + eta_t <= 0`;
+    `SolverError` when the solve fails.
+    """
+    if not isinstance(unit, MuscleTendonUnit):
+        raise TypeError(f"unit must be a MuscleTendonUnit, got {type(unit).__name__}.")
+    unit = unit.check()
+    if path is None:
+        path = FixedLength(unit.muscle.l_opt * jnp.cos(models.pennation_at_optimal(unit.muscle))
+                           + unit.slack_length())
+    if not isinstance(path, LengthPath):
+        raise TypeError(f"path must be a tendax.mtu LengthPath, got {type(path).__name__}.")
+    if isinstance(unit.muscle, MuscleParams):
+        import numpy as np
+
+        if is_concrete(unit.muscle.eta_m):
+            check_positive("eta_m + eta_t", np.asarray(unit.muscle.eta_m)
+                           + np.asarray(unit.tendon.damping()), unit="N s/m")
+    check_positive("t1", t1, unit="s")
+    if ts is None:
+        ts = jnp.linspace(0.0, t1, 501)
+    ts = jnp.asarray(ts, dtype=float)
+    check_ts(ts, t1)
+    u_fn = floats_as_arrays(_as_excitation(excitation))
+    solver = make_solver(solver, preset=SOLVER_PRESET)
+    # Sampled paths are shared by the batch (their sample axis is not a batch axis).
+    shared = as_arrays(path) if isinstance(path, SampledLength) else None
+    problem = as_arrays(_Problem(unit, None if shared is not None else path))
+    leaves = jax.tree_util.tree_leaves((problem, shared, t1, ts, u_fn, solver, adjoint))
+    eager = all(is_concrete(x) for x in leaves)
+    res = _solve_batch_jit(problem, shared, ts, jnp.asarray(t1, float), u_fn, solver=solver,
+                           rtol=rtol, atol=atol, max_steps=max_steps,
+                           throw=throw and not eager, adjoint=adjoint)
+    if throw and eager:
+        raise_if_failed(res.result, what="tendax.mtu.simulate_contraction",
+                        max_steps=max_steps)
+    return res

@@ -1,0 +1,172 @@
+"""Prescribed muscle-tendon lengths `l_MT(t)` and excitations from files.
+
+A path is a small `equinox.Module`: `path(t)` is the MTU length (m), `path.velocity(t)`
+its rate (m/s, > 0 lengthening) and `path.jump_ts()` the times where the velocity
+jumps, which the step-size controller must land on (like a `tendax.muscle.Command`).
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, ArrayLike
+
+from .._internal._validate import check_finite, check_nonnegative, check_positive, is_concrete
+from ..muscle._activation import Samples
+
+
+class LengthPath(eqx.Module):
+    """Base class of the prescribed MTU lengths."""
+
+    def __call__(self, t):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def velocity(self, t):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def jump_ts(self):
+        """Sorted times (s) where the velocity jumps (None: smooth)."""
+        return None
+
+
+class FixedLength(LengthPath):
+    """Both ends held: `l_MT(t) = length` (a fixed-end, isometric contraction)."""
+
+    length: ArrayLike
+    """MTU length (m)."""
+
+    def __check_init__(self):
+        check_positive("FixedLength.length", self.length, unit="m")
+
+    def __call__(self, t):
+        return jnp.asarray(self.length, dtype=float) + 0.0 * t
+
+    def velocity(self, t):
+        return 0.0 * t
+
+
+class Isokinetic(LengthPath):
+    """A constant-speed ramp: `l_MT = length + speed clip(t - t_start, 0, duration)`.
+
+    `speed > 0` stretches the unit (eccentric), `speed < 0` shortens it (concentric);
+    held at `length` before `t_start` and at the end length after the ramp.
+    """
+
+    length: ArrayLike
+    """MTU length before the ramp (m)."""
+    speed: ArrayLike
+    """Ramp speed (m/s), > 0 stretch, < 0 shortening."""
+    t_start: ArrayLike = 0.0
+    """Start of the ramp (s)."""
+    duration: ArrayLike = 1.0
+    """Length of the ramp (s)."""
+
+    def __check_init__(self):
+        check_positive("Isokinetic.length", self.length, unit="m")
+        check_finite("Isokinetic.speed", self.speed)
+        check_nonnegative("Isokinetic.t_start", self.t_start, unit="s")
+        check_positive("Isokinetic.duration", self.duration, unit="s")
+
+    def __call__(self, t):
+        return self.length + self.speed * jnp.clip(t - self.t_start, 0.0, self.duration)
+
+    def velocity(self, t):
+        on = (t >= self.t_start) & (t < self.t_start + self.duration)
+        return jnp.where(on, self.speed, 0.0)
+
+    def jump_ts(self):
+        return jnp.stack([jnp.asarray(self.t_start, float),
+                          jnp.asarray(self.t_start + self.duration, float)])
+
+
+class Sinusoid(LengthPath):
+    """`l_MT = length + amplitude sin(2 pi frequency t + phase)`."""
+
+    length: ArrayLike
+    """Mean MTU length (m)."""
+    amplitude: ArrayLike
+    """Amplitude (m)."""
+    frequency: ArrayLike
+    """Frequency (Hz)."""
+    phase: ArrayLike = 0.0
+    """Phase (rad)."""
+
+    def __check_init__(self):
+        check_positive("Sinusoid.length", self.length, unit="m")
+        check_finite("Sinusoid.amplitude", self.amplitude)
+        check_positive("Sinusoid.frequency", self.frequency, unit="Hz")
+        check_finite("Sinusoid.phase", self.phase)
+
+    def __call__(self, t):
+        return self.length + self.amplitude * jnp.sin(2 * jnp.pi * self.frequency * t
+                                                      + self.phase)
+
+    def velocity(self, t):
+        w = 2 * jnp.pi * self.frequency
+        return self.amplitude * w * jnp.cos(w * t + self.phase)
+
+
+class SampledLength(LengthPath):
+    """MTU length from samples `(times, lengths)`, linearly interpolated (ends held).
+
+    The velocity is piecewise constant, so every sample time is a jump time.
+    """
+
+    times: Array
+    """Sample times (s), strictly increasing, >= 0."""
+    lengths: Array
+    """MTU lengths (m)."""
+
+    def __init__(self, times, lengths):
+        self.times = jnp.asarray(times, dtype=float)
+        self.lengths = jnp.asarray(lengths, dtype=float)
+        if self.times.ndim != 1 or self.times.shape != self.lengths.shape or self.times.size < 2:
+            raise ValueError("SampledLength needs 1-D times and lengths of one length >= 2, "
+                             f"got shapes {self.times.shape} and {self.lengths.shape}.")
+        if is_concrete(self.times):
+            t = np.asarray(self.times)
+            if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0) or t[0] < 0:
+                raise ValueError("SampledLength.times must be finite, >= 0 and strictly "
+                                 "increasing.")
+            check_positive("SampledLength.lengths", self.lengths, unit="m")
+
+    @classmethod
+    def from_csv(cls, path, *, time="t", length="l_MT") -> SampledLength:
+        """Read `time` and `length` columns of a `tendax.calibrate.load_curve` CSV
+        (units in the header, converted to SI), e.g. `t [s], l_MT [mm]`.
+
+        **Raises:** `ValueError` from `load_curve` (missing file or column, bad unit, ...).
+        """
+        from ..calibrate._data import load_curve
+
+        curve = load_curve(path, required=(time, length), monotone=(time,))
+        return cls(curve[time], curve[length])
+
+    def __call__(self, t):
+        return jnp.interp(t, self.times, self.lengths)
+
+    def velocity(self, t):
+        slopes = jnp.diff(self.lengths) / jnp.diff(self.times)
+        k = jnp.searchsorted(self.times, t, side="right") - 1
+        inside = (k >= 0) & (k < self.times.size - 1)
+        return jnp.where(inside, slopes[jnp.clip(k, 0, self.times.size - 2)], 0.0)
+
+    def jump_ts(self):
+        return self.times
+
+
+def excitation_from_csv(path, *, time="t", value="u", hold="linear") -> Samples:
+    """An excitation `u(t)` (e.g. a processed EMG envelope) from a `load_curve` CSV,
+    columns `time` (s) and `value` (-), as a `tendax.muscle.Samples` command.
+
+    **Raises:** `ValueError` from `load_curve`, or for values outside `[0, 1]`.
+    """
+    from ..calibrate._data import load_curve
+
+    curve = load_curve(path, required=(time, value), monotone=(time,))
+    u = curve[value]
+    if np.any(u < 0) or np.any(u > 1):
+        raise ValueError(f"{path}: the excitation column {value!r} must lie in [0, 1] "
+                         f"(got {u.min():g} .. {u.max():g}); normalise the EMG first.")
+    return Samples(curve[time], u, hold=hold)

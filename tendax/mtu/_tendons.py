@@ -1,0 +1,101 @@
+"""Tendon laws for the general muscle-tendon unit: DeGroote's curve, the [M12] tendon.
+
+A tendon law gives the elastic force `F_T(l_T)` (N) of a tendon of slack length
+`l_s` and its damping `eta_t` (N s/m); `prepare` turns it into the form evaluated
+inside the vector field (for the collagen tendon: its force table, one ODE solve).
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+from jaxtyping import ArrayLike
+
+from .._internal._params import Params, param
+from .._internal._validate import check_choice
+from ..muscle._degroote import tendon_force_length, tendon_force_length_slope
+from ..tendon._force import TendonTable
+from ..tendon._params import TendonParams
+from ._fixed_end import N_TABLE, TENDON_MODELS, elastic_force, tendon_table
+
+
+class DeGrooteTendon(Params):
+    """The DeGroote–Fregly tendon: `F_T = F_max f_T(l_T / l_s)` [DeGroote 2016, suppl. eq. S1].
+
+    Scaled by the muscle's `F_max` (as in OpenSim); undamped. Defaults are OpenSim's.
+    """
+
+    l_s: ArrayLike = param(0.2, unit="m", domain="positive", typical=(1e-3, 1.0))
+    """Tendon slack length (m), OpenSim `tendon_slack_length`."""
+    eps0: ArrayLike = param(0.049, unit="-", domain="positive", typical=(1e-3, 0.5))
+    """Tendon strain at `F_max` (-), `tendon_strain_at_one_norm_force`."""
+
+    def slack_length(self):
+        return self.l_s
+
+    def damping(self):
+        return 0.0
+
+    def prepare(self, **_):
+        return self
+
+    def elastic_force(self, l_T, F_max):
+        """Elastic tendon force (N) at length `l_T` (m)."""
+        return F_max * tendon_force_length(l_T / self.l_s, self.eps0)
+
+    def stiffness(self, l_T, F_max):
+        """`dF_T/dl_T` (N/m)."""
+        return F_max * tendon_force_length_slope(l_T / self.l_s, self.eps0) / self.l_s
+
+
+class CollagenTendon(eqx.Module):
+    """The [M12] tendon as a tendon law: multiscale collagen [M12 §2] or linear [M12, eq. 11].
+
+    `F_T = A_t sigma_t((l_T - x_o)/x_o) + eta_t v_T`: the slack length is the rest
+    length `x_o` of `params`, the force does not depend on the muscle's `F_max`.
+    """
+
+    params: TendonParams
+    """The tendon (`x_o`, `A_t`, `eta_t` and the law's fields)."""
+    law: str = eqx.field(static=True, default="multiscale")
+    """`"multiscale"` (the tabulated law of [M12 §2]) or `"linear"` ([M12, eq. 11])."""
+
+    def __check_init__(self):
+        check_choice("CollagenTendon.law", self.law, TENDON_MODELS)
+
+    def check(self):
+        return CollagenTendon(self.params.check(), self.law)
+
+    def slack_length(self):
+        return self.params.x_o
+
+    def damping(self):
+        return self.params.eta_t
+
+    def prepare(self, *, adjoint="reverse", throw=True):
+        """The `TabulatedTendon` of this law (one `tendax.tendon.force_table` solve)."""
+        table = tendon_table(self.params, self.law, n=N_TABLE, adjoint=adjoint, throw=throw)
+        return TabulatedTendon(table, self.params.eta_t)
+
+
+class TabulatedTendon(eqx.Module):
+    """A `CollagenTendon` with its force table built (what the vector field evaluates)."""
+
+    table: TendonTable
+    eta_t: ArrayLike
+
+    def slack_length(self):
+        return self.table.x_o
+
+    def damping(self):
+        return self.eta_t
+
+    def elastic_force(self, l_T, F_max):
+        del F_max
+        return elastic_force(self.table, l_T / self.table.x_o - 1.0)
+
+    def stiffness(self, l_T, F_max):
+        del F_max
+        return self.table.A_t / self.table.x_o * self.table.modulus(l_T / self.table.x_o - 1.0)
+
+
+TENDON_LAWS = (DeGrooteTendon, CollagenTendon)

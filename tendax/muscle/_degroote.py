@@ -1,0 +1,209 @@
+"""The DeGroote–Fregly 2016 muscle: parameters and its analytic curves [DeGroote 2016].
+
+De Groote, Kinney, Rao & Fregly (2016), *Ann. Biomed. Eng.* 44:2922–2936, with the
+constants of its supplementary material as OpenSim's `DeGrooteFregly2016Muscle`
+uses them (`docs/muscle.md#degroote-fregly-2016`). Every curve is smooth (no branch)
+and elementwise, in normalised quantities: fiber length `l/l_opt`, fiber velocity
+`v / (v_max l_opt)` (negative when shortening), tendon length `l_T / l_s`, forces over
+`F_max`. `tests/test_muscle_degroote.py` checks each against OpenSim 4.6 to 1e-12.
+"""
+
+from __future__ import annotations
+
+import math
+
+import jax.numpy as jnp
+from jaxtyping import ArrayLike
+
+from .._internal._params import Params, param
+
+# Active force-length: three Gaussian-like terms `b1 exp(-(x - b2)^2 / (2 (b3 + b4 x)^2))`
+# [DeGroote 2016, suppl. eq. S2]; the third is OpenSim's b13..b43 (its b33 = sqrt(2)/4).
+_FL_TERMS = (
+    (0.8150671134243542, 1.055033428970575, 0.162384573599574, 0.063303448465465),
+    (0.433004984392647, 0.716775413397760, -0.029947116970696, 0.200356847296188),
+    (0.1, 1.0, 0.5 * math.sqrt(0.5), 0.0),
+)
+# Force-velocity `d1 asinh(d2 v + d3) + d4` [DeGroote 2016, suppl. eq. S4]: d2, d3 are the
+# paper's; d1, d4 are OpenSim's refit, so that f_v(-1) = 0 and f_v(0) = 1 exactly.
+_FV_D1 = -0.3211346127989808
+_FV_D2 = -8.149
+_FV_D3 = -0.374
+_FV_D4 = 0.8825327733249912
+# Passive fiber force exponent and the normalised length where it is zero (OpenSim's kPE
+# and its minimum normalised fiber length) [DeGroote 2016, suppl. eq. S3].
+_PE_K = 4.0
+_PE_L_MIN = 0.2
+# Tendon `c1 exp(k_T (l_T - c2)) - c3` [DeGroote 2016, suppl. eq. S1]. The paper has
+# c1 = 0.2, c2 = 0.995, c3 = 0.25 (f_T(1) = -0.013, a compressive tendon at its slack
+# length); OpenSim 4.6 shifts it to c2 = 1, c3 = c1 so that f_T(1) = 0, and tendax
+# follows OpenSim (measured: its calcTendonForceMultiplier(1) is exactly 0).
+_T_C1 = 0.2
+_T_C2 = 1.0
+_T_C3 = 0.2
+
+
+def active_force_length(l_norm, width_scale=1.0):
+    """Active force-length multiplier `f_L` (-) [DeGroote 2016, suppl. eq. S2].
+
+        f_L(x) = sum_i b1i exp(-(x - b2i)^2 / (2 (b3i + b4i x)^2)),
+        x = (l_norm - 1) / width_scale + 1
+
+    (`width_scale`, OpenSim's `active_force_width_scale`, widens the curve about
+    its peak `f_L(1) = 1`).
+
+    **Arguments:** `l_norm`: fiber length over `l_opt` (-); `width_scale` (-), >= 1.
+
+    **Returns:** `f_L` (-), in `(0, 1]`.
+    """
+    x = (jnp.asarray(l_norm, dtype=float) - 1.0) / width_scale + 1.0
+    return sum(b1 * jnp.exp(-0.5 * (x - b2) ** 2 / (b3 + b4 * x) ** 2)
+               for b1, b2, b3, b4 in _FL_TERMS)
+
+
+def force_velocity(v_norm):
+    """Force-velocity multiplier `f_V` (-) [DeGroote 2016, suppl. eq. S4].
+
+        f_V(v) = d1 asinh(d2 v + d3) + d4
+
+    increasing, `f_V(-1) = 0`, `f_V(0) = 1`, defined for every `v` (negative below
+    `-1`, growing like `log` when lengthening).
+
+    **Arguments:** `v_norm`: fiber velocity over `v_max l_opt` (-), < 0 shortening.
+
+    **Returns:** `f_V` (-).
+    """
+    return _FV_D1 * jnp.arcsinh(_FV_D2 * jnp.asarray(v_norm, dtype=float) + _FV_D3) + _FV_D4
+
+
+def force_velocity_slope(v_norm):
+    """`d f_V / d v_norm` (-), > 0 everywhere."""
+    z = _FV_D2 * jnp.asarray(v_norm, dtype=float) + _FV_D3
+    return _FV_D1 * _FV_D2 / jnp.sqrt(z**2 + 1.0)
+
+
+def force_velocity_inverse(f):
+    """The normalised velocity with `f_V(v) = f` (-): `(sinh((f - d4)/d1) - d3) / d2`."""
+    return (jnp.sinh((jnp.asarray(f, dtype=float) - _FV_D4) / _FV_D1) - _FV_D3) / _FV_D2
+
+
+def passive_force_length(l_norm, e0=0.6):
+    """Passive fiber force multiplier `f_PE` (-) [DeGroote 2016, suppl. eq. S3].
+
+        f_PE(l) = (exp(k (l - 1)/e0) - exp(k (l_min - 1)/e0)) / (exp(k) - exp(k (l_min - 1)/e0))
+
+    with `k = 4`, `l_min = 0.2`: zero at `l = 0.2`, one at `l = 1 + e0` (OpenSim's
+    offset form of the paper's curve).
+
+    **Arguments:** `l_norm`: fiber length over `l_opt` (-); `e0`: passive strain at
+    which `f_PE = 1` (-).
+
+    **Returns:** `f_PE` (-), negative below `l_min`.
+    """
+    offset = jnp.exp(_PE_K * (_PE_L_MIN - 1.0) / e0)
+    num = jnp.exp(_PE_K * (jnp.asarray(l_norm, dtype=float) - 1.0) / e0) - offset
+    return num / (jnp.exp(_PE_K) - offset)
+
+
+def tendon_stiffness_constant(eps0=0.049):
+    """`k_T = ln((1 + c3)/c1) / (1 + eps0 - c2)` (-), so that `f_T(1 + eps0) = 1`."""
+    return math.log((1.0 + _T_C3) / _T_C1) / (1.0 + jnp.asarray(eps0, dtype=float) - _T_C2)
+
+
+def tendon_force_length(lt_norm, eps0=0.049):
+    """Tendon force multiplier `f_T` (-) [DeGroote 2016, suppl. eq. S1].
+
+        f_T(l) = c1 exp(k_T (l - c2)) - c3,   c1 = c3 = 0.2, c2 = 1
+
+    with `k_T` from `tendon_stiffness_constant(eps0)`: `f_T(1) = 0`, `f_T(1 + eps0) = 1`.
+    These are OpenSim 4.6's constants; the paper's `c2 = 0.995, c3 = 0.25` leave
+    `f_T(1) = -0.013` (`docs/muscle.md#degroote-fregly-2016`). Negative (a compressive
+    tendon) below the slack length, as in OpenSim.
+
+    **Arguments:** `lt_norm`: tendon length over its slack length (-); `eps0`:
+    tendon strain at `F_max` (-).
+
+    **Returns:** `f_T` (-).
+    """
+    k = tendon_stiffness_constant(eps0)
+    return _T_C1 * jnp.exp(k * (jnp.asarray(lt_norm, dtype=float) - _T_C2)) - _T_C3
+
+
+def tendon_force_length_slope(lt_norm, eps0=0.049):
+    """`d f_T / d (l_T/l_s)` (-)."""
+    k = tendon_stiffness_constant(eps0)
+    return _T_C1 * k * jnp.exp(k * (jnp.asarray(lt_norm, dtype=float) - _T_C2))
+
+
+def activation_rate(params: DeGrooteParams, e, a):
+    """`da/dt` (1/s) of the DeGroote activation dynamics [DeGroote 2016, eqs. 1-2].
+
+        f = tanh(b (e - a)) / 2,   z = 0.5 + 1.5 a
+        da/dt = ((f + 1/2) / (tau_a z) + (1/2 - f) z / tau_d) (e - a)
+
+    a smooth switch between activation (`e > a`, time constant `tau_a z`) and
+    deactivation (`tau_d / z`).
+
+    **Arguments:** `params`: a `DeGrooteParams`; `e`: excitation (-); `a`: activation (-).
+
+    **Returns:** `da/dt` (1/s).
+    """
+    z = 0.5 + 1.5 * a
+    f = 0.5 * jnp.tanh(params.b * (e - a))
+    rate = (f + 0.5) / (params.tau_a * z) + (0.5 - f) * z / params.tau_d
+    return rate * (e - a)
+
+
+class DeGrooteParams(Params):
+    """Parameters of the DeGroote–Fregly 2016 muscle (OpenSim `DeGrooteFregly2016Muscle`).
+
+    Defaults are OpenSim 4.6's. The tendon (slack length, `tendon_strain_at_one_norm_force`)
+    is a separate law (`tendax.mtu.DeGrooteTendon`), so any tendon can be put in series.
+    Fields may be arrays with a leading batch axis.
+    """
+
+    F_max: ArrayLike = param(1000.0, unit="N", domain="positive", typical=(1e-3, 1e5))
+    """Maximum isometric force (N), OpenSim `max_isometric_force`."""
+    l_opt: ArrayLike = param(0.1, unit="m", domain="positive", typical=(1e-3, 0.6))
+    """Optimal fiber length (m), `optimal_fiber_length`."""
+    alpha_opt: ArrayLike = param(0.0, unit="rad", domain="nonnegative", typical=(1e-3, 1.5))
+    """Pennation angle at the optimal fiber length (rad), `pennation_angle_at_optimal`."""
+    v_max: ArrayLike = param(10.0, unit="1/s", domain="positive", typical=(0.1, 100.0))
+    """Maximum contraction velocity in optimal fiber lengths per second (1/s),
+    `max_contraction_velocity`."""
+    tau_a: ArrayLike = param(0.015, unit="s", domain="positive", typical=(1e-4, 1.0))
+    """Activation time constant (s), `activation_time_constant`."""
+    tau_d: ArrayLike = param(0.060, unit="s", domain="positive", typical=(1e-4, 1.0))
+    """Deactivation time constant (s), `deactivation_time_constant`."""
+    b: ArrayLike = param(0.1, unit="-", domain="positive", typical=(1e-3, 1e3))
+    """Smoothing of the tanh switch (-), `activation_dynamics_smoothing`."""
+    a_0: ArrayLike = param(0.5, unit="-", domain="positive", typical=(1e-4, 1.0))
+    """Initial activation (-), `default_activation` (> 0: the velocity solve needs
+    `a f_L > 0` when neither the fiber nor the tendon is damped)."""
+    e0: ArrayLike = param(0.6, unit="-", domain="positive", typical=(1e-2, 10.0))
+    """Passive fiber strain at one normalised force (-),
+    `passive_fiber_strain_at_one_norm_force`."""
+    width_scale: ArrayLike = param(1.0, unit="-", domain="positive", typical=(1.0, 10.0))
+    """Active force-length width scale (-), `active_force_width_scale`, >= 1."""
+    beta: ArrayLike = param(0.0, unit="-", domain="nonnegative", typical=(1e-4, 10.0))
+    """Fiber damping (-), `fiber_damping`: force `F_max beta v_norm`."""
+
+    def active_force_length(self, l_norm):
+        """`f_L(l/l_opt)` with this muscle's `width_scale` (see `active_force_length`)."""
+        return active_force_length(l_norm, self.width_scale)
+
+    def passive_force_length(self, l_norm):
+        """`f_PE(l/l_opt)` with this muscle's `e0` (see `passive_force_length`)."""
+        return passive_force_length(l_norm, self.e0)
+
+    def activation_rate(self, e, a):
+        """`da/dt` (1/s), see `activation_rate`."""
+        return activation_rate(self, e, a)
+
+    def fiber_force(self, a, l, v):
+        """Fiber force `F_max (a f_L f_V + f_PE + beta v_norm)` (N) along the fiber
+        [DeGroote 2016, suppl. eq. S5], at length `l` (m) and velocity `v` (m/s)."""
+        ln = l / self.l_opt
+        vn = v / (self.v_max * self.l_opt)
+        return self.F_max * (a * self.active_force_length(ln) * force_velocity(vn)
+                             + self.passive_force_length(ln) + self.beta * vn)
