@@ -1,4 +1,8 @@
-"""Hill-type muscle [M12 §3.2]: parameters, force functions, commands, activation.
+"""Muscle models: the [M12 §3.2] Hill muscle and DeGroote–Fregly 2016 [DeGroote 2016].
+
+The Hill muscle: parameters, force functions, commands, activation. DeGroote–Fregly:
+`DeGrooteParams` and its curves under `degroote_*` names; `from_osim` reads an OpenSim
+model file.
 
 Public namespace; see `docs/muscle.md`.
 """
@@ -21,3 +25,12 @@ from ._hill import muscle_force as muscle_force
 from ._hill import passive_force as passive_force
 from ._hill import solve_velocity as solve_velocity
 from ._params import MuscleParams as MuscleParams
+from ._degroote import DeGrooteParams as DeGrooteParams
+from ._degroote import activation_rate as degroote_activation_rate
+from ._degroote import active_force_length as degroote_active_force_length
+from ._degroote import force_velocity as degroote_force_velocity
+from ._degroote import force_velocity_inverse as degroote_force_velocity_inverse
+from ._degroote import force_velocity_slope as degroote_force_velocity_slope
+from ._degroote import passive_force_length as degroote_passive_force_length
+from ._degroote import tendon_force_length as degroote_tendon_force_length
+from ._degroote import tendon_force_length_slope as degroote_tendon_force_length_slope
