@@ -1,6 +1,8 @@
-"""The muscle-tendon unit in fixed-end contraction [M12 §3.3, eqs. 19-22].
+"""The muscle-tendon unit: the [M12 §3.3] fixed-end contraction and the general MTU.
 
-Public namespace; see `docs/mtu.md`. The tendon force tables are
+Public namespace; see `docs/mtu.md`. The general MTU (`simulate_contraction`, its core
+`solve_contraction`) puts any muscle model (`MuscleParams`, `DeGrooteParams`) in series
+with any tendon law (`DeGrooteTendon`, `CollagenTendon`) along a prescribed length. The tendon force tables are
 `tendax.tendon.TendonTable`s (`tendax.tendon.force_table`, `linear_force_table`);
 the linear stiffness [M12, eq. 11] is `tendax.tendon.linear_stiffness`; the trained
 tendon (`TRAINED_CHANGES`, `trained_tendon`) is re-exported from `tendax.tendon`. The
@@ -25,6 +27,23 @@ from ._fixed_end import muscle_velocity as muscle_velocity
 from ._fixed_end import solve as solve
 from ._fixed_end import tendon_table as tendon_table
 from ._params import MTUParams as MTUParams
+from ._contraction import ContractionResult as ContractionResult
+from ._contraction import MuscleTendonUnit as MuscleTendonUnit
+from ._contraction import contraction_vector_field as contraction_vector_field
+from ._contraction import fiber_velocity_root as fiber_velocity_root
+from ._contraction import initial_fiber_length as initial_fiber_length
+from ._contraction import simulate_contraction as simulate_contraction
+from ._contraction import solve_contraction as solve_contraction
+from ._models import MUSCLE_MODELS as MUSCLE_MODELS
+from ._paths import FixedLength as FixedLength
+from ._paths import Isokinetic as Isokinetic
+from ._paths import LengthPath as LengthPath
+from ._paths import SampledLength as SampledLength
+from ._paths import Sinusoid as Sinusoid
+from ._paths import excitation_from_csv as excitation_from_csv
+from ._tendons import CollagenTendon as CollagenTendon
+from ._tendons import DeGrooteTendon as DeGrooteTendon
+from ._tendons import TabulatedTendon as TabulatedTendon
 
 _MOVED = {"plot_fec": "tendax.plot.plot_fec",
           "plot_muscle_curves": "tendax.plot.plot_muscle_curves",

@@ -1,0 +1,181 @@
+"""The general muscle-tendon unit (`tendax.mtu.simulate_contraction`).
+
+Checked against (1) the [M12] fixed-end contraction (`fixed_end_contraction`) with the
+Hill muscle and the linear tendon, and (2) an independent scipy `solve_ivp` (Radau)
+reference written here in numpy for the DeGroote muscle with pennation, fiber damping
+and DeGroote's tendon, in fixed-end, isokinetic stretch and shortening (one batched
+solve). Both at tolerances set by the integrators (stated at each assert).
+"""
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
+
+from tendax import MuscleParams
+from tendax.mtu import (
+    CollagenTendon,
+    DeGrooteTendon,
+    FixedLength,
+    Isokinetic,
+    MuscleTendonUnit,
+    SampledLength,
+    Sinusoid,
+    excitation_from_csv,
+    fixed_end_contraction,
+    simulate_contraction,
+)
+from tendax.muscle import DeGrooteParams
+from tendax.tendon import TendonParams
+
+T1 = 0.3
+TS = np.linspace(0.0, T1, 16)
+SPEEDS = np.array([0.0, 0.15, -0.15])  # m/s: fixed end, stretch, shortening
+MUSCLE = dict(F_max=800.0, l_opt=0.09, alpha_opt=0.3, v_max=10.0, beta=0.02, a_0=0.02)
+L_S = 0.2
+
+
+def _reference(speed):
+    """Numpy/scipy DeGroote MTU, written from docs/mtu.md, independent of tendax."""
+    F, lo, ao, vmax, beta, a0 = (MUSCLE[k] for k in ("F_max", "l_opt", "alpha_opt", "v_max",
+                                                     "beta", "a_0"))
+    h = lo * np.sin(ao)
+    b = [(0.8150671134243542, 1.055033428970575, 0.162384573599574, 0.063303448465465),
+         (0.433004984392647, 0.716775413397760, -0.029947116970696, 0.200356847296188),
+         (0.1, 1.0, 0.5 * np.sqrt(0.5), 0.0)]
+
+    def fl(x):
+        return sum(b1 * np.exp(-0.5 * (x - b2) ** 2 / (b3 + b4 * x) ** 2) for b1, b2, b3, b4 in b)
+
+    def fv(v):
+        return -0.3211346127989808 * np.arcsinh(-8.149 * v - 0.374) + 0.8825327733249912
+
+    def fpe(x):
+        off = np.exp(4 * (0.2 - 1) / 0.6)
+        return (np.exp(4 * (x - 1) / 0.6) - off) / (np.exp(4) - off)
+
+    kT = np.log(1.2 / 0.2) / 0.049
+
+    def ft(x):
+        return 0.2 * np.exp(kT * (x - 1)) - 0.2
+
+    l_mt0 = lo * np.cos(ao) + L_S * 1.02
+    v_mt = speed
+
+    def lmt(t):
+        return l_mt0 + speed * t
+
+    def balance(l, v, a, t):
+        along = np.sqrt(l**2 - h**2)
+        cos = along / l
+        vn = v / (vmax * lo)
+        fm = F * (a * fl(l / lo) * fv(vn) + fpe(l / lo) + beta * vn)
+        return fm * cos - F * ft((lmt(t) - along) / L_S)
+
+    l0 = brentq(lambda l: balance(l, v_mt * np.sqrt(l**2 - h**2) / l, a0, 0.0), 0.5 * lo,
+                2 * lo, xtol=1e-15, rtol=1e-15)
+
+    def velocity(t, l, a):
+        return brentq(lambda v: balance(l, v, a, t), -5 * vmax * lo, 5 * vmax * lo,
+                      xtol=1e-15, rtol=1e-15)
+
+    def rhs(t, y):
+        l, a = y
+        f = 0.5 * np.tanh(0.1 * (1.0 - a))
+        z = 0.5 + 1.5 * a
+        da = ((f + 0.5) / (0.015 * z) + (0.5 - f) * z / 0.060) * (1.0 - a)
+        return [velocity(t, l, a), da]
+
+    sol = solve_ivp(rhs, (0, T1), [l0, a0], method="LSODA", t_eval=TS, rtol=1e-12,
+                    atol=1e-14)
+    l, a = sol.y
+    along = np.sqrt(l**2 - h**2)
+    return F * ft((lmt(TS) - along) / L_S), l, a
+
+
+@pytest.fixture(scope="module")
+def degroote_batch():
+    unit = MuscleTendonUnit(DeGrooteParams(**MUSCLE), DeGrooteTendon(l_s=L_S))
+    l_mt0 = MUSCLE["l_opt"] * np.cos(MUSCLE["alpha_opt"]) + L_S * 1.02
+    path = Isokinetic(length=l_mt0, speed=SPEEDS, t_start=0.0, duration=T1)
+    return simulate_contraction(unit, path, t1=T1, ts=TS, excitation=1.0, rtol=1e-10,
+                                atol=1e-12)
+
+
+@pytest.mark.parametrize("i", range(len(SPEEDS)))
+def test_degroote_against_scipy(degroote_batch, i):
+    force, l, a = _reference(SPEEDS[i])
+    res = degroote_batch
+    peak = np.max(force)
+    # LSODA at rtol 1e-12 (1e-10 from Radau and DOP853) against Kvaerno5 at rtol 1e-10.
+    err = np.max(np.abs(res.tendon_force[i] - force)) / peak
+    assert err < 1e-7, f"tendon force: {err:.2e} of the peak"
+    np.testing.assert_allclose(res.fiber_length[i], l, rtol=1e-8)
+    np.testing.assert_allclose(res.activation[i], a, rtol=0, atol=5e-8)
+
+
+def test_degroote_outputs_consistent(degroote_batch):
+    res = degroote_batch
+    h = MUSCLE["l_opt"] * np.sin(MUSCLE["alpha_opt"])
+    np.testing.assert_allclose(res.fiber_length * np.sin(res.pennation), h, rtol=1e-12)
+    np.testing.assert_allclose(res.tendon_length + res.fiber_length * np.cos(res.pennation),
+                               res.mtu_length, rtol=1e-12)
+    # Early in the ramp (9 mm at t = 0.06 s, fibers near l_opt) the force-velocity
+    # curve orders them: eccentric > isometric > concentric.
+    assert res.tendon_force[1, 3] > res.tendon_force[0, 3] > res.tendon_force[2, 3]
+    assert res.peak_force().shape == (3,)
+
+
+def test_hill_linear_tendon_is_fixed_end_contraction():
+    """[M12] muscle + linear collagen tendon + fixed length = `fixed_end_contraction`."""
+    m, t = MuscleParams(), TendonParams()
+    ts = np.linspace(0.0, 0.6, 13)
+    ref = fixed_end_contraction(m, t, t1=0.6, ts=ts, tendon_model="linear")
+    res = simulate_contraction(MuscleTendonUnit(m, CollagenTendon(t, "linear")),
+                               FixedLength(m.l_o + t.x_o), t1=0.6, ts=ts)
+    # Two states (eps_t vs l/l_opt) at rtol 1e-8: measured 1.2e-7 of the peak force.
+    assert np.max(np.abs(res.tendon_force - ref.force)) / np.max(ref.force) < 1e-6
+    np.testing.assert_allclose(res.fiber_length, ref.muscle_length, rtol=1e-8)
+    np.testing.assert_allclose(res.activation, ref.n_a, atol=1e-8)
+
+
+def test_paths_and_files(tmp_path):
+    ramp = Isokinetic(length=0.3, speed=-0.1, t_start=0.1, duration=0.2)
+    t = np.linspace(0.0, 0.5, 11)
+    np.testing.assert_allclose(ramp(t), 0.3 - 0.1 * np.clip(t - 0.1, 0, 0.2), rtol=1e-15)
+    f = tmp_path / "lmt.csv"
+    f.write_text("t [s], l_MT [mm]\n0.0, 300\n0.1, 300\n0.3, 280\n0.5, 280\n")
+    sampled = SampledLength.from_csv(f)
+    np.testing.assert_allclose(sampled(t), ramp(t), rtol=1e-14)
+    mid = np.array([0.05, 0.2, 0.4])
+    np.testing.assert_allclose(sampled.velocity(mid), ramp.velocity(mid), atol=1e-14)
+    sine = Sinusoid(length=0.3, amplitude=0.01, frequency=2.0)
+    eps = 1e-6
+    np.testing.assert_allclose(sine.velocity(0.1), (sine(0.1 + eps) - sine(0.1 - eps)) / (2 * eps),
+                               rtol=1e-8)
+    e = tmp_path / "emg.csv"
+    e.write_text("t [ms], u [-]\n0, 0\n100, 0.5\n200, 1.0\n")
+    u = excitation_from_csv(e)
+    assert float(u(0.15)) == pytest.approx(0.75, rel=1e-14)
+    e.write_text("t [ms], u [-]\n0, 0\n100, 50\n")
+    with pytest.raises(ValueError, match=r"\[0, 1\]"):
+        excitation_from_csv(e)
+    with pytest.raises(ValueError, match="strictly"):
+        SampledLength([0.0, 0.0], [0.3, 0.3])
+
+
+def test_bad_inputs():
+    unit = MuscleTendonUnit(DeGrooteParams(), DeGrooteTendon())
+    with pytest.raises(TypeError, match="muscle must be one of"):
+        MuscleTendonUnit(TendonParams(), DeGrooteTendon())
+    with pytest.raises(TypeError, match="tendon must be"):
+        MuscleTendonUnit(DeGrooteParams(), TendonParams())
+    with pytest.raises(ValueError, match="Isokinetic.duration"):
+        Isokinetic(length=0.3, speed=0.1, duration=0.0)
+    with pytest.raises(ValueError, match="t1"):
+        simulate_contraction(unit, t1=-1.0)
+    with pytest.raises(ValueError, match="CollagenTendon.law"):
+        CollagenTendon(TendonParams(), "rubber")
+    with pytest.raises(ValueError, match="eta_m"):
+        simulate_contraction(MuscleTendonUnit(MuscleParams(eta_m=0.0),
+                                              CollagenTendon(TendonParams(eta_t=0.0))))
