@@ -13,8 +13,8 @@ import pytest
 
 from tendax.muscle import (
     DeGrooteParams,
-    degroote_active_force_length,
     degroote_activation_rate,
+    degroote_active_force_length,
     degroote_force_velocity,
     degroote_force_velocity_inverse,
     degroote_force_velocity_slope,

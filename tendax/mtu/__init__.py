@@ -1,8 +1,9 @@
 """The muscle-tendon unit: the [M12 §3.3] fixed-end contraction and the general MTU.
 
 Public namespace; see `docs/mtu.md`. The general MTU (`simulate_contraction`, its core
-`solve_contraction`) puts any muscle model (`MuscleParams`, `DeGrooteParams`) in series
-with any tendon law (`DeGrooteTendon`, `CollagenTendon`) along a prescribed length. The tendon force tables are
+`solve_contraction`) puts any muscle model (`MuscleParams`, `DeGrooteParams`) in
+series with any tendon law (`DeGrooteTendon`, `CollagenTendon`) along a prescribed
+length. The tendon force tables are
 `tendax.tendon.TendonTable`s (`tendax.tendon.force_table`, `linear_force_table`);
 the linear stiffness [M12, eq. 11] is `tendax.tendon.linear_stiffness`; the trained
 tendon (`TRAINED_CHANGES`, `trained_tendon`) is re-exported from `tendax.tendon`. The
@@ -17,6 +18,13 @@ from ..muscle._activation import twitch as twitch
 from ..muscle._hill import solve_velocity as solve_velocity
 from ..tendon._training import TRAINED_CHANGES as TRAINED_CHANGES
 from ..tendon._training import trained_tendon as trained_tendon
+from ._contraction import ContractionResult as ContractionResult
+from ._contraction import MuscleTendonUnit as MuscleTendonUnit
+from ._contraction import contraction_vector_field as contraction_vector_field
+from ._contraction import fiber_velocity_root as fiber_velocity_root
+from ._contraction import initial_fiber_length as initial_fiber_length
+from ._contraction import simulate_contraction as simulate_contraction
+from ._contraction import solve_contraction as solve_contraction
 from ._fixed_end import DEFAULT_SOLVER as DEFAULT_SOLVER
 from ._fixed_end import TENDON_MODELS as TENDON_MODELS
 from ._fixed_end import FECResult as FECResult
@@ -26,15 +34,8 @@ from ._fixed_end import fixed_end_contraction as fixed_end_contraction
 from ._fixed_end import muscle_velocity as muscle_velocity
 from ._fixed_end import solve as solve
 from ._fixed_end import tendon_table as tendon_table
-from ._params import MTUParams as MTUParams
-from ._contraction import ContractionResult as ContractionResult
-from ._contraction import MuscleTendonUnit as MuscleTendonUnit
-from ._contraction import contraction_vector_field as contraction_vector_field
-from ._contraction import fiber_velocity_root as fiber_velocity_root
-from ._contraction import initial_fiber_length as initial_fiber_length
-from ._contraction import simulate_contraction as simulate_contraction
-from ._contraction import solve_contraction as solve_contraction
 from ._models import MUSCLE_MODELS as MUSCLE_MODELS
+from ._params import MTUParams as MTUParams
 from ._paths import FixedLength as FixedLength
 from ._paths import Isokinetic as Isokinetic
 from ._paths import LengthPath as LengthPath

@@ -58,7 +58,7 @@ def force_parts(muscle, a, l):
 def force_velocity(muscle, v):
     """`f_v(v)` (-) at fiber velocity `v` (m/s)."""
     if _kind(muscle) == "degroote":
-        return dg.force_velocity(v / (muscle.v_max * muscle.l_opt))
+        return dg.degroote_force_velocity(v / (muscle.v_max * muscle.l_opt))
     return _hill.force_velocity(muscle, v)
 
 
@@ -66,7 +66,7 @@ def force_velocity_slope(muscle, v):
     """`d f_v / d v` (s/m)."""
     if _kind(muscle) == "degroote":
         scale = muscle.v_max * muscle.l_opt
-        return dg.force_velocity_slope(v / scale) / scale
+        return dg.degroote_force_velocity_slope(v / scale) / scale
     return _hill.force_velocity_slope(muscle, v)
 
 
@@ -74,7 +74,7 @@ def force_velocity_inverse(muscle, f):
     """`v` (m/s) with `f_v(v) = f`: the velocity of an undamped fiber (DeGroote only;
     the [M12] muscle always has a damper, `eta_m + eta_t > 0`)."""
     if _kind(muscle) == "degroote":
-        return dg.force_velocity_inverse(f) * muscle.v_max * muscle.l_opt
+        return dg.degroote_force_velocity_inverse(f) * muscle.v_max * muscle.l_opt
     return jnp.full_like(jnp.asarray(f, dtype=float), jnp.nan)
 
 

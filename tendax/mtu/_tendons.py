@@ -12,7 +12,7 @@ from jaxtyping import ArrayLike
 
 from .._internal._params import Params, param
 from .._internal._validate import check_choice
-from ..muscle._degroote import tendon_force_length, tendon_force_length_slope
+from ..muscle._degroote import degroote_tendon_force_length, degroote_tendon_force_length_slope
 from ..tendon._force import TendonTable
 from ..tendon._params import TendonParams
 from ._fixed_end import N_TABLE, TENDON_MODELS, elastic_force, tendon_table
@@ -40,11 +40,11 @@ class DeGrooteTendon(Params):
 
     def elastic_force(self, l_T, F_max):
         """Elastic tendon force (N) at length `l_T` (m)."""
-        return F_max * tendon_force_length(l_T / self.l_s, self.eps0)
+        return F_max * degroote_tendon_force_length(l_T / self.l_s, self.eps0)
 
     def stiffness(self, l_T, F_max):
         """`dF_T/dl_T` (N/m)."""
-        return F_max * tendon_force_length_slope(l_T / self.l_s, self.eps0) / self.l_s
+        return F_max * degroote_tendon_force_length_slope(l_T / self.l_s, self.eps0) / self.l_s
 
 
 class CollagenTendon(eqx.Module):

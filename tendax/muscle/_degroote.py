@@ -43,7 +43,7 @@ _T_C2 = 1.0
 _T_C3 = 0.2
 
 
-def active_force_length(l_norm, width_scale=1.0):
+def degroote_active_force_length(l_norm, width_scale=1.0):
     """Active force-length multiplier `f_L` (-) [DeGroote 2016, suppl. eq. S2].
 
         f_L(x) = sum_i b1i exp(-(x - b2i)^2 / (2 (b3i + b4i x)^2)),
@@ -61,7 +61,7 @@ def active_force_length(l_norm, width_scale=1.0):
                for b1, b2, b3, b4 in _FL_TERMS)
 
 
-def force_velocity(v_norm):
+def degroote_force_velocity(v_norm):
     """Force-velocity multiplier `f_V` (-) [DeGroote 2016, suppl. eq. S4].
 
         f_V(v) = d1 asinh(d2 v + d3) + d4
@@ -76,18 +76,18 @@ def force_velocity(v_norm):
     return _FV_D1 * jnp.arcsinh(_FV_D2 * jnp.asarray(v_norm, dtype=float) + _FV_D3) + _FV_D4
 
 
-def force_velocity_slope(v_norm):
+def degroote_force_velocity_slope(v_norm):
     """`d f_V / d v_norm` (-), > 0 everywhere."""
     z = _FV_D2 * jnp.asarray(v_norm, dtype=float) + _FV_D3
     return _FV_D1 * _FV_D2 / jnp.sqrt(z**2 + 1.0)
 
 
-def force_velocity_inverse(f):
+def degroote_force_velocity_inverse(f):
     """The normalised velocity with `f_V(v) = f` (-): `(sinh((f - d4)/d1) - d3) / d2`."""
     return (jnp.sinh((jnp.asarray(f, dtype=float) - _FV_D4) / _FV_D1) - _FV_D3) / _FV_D2
 
 
-def passive_force_length(l_norm, e0=0.6):
+def degroote_passive_force_length(l_norm, e0=0.6):
     """Passive fiber force multiplier `f_PE` (-) [DeGroote 2016, suppl. eq. S3].
 
         f_PE(l) = (exp(k (l - 1)/e0) - exp(k (l_min - 1)/e0)) / (exp(k) - exp(k (l_min - 1)/e0))
@@ -105,12 +105,12 @@ def passive_force_length(l_norm, e0=0.6):
     return num / (jnp.exp(_PE_K) - offset)
 
 
-def tendon_stiffness_constant(eps0=0.049):
+def degroote_tendon_stiffness_constant(eps0=0.049):
     """`k_T = ln((1 + c3)/c1) / (1 + eps0 - c2)` (-), so that `f_T(1 + eps0) = 1`."""
     return math.log((1.0 + _T_C3) / _T_C1) / (1.0 + jnp.asarray(eps0, dtype=float) - _T_C2)
 
 
-def tendon_force_length(lt_norm, eps0=0.049):
+def degroote_tendon_force_length(lt_norm, eps0=0.049):
     """Tendon force multiplier `f_T` (-) [DeGroote 2016, suppl. eq. S1].
 
         f_T(l) = c1 exp(k_T (l - c2)) - c3,   c1 = c3 = 0.2, c2 = 1
@@ -125,17 +125,17 @@ def tendon_force_length(lt_norm, eps0=0.049):
 
     **Returns:** `f_T` (-).
     """
-    k = tendon_stiffness_constant(eps0)
+    k = degroote_tendon_stiffness_constant(eps0)
     return _T_C1 * jnp.exp(k * (jnp.asarray(lt_norm, dtype=float) - _T_C2)) - _T_C3
 
 
-def tendon_force_length_slope(lt_norm, eps0=0.049):
+def degroote_tendon_force_length_slope(lt_norm, eps0=0.049):
     """`d f_T / d (l_T/l_s)` (-)."""
-    k = tendon_stiffness_constant(eps0)
+    k = degroote_tendon_stiffness_constant(eps0)
     return _T_C1 * k * jnp.exp(k * (jnp.asarray(lt_norm, dtype=float) - _T_C2))
 
 
-def activation_rate(params: DeGrooteParams, e, a):
+def degroote_activation_rate(params: DeGrooteParams, e, a):
     """`da/dt` (1/s) of the DeGroote activation dynamics [DeGroote 2016, eqs. 1-2].
 
         f = tanh(b (e - a)) / 2,   z = 0.5 + 1.5 a
@@ -189,21 +189,21 @@ class DeGrooteParams(Params):
     """Fiber damping (-), `fiber_damping`: force `F_max beta v_norm`."""
 
     def active_force_length(self, l_norm):
-        """`f_L(l/l_opt)` with this muscle's `width_scale` (see `active_force_length`)."""
-        return active_force_length(l_norm, self.width_scale)
+        """`f_L(l/l_opt)` with this muscle's `width_scale` (see `degroote_active_force_length`)."""
+        return degroote_active_force_length(l_norm, self.width_scale)
 
     def passive_force_length(self, l_norm):
-        """`f_PE(l/l_opt)` with this muscle's `e0` (see `passive_force_length`)."""
-        return passive_force_length(l_norm, self.e0)
+        """`f_PE(l/l_opt)` with this muscle's `e0` (see `degroote_passive_force_length`)."""
+        return degroote_passive_force_length(l_norm, self.e0)
 
     def activation_rate(self, e, a):
-        """`da/dt` (1/s), see `activation_rate`."""
-        return activation_rate(self, e, a)
+        """`da/dt` (1/s), see `degroote_activation_rate`."""
+        return degroote_activation_rate(self, e, a)
 
     def fiber_force(self, a, l, v):
         """Fiber force `F_max (a f_L f_V + f_PE + beta v_norm)` (N) along the fiber
         [DeGroote 2016, suppl. eq. S5], at length `l` (m) and velocity `v` (m/s)."""
         ln = l / self.l_opt
         vn = v / (self.v_max * self.l_opt)
-        return self.F_max * (a * self.active_force_length(ln) * force_velocity(vn)
+        return self.F_max * (a * self.active_force_length(ln) * degroote_force_velocity(vn)
                              + self.passive_force_length(ln) + self.beta * vn)
