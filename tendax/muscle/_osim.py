@@ -1,0 +1,132 @@
+"""`from_osim`: a muscle of an OpenSim model file as tendax parameters (plain XML).
+
+OpenSim writes only the properties that differ from their defaults, so a property
+missing from the file takes OpenSim's default, which is the tendax default of the
+matching field (`DeGrooteParams`, `tendax.mtu.DeGrooteTendon`). opensim itself is not
+needed.
+"""
+
+from __future__ import annotations
+
+import os
+import xml.etree.ElementTree as ET
+
+#: OpenSim muscle classes tendax has, and how each OpenSim property maps to a field.
+OSIM_MUSCLES = {
+    "DeGrooteFregly2016Muscle": {
+        "muscle": {
+            "max_isometric_force": "F_max",
+            "optimal_fiber_length": "l_opt",
+            "pennation_angle_at_optimal": "alpha_opt",
+            "max_contraction_velocity": "v_max",
+            "activation_time_constant": "tau_a",
+            "deactivation_time_constant": "tau_d",
+            "activation_dynamics_smoothing": "b",
+            "default_activation": "a_0",
+            "passive_fiber_strain_at_one_norm_force": "e0",
+            "active_force_width_scale": "width_scale",
+            "fiber_damping": "beta",
+        },
+        "tendon": {
+            "tendon_slack_length": "l_s",
+            "tendon_strain_at_one_norm_force": "eps0",
+        },
+    },
+}
+
+#: Boolean properties whose `true` value selects a variant tendax does not have.
+_UNSUPPORTED_FLAGS = ("ignore_tendon_compliance", "ignore_activation_dynamics",
+                      "ignore_passive_fiber_force")
+
+#: Muscle classes of OpenSim 4.6 (to tell an unsupported muscle from another element).
+_OSIM_MUSCLE_CLASSES = (
+    "DeGrooteFregly2016Muscle", "Millard2012EquilibriumMuscle", "Millard2012AccelerationMuscle",
+    "Thelen2003Muscle", "RigidTendonMuscle", "McKibbenActuator", "Schutte1993Muscle_Deprecated",
+    "Delp1990Muscle_Deprecated", "Thelen2003Muscle_Deprecated", "ContDerivMuscle_Deprecated",
+    "MeyerFregly2016Muscle",
+)
+
+
+def _muscles(root):
+    """`{name: element}` of every muscle-like element (a `*Muscle*` tag with a name)."""
+    found = {}
+    for el in root.iter():
+        tag = el.tag.split("}")[-1]
+        if (tag in _OSIM_MUSCLE_CLASSES or tag.endswith("Muscle")) and "name" in el.attrib:
+            found[el.attrib["name"]] = el
+    return found
+
+
+def _number(el, prop, path, name):
+    text = (el.text or "").strip()
+    try:
+        return float(text)
+    except ValueError:
+        raise ValueError(f"{path}: muscle {name!r}: property <{prop}> is not a number: "
+                         f"{text!r}.") from None
+
+
+def from_osim(path, name: str):
+    """Read muscle `name` of an OpenSim model file into a `tendax.mtu.MuscleTendonUnit`.
+
+    Supported: `DeGrooteFregly2016Muscle` -> `DeGrooteParams` (muscle) and
+    `tendax.mtu.DeGrooteTendon` (its tendon); properties absent from the file take
+    OpenSim's defaults (tendax's). Swap the tendon with `unit.with_tendon(...)`, e.g.
+    for the [M12] collagen tendon.
+
+    **Arguments:**
+
+    - `path`: the `.osim` file.
+    - `name`: the muscle's `name` attribute.
+
+    **Returns:** a `MuscleTendonUnit`.
+
+    **Raises:** `ValueError` for a missing or unreadable file, an unknown muscle name
+    (listing the muscles in the file), a muscle class tendax does not have (listing
+    those it has), a non-numeric property, or a variant tendax does not model
+    (`ignore_tendon_compliance`, `ignore_activation_dynamics`,
+    `ignore_passive_fiber_force` set to true).
+    """
+    from ..mtu._contraction import MuscleTendonUnit
+    from ..mtu._tendons import DeGrooteTendon
+    from ._degroote import DeGrooteParams
+
+    path = os.fspath(path)
+    if not os.path.isfile(path):
+        raise ValueError(f"{path}: no such file.")
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as err:
+        raise ValueError(f"{path}: not an XML (.osim) file: {err}.") from None
+    muscles = _muscles(root)
+    if name not in muscles:
+        listed = ", ".join(f"{n} ({el.tag})" for n, el in muscles.items()) or "none"
+        raise ValueError(f"{path}: no muscle named {name!r}; the file has: {listed}.")
+    el = muscles[name]
+    kind = el.tag.split("}")[-1]
+    if kind not in OSIM_MUSCLES:
+        raise ValueError(
+            f"{path}: muscle {name!r} is a {kind}, which tendax does not have; tendax reads "
+            + ", ".join(OSIM_MUSCLES) + " (and models the [M12] Hill muscle, "
+            "tendax.MuscleParams). Replace the muscle in OpenSim or build its tendax params "
+            "by hand."
+        )
+    for flag in _UNSUPPORTED_FLAGS:
+        child = el.find(flag)
+        if child is not None and (child.text or "").strip().lower() == "true":
+            raise ValueError(f"{path}: muscle {name!r} sets {flag} = true, a variant tendax "
+                             "does not model (it has an elastic tendon, activation dynamics "
+                             "and the passive fiber force); set it to false.")
+    mode = el.find("tendon_compliance_dynamics_mode")
+    if mode is not None and (mode.text or "").strip() not in ("explicit", "implicit"):
+        raise ValueError(f"{path}: muscle {name!r}: unknown tendon_compliance_dynamics_mode "
+                         f"{mode.text!r}.")
+    values = {}
+    for part, table in OSIM_MUSCLES[kind].items():
+        values[part] = {}
+        for prop, field in table.items():
+            child = el.find(prop)
+            if child is not None:
+                values[part][field] = _number(child, prop, path, name)
+    return MuscleTendonUnit(DeGrooteParams(**values["muscle"]),
+                            DeGrooteTendon(**values["tendon"]))

@@ -1,0 +1,100 @@
+"""`tendax.muscle.from_osim`: OpenSim model files read with plain XML parsing."""
+
+import numpy as np
+import pytest
+
+from tendax.mtu import DeGrooteTendon, MuscleTendonUnit
+from tendax.muscle import DeGrooteParams, from_osim
+
+OSIM = """<?xml version="1.0" encoding="UTF-8" ?>
+<OpenSimDocument Version="40600">
+  <Model name="one">
+    <ForceSet name="forceset">
+      <objects>
+        <DeGrooteFregly2016Muscle name="soleus">
+          <max_isometric_force>3549</max_isometric_force>
+          <optimal_fiber_length>0.044</optimal_fiber_length>
+          <tendon_slack_length>0.248</tendon_slack_length>
+          <pennation_angle_at_optimal>0.4363</pennation_angle_at_optimal>
+          <max_contraction_velocity>8</max_contraction_velocity>
+          <fiber_damping>0.01</fiber_damping>
+          <tendon_strain_at_one_norm_force>0.06</tendon_strain_at_one_norm_force>
+        </DeGrooteFregly2016Muscle>
+        <Thelen2003Muscle name="gastroc">
+          <max_isometric_force>1500</max_isometric_force>
+        </Thelen2003Muscle>
+        <DeGrooteFregly2016Muscle name="rigid">
+          <ignore_tendon_compliance>true</ignore_tendon_compliance>
+        </DeGrooteFregly2016Muscle>
+      </objects>
+    </ForceSet>
+  </Model>
+</OpenSimDocument>
+"""
+
+
+@pytest.fixture
+def osim_file(tmp_path):
+    path = tmp_path / "one.osim"
+    path.write_text(OSIM)
+    return path
+
+
+def test_reads_degroote(osim_file):
+    unit = from_osim(osim_file, "soleus")
+    assert isinstance(unit, MuscleTendonUnit)
+    m, t = unit.muscle, unit.tendon
+    assert isinstance(m, DeGrooteParams) and isinstance(t, DeGrooteTendon)
+    assert (m.F_max, m.l_opt, m.alpha_opt, m.v_max, m.beta) == (3549.0, 0.044, 0.4363, 8.0,
+                                                                 0.01)
+    assert (t.l_s, t.eps0) == (0.248, 0.06)
+    # Absent properties: OpenSim's defaults.
+    d = DeGrooteParams()
+    assert (m.tau_a, m.tau_d, m.b, m.a_0, m.e0, m.width_scale) == (
+        d.tau_a, d.tau_d, d.b, d.a_0, d.e0, d.width_scale)
+
+
+def test_errors(osim_file, tmp_path):
+    with pytest.raises(ValueError, match=r"no muscle named 'tibialis'.*soleus.*gastroc"):
+        from_osim(osim_file, "tibialis")
+    with pytest.raises(ValueError, match=r"Thelen2003Muscle.*DeGrooteFregly2016Muscle"):
+        from_osim(osim_file, "gastroc")
+    with pytest.raises(ValueError, match="ignore_tendon_compliance"):
+        from_osim(osim_file, "rigid")
+    with pytest.raises(ValueError, match="no such file"):
+        from_osim(tmp_path / "missing.osim", "soleus")
+    bad = tmp_path / "bad.osim"
+    bad.write_text(OSIM.replace("<max_contraction_velocity>8<", "<max_contraction_velocity>x<"))
+    with pytest.raises(ValueError, match="max_contraction_velocity"):
+        from_osim(bad, "soleus")
+
+
+def test_file_written_by_opensim(tmp_path):
+    """A model printed by OpenSim itself (only non-default properties are written)."""
+    osim = pytest.importorskip("opensim")
+    model = osim.Model()
+    body = osim.Body("b", 1.0, osim.Vec3(0), osim.Inertia(1))
+    model.addBody(body)
+    model.addJoint(osim.SliderJoint("j", model.getGround(), body))
+    m = osim.DeGrooteFregly2016Muscle()
+    m.setName("vastus")
+    m.set_max_isometric_force(2500.0)
+    m.set_optimal_fiber_length(0.087)
+    m.set_tendon_slack_length(0.136)
+    m.set_pennation_angle_at_optimal(0.0524)
+    m.set_passive_fiber_strain_at_one_norm_force(0.5)
+    m.set_default_activation(0.05)
+    m.addNewPathPoint("o", model.getGround(), osim.Vec3(0))
+    m.addNewPathPoint("i", body, osim.Vec3(0.3, 0, 0))
+    model.addForce(m)
+    model.finalizeConnections()
+    path = tmp_path / "vastus.osim"
+    model.printToXML(str(path))
+    unit = from_osim(path, "vastus")
+    got = [unit.muscle.F_max, unit.muscle.l_opt, unit.tendon.l_s, unit.muscle.alpha_opt,
+           unit.muscle.e0, unit.muscle.a_0, unit.muscle.v_max, unit.tendon.eps0]
+    want = [m.get_max_isometric_force(), m.get_optimal_fiber_length(),
+            m.get_tendon_slack_length(), m.get_pennation_angle_at_optimal(),
+            m.get_passive_fiber_strain_at_one_norm_force(), m.get_default_activation(),
+            m.get_max_contraction_velocity(), m.get_tendon_strain_at_one_norm_force()]
+    np.testing.assert_array_equal(got, want)
