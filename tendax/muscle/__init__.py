@@ -33,6 +33,6 @@ from ._hill import force_velocity_slope as force_velocity_slope
 from ._hill import muscle_force as muscle_force
 from ._hill import passive_force as passive_force
 from ._hill import solve_velocity as solve_velocity
-from ._params import MuscleParams as MuscleParams
 from ._osim import OSIM_MUSCLES as OSIM_MUSCLES
 from ._osim import from_osim as from_osim
+from ._params import MuscleParams as MuscleParams

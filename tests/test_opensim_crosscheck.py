@@ -1,0 +1,103 @@
+"""tendax against OpenSim 4.6 itself: one DeGroote–Fregly muscle on a prescribed slider.
+
+OpenSim model: ground -> `DeGrooteFregly2016Muscle` -> a body on a slider joint whose
+coordinate is prescribed (`l_MT(t) = 0.3 m + speed t`), excitation 1 from a
+`PrescribedController`, muscles equilibrated at t = 0 (`equilibrateMuscles`), integrated
+by `opensim.Manager` (Runge–Kutta–Merson, accuracy 1e-9). tendax: the same muscle read
+back from the `.osim` file OpenSim wrote (`tendax.muscle.from_osim`), the same
+`Isokinetic` path, `simulate_contraction` at rtol 1e-10. Fixed end (speed 0),
+isokinetic stretch (+0.1 m/s) and shortening (-0.1 m/s), 0.3 s each, one batched solve.
+
+OpenSim 4.6 keeps the activation time constants in function statics (the first
+DeGroote muscle of a process fixes them for all: measured), so the model uses the
+default constants, like every other OpenSim check of this suite.
+"""
+
+import numpy as np
+import pytest
+
+osim = pytest.importorskip("opensim")
+
+from tendax.mtu import Isokinetic, simulate_contraction  # noqa: E402
+from tendax.muscle import from_osim  # noqa: E402
+
+T1 = 0.3
+TS = np.linspace(0.0, T1, 16)
+SPEEDS = np.array([0.0, 0.1, -0.1])
+L_MT0 = 0.3
+ALPHA, A_0 = 0.2, 0.02
+
+
+def _model(speed):
+    model = osim.Model()
+    model.setName("one_muscle")
+    body = osim.Body("b", 1.0, osim.Vec3(0), osim.Inertia(1))
+    model.addBody(body)
+    joint = osim.SliderJoint("j", model.getGround(), body)
+    model.addJoint(joint)
+    coord = joint.updCoordinate()
+    coord.setName("x")
+    coord.setRangeMin(-10.0)
+    coord.setRangeMax(10.0)
+    coord.setPrescribedFunction(osim.LinearFunction(float(speed), L_MT0))
+    coord.setDefaultIsPrescribed(True)
+    m = osim.DeGrooteFregly2016Muscle()
+    m.setName("m")
+    m.set_pennation_angle_at_optimal(ALPHA)
+    m.set_default_activation(A_0)
+    m.addNewPathPoint("o", model.getGround(), osim.Vec3(0))
+    m.addNewPathPoint("i", body, osim.Vec3(0))
+    model.addForce(m)
+    ctrl = osim.PrescribedController()
+    ctrl.addActuator(m)
+    ctrl.prescribeControlForActuator("m", osim.Constant(1.0))
+    model.addController(ctrl)
+    model.finalizeConnections()
+    return model, m
+
+
+def _simulate(speed):
+    model, m = _model(speed)
+    state = model.initSystem()
+    model.equilibrateMuscles(state)
+    manager = osim.Manager(model)
+    manager.setIntegratorAccuracy(1e-9)
+    manager.initialize(state)
+    out = []
+    for t in TS:
+        if t > 0:
+            state = manager.integrate(float(t))
+        model.realizeDynamics(state)
+        out.append((m.getTendonForce(state), m.getFiberLength(state),
+                    m.getFiberVelocity(state), m.getActivation(state), m.getLength(state)))
+    return np.array(out).T
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    path = tmp_path_factory.mktemp("osim") / "one_muscle.osim"
+    _model(0.0)[0].printToXML(str(path))
+    unit = from_osim(path, "m")
+    assert float(unit.muscle.alpha_opt) == ALPHA and float(unit.muscle.a_0) == A_0
+    ours = simulate_contraction(
+        unit, Isokinetic(length=L_MT0, speed=SPEEDS, t_start=0.0, duration=T1), t1=T1,
+        ts=TS, excitation=1.0, rtol=1e-10, atol=1e-12)
+    theirs = [_simulate(s) for s in SPEEDS]
+    return ours, theirs
+
+
+@pytest.mark.parametrize("i,label", [(0, "fixed end"), (1, "stretch"), (2, "shortening")])
+def test_against_opensim(runs, i, label):
+    ours, theirs = runs
+    force, l_f, v_f, a, l_mt = theirs[i]
+    np.testing.assert_allclose(ours.mtu_length[i], l_mt, rtol=1e-12, err_msg=label)
+    peak = np.max(force)
+    # Both integrators run far below the asked 1 % (OpenSim's accuracy 1e-9 is relative
+    # per step): measured <= 1e-6 of the peak; asserted at 1e-5.
+    err_f = np.max(np.abs(ours.tendon_force[i] - force)) / peak
+    assert err_f < 1e-5, f"{label}: tendon force off by {err_f:.2e} of the peak"
+    np.testing.assert_allclose(ours.fiber_length[i], l_f, rtol=1e-6, err_msg=label)
+    v_scale = np.max(np.abs(v_f))
+    err_v = np.max(np.abs(ours.fiber_velocity[i] - v_f)) / v_scale
+    assert err_v < 1e-4, f"{label}: fiber velocity off by {err_v:.2e} of its largest value"
+    np.testing.assert_allclose(ours.activation[i], a, rtol=0, atol=1e-7, err_msg=label)
