@@ -37,14 +37,16 @@ def coefficients(freq, E=TABLE1["E"], eta=TABLE1["eta"], **overrides) -> np.ndar
     """`(alpha, beta, W, omega_n^2, Z, 2 pi f)` of [P14, eqs. 11, 13, 16] (SI)."""
     p = dict(TABLE1, E=E, eta=eta, **overrides)
     area = math.pi * p["d_T"] ** 2 / 4
-    return np.array([
-        math.pi**2 * p["E"] / (p["rho"] * p["L"] ** 3),
-        p["eta"] * p["d_T"] * p["L"] / (p["rho"] * area),
-        math.pi**2 / (4 * p["L"]),
-        p["E"] * area / (p["L"] * p["M"]),
-        p["Z"],
-        2 * math.pi * float(freq),
-    ])
+    return np.array(
+        [
+            math.pi**2 * p["E"] / (p["rho"] * p["L"] ** 3),
+            p["eta"] * p["d_T"] * p["L"] / (p["rho"] * area),
+            math.pi**2 / (4 * p["L"]),
+            p["E"] * area / (p["L"] * p["M"]),
+            p["Z"],
+            2 * math.pi * float(freq),
+        ]
+    )
 
 
 # --------------------------------------------------------------------------- numpy
@@ -52,24 +54,28 @@ def rhs(t, y, c):
     """[P14, eq. 17], numpy; `c` from `coefficients`."""
     alpha, beta, W, wn2, Z, omega = c
     x1, x2, x3, x4 = y[0], y[1], y[2], y[3]
-    return np.array([
-        x3,
-        x4,
-        -beta * x3 - alpha * x2 * x1 - alpha * W * x1**3 - alpha * Z * np.cos(omega * t),
-        -wn2 * x2 - wn2 * W * x1**2,
-    ])
+    return np.array(
+        [
+            x3,
+            x4,
+            -beta * x3 - alpha * x2 * x1 - alpha * W * x1**3 - alpha * Z * np.cos(omega * t),
+            -wn2 * x2 - wn2 * W * x1**2,
+        ]
+    )
 
 
 def jac(t, y, c):
     """Jacobian of `rhs` with respect to `y`."""
     alpha, beta, W, wn2 = c[0], c[1], c[2], c[3]
     x1, x2 = y[0], y[1]
-    return np.array([
-        [0.0, 0.0, 1.0, 0.0],
-        [0.0, 0.0, 0.0, 1.0],
-        [-alpha * x2 - 3 * alpha * W * x1**2, -alpha * x1, -beta, 0.0],
-        [-2 * wn2 * W * x1, -wn2, 0.0, 0.0],
-    ])
+    return np.array(
+        [
+            [0.0, 0.0, 1.0, 0.0],
+            [0.0, 0.0, 0.0, 1.0],
+            [-alpha * x2 - 3 * alpha * W * x1**2, -alpha * x1, -beta, 0.0],
+            [-2 * wn2 * W * x1, -wn2, 0.0, 0.0],
+        ]
+    )
 
 
 def rhs_sens(t, y, c):
@@ -78,8 +84,9 @@ def rhs_sens(t, y, c):
     x = y[:4]
     J = jac(t, x, c)
     z0 = Z * np.cos(omega * t)
-    g_E = np.array([0.0, 0.0, -alpha * (x[1] * x[0] + W * x[0] ** 3 + z0),
-                    -wn2 * (x[1] + W * x[0] ** 2)])
+    g_E = np.array(
+        [0.0, 0.0, -alpha * (x[1] * x[0] + W * x[0] ** 3 + z0), -wn2 * (x[1] + W * x[0] ** 2)]
+    )
     g_eta = np.array([0.0, 0.0, -beta * x[2], 0.0])
     return np.concatenate([rhs(t, x, c), J @ y[4:8] + g_E, J @ y[8:12] + g_eta])
 
@@ -117,8 +124,17 @@ def radau(c, ts, rtol, atol, sens=False):
     from scipy.integrate import solve_ivp
 
     f, J, n = (rhs_sens, jac_sens, 12) if sens else (rhs, jac, 4)
-    sol = solve_ivp(f, (0.0, float(ts[-1])), np.zeros(n), method="Radau", t_eval=ts,
-                    rtol=rtol, atol=atol, jac=J, args=(c,))
+    sol = solve_ivp(
+        f,
+        (0.0, float(ts[-1])),
+        np.zeros(n),
+        method="Radau",
+        t_eval=ts,
+        rtol=rtol,
+        atol=atol,
+        jac=J,
+        args=(c,),
+    )
     if sol.status != 0:
         raise RuntimeError(f"Radau failed: {sol.message}")
     return sol.y.T, sol.nfev
@@ -203,7 +219,9 @@ def casadi_dae():
     ode = ca.vertcat(
         x3,
         x4,
-        -beta * x3 - alpha * x2 * x1 - alpha * W * x1**3
+        -beta * x3
+        - alpha * x2 * x1
+        - alpha * W * x1**3
         - alpha * Z * ca.cos(2 * math.pi * freq * t),
         -wn2 * x2 - wn2 * W * x1**2,
     )

@@ -21,8 +21,10 @@ def cached(path: Path, key: dict, compute):
     if path.exists():
         data = np.load(path)
         same = all(
-            f"key_{k}" in data.files and np.shape(data[f"key_{k}"]) == np.shape(v)
-            and np.array_equal(data[f"key_{k}"], v) for k, v in key.items()
+            f"key_{k}" in data.files
+            and np.shape(data[f"key_{k}"]) == np.shape(v)
+            and np.array_equal(data[f"key_{k}"], v)
+            for k, v in key.items()
         )
         if same:
             return {k: data[k] for k in data.files if not k.startswith("key_")}, True
@@ -39,17 +41,26 @@ def radau_batch(freqs, Es, ts, rtol, atol, eta=None, label="reference"):
     for i, (f, E) in enumerate(zip(freqs, Es, strict=True)):
         c = coefficients(f, E=E) if eta is None else coefficients(f, E=E, eta=eta)
         ys[i] = radau(c, ts, rtol, atol)[0]
-        print(f"  {label}: {i + 1}/{len(freqs)} (f = {f:g} Hz, E = {E:.3g} Pa) "
-              f"{time.perf_counter() - start:.0f} s", flush=True)
+        print(
+            f"  {label}: {i + 1}/{len(freqs)} (f = {f:g} Hz, E = {E:.3g} Pa) "
+            f"{time.perf_counter() - start:.0f} s",
+            flush=True,
+        )
     return ys
 
 
 def trajectories(path, freqs, Es, ts, rtol, atol, label="reference"):
     """Cached `radau_batch` at `path`; returns `(ys, was_cached)`."""
-    key = dict(freqs=np.asarray(freqs, float), Es=np.asarray(Es, float),
-               ts=np.asarray(ts, float), rtol=float(rtol), atol=float(atol))
-    out, hit = cached(path, key, lambda: dict(
-        ys=radau_batch(freqs, Es, ts, rtol, atol, label=label)))
+    key = dict(
+        freqs=np.asarray(freqs, float),
+        Es=np.asarray(Es, float),
+        ts=np.asarray(ts, float),
+        rtol=float(rtol),
+        atol=float(atol),
+    )
+    out, hit = cached(
+        path, key, lambda: dict(ys=radau_batch(freqs, Es, ts, rtol, atol, label=label))
+    )
     return out["ys"], hit
 
 
@@ -59,8 +70,13 @@ def gradient(path, freq, ts, window, rtol, atol):
     From Radau on the 12-equation forward-sensitivity system (`rhs_sens`). Returns
     `(J, grad, was_cached)`.
     """
-    key = dict(freq=float(freq), ts=np.asarray(ts, float), window=np.asarray(window, float),
-               rtol=float(rtol), atol=float(atol))
+    key = dict(
+        freq=float(freq),
+        ts=np.asarray(ts, float),
+        window=np.asarray(window, float),
+        rtol=float(rtol),
+        atol=float(atol),
+    )
 
     def compute():
         start = time.perf_counter()
@@ -75,4 +91,3 @@ def gradient(path, freq, ts, window, rtol, atol):
 
     out, hit = cached(path, key, compute)
     return float(out["J"]), out["grad"], hit
-

@@ -70,14 +70,23 @@ def workloads(quick: bool) -> dict:
     ts_b = np.linspace(0.0, t_b, int(round(t_b / DT_SAVE)) + 1)
     window = (t_w1 - t_w1 / 6, t_w1)  # [50, 60] s; quick [5, 6] s
     if quick:
-        rtols = dict(tendax=[1e-6, 1e-9], numbalsoda=[1e-7, 1e-10], cvodes=[1e-7, 1e-10],
-                     idas=[1e-7, 1e-10], scipy=[1e-6])
+        rtols = dict(
+            tendax=[1e-6, 1e-9],
+            numbalsoda=[1e-7, 1e-10],
+            cvodes=[1e-7, 1e-10],
+            idas=[1e-7, 1e-10],
+            scipy=[1e-6],
+        )
     else:
         peer = [1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12]
-        rtols = dict(tendax=[1e-6, 1e-8, 1e-10, 1e-12], numbalsoda=peer, cvodes=peer,
-                     idas=peer, scipy=[1e-6, 1e-8])
-    return dict(t_w1=t_w1, ts_w1=ts_w1, t_batch=t_b, ts_batch=ts_b, window=window,
-                rtols=rtols)
+        rtols = dict(
+            tendax=[1e-6, 1e-8, 1e-10, 1e-12],
+            numbalsoda=peer,
+            cvodes=peer,
+            idas=peer,
+            scipy=[1e-6, 1e-8],
+        )
+    return dict(t_w1=t_w1, ts_w1=ts_w1, t_batch=t_b, ts_batch=ts_b, window=window, rtols=rtols)
 
 
 def parse_kw(items) -> dict:
@@ -147,8 +156,9 @@ def check_models(methods):
         if ca_f is not None:
             got["casadi SX"] = np.asarray(ca_f(t, y, [E, eta, f])).ravel()
         for name, v in got.items():
-            np.testing.assert_allclose(v, ref, rtol=1e-12, atol=0,
-                                       err_msg=f"{name} vs tendax.string.vector_field")
+            np.testing.assert_allclose(
+                v, ref, rtol=1e-12, atol=0, err_msg=f"{name} vs tendax.string.vector_field"
+            )
             worst = max(worst, float(np.max(np.abs(v - ref) / np.abs(ref))))
 
         # Sensitivities to (ln E, ln eta): d/de f(t, y + e s, E e^e1, eta e^e2).
@@ -156,18 +166,29 @@ def check_models(methods):
             p = StringParams.human_tendon(E=E * jnp.exp(lnE), eta=eta * jnp.exp(lneta))
             return vector_field(t, z, (p, f, "additive"))
 
-        sens_ref = [np.asarray(jax.jvp(f_of, (jnp.asarray(y), 0.0, 0.0),
-                                       (jnp.asarray(s[4 * k : 4 * k + 4]),
-                                        float(k == 0), float(k == 1)))[1]) for k in (0, 1)]
+        sens_ref = [
+            np.asarray(
+                jax.jvp(
+                    f_of,
+                    (jnp.asarray(y), 0.0, 0.0),
+                    (jnp.asarray(s[4 * k : 4 * k + 4]), float(k == 0), float(k == 1)),
+                )[1]
+            )
+            for k in (0, 1)
+        ]
         ys = np.concatenate([y, s])
         sens = {"numpy": pm.rhs_sens(t, ys, c)}
         if cf is not None:
             sens["numba cfunc"] = pm.call_cfunc(cf[1], t, ys, c)
         for name, v in sens.items():
             for k in (0, 1):
-                np.testing.assert_allclose(v[4 + 4 * k : 8 + 4 * k], sens_ref[k], rtol=1e-12,
-                                           atol=1e-12 * np.max(np.abs(sens_ref[k])),
-                                           err_msg=f"{name} sensitivity vs jax.jvp")
+                np.testing.assert_allclose(
+                    v[4 + 4 * k : 8 + 4 * k],
+                    sens_ref[k],
+                    rtol=1e-12,
+                    atol=1e-12 * np.max(np.abs(sens_ref[k])),
+                    err_msg=f"{name} sensitivity vs jax.jvp",
+                )
     return worst
 
 
@@ -197,9 +218,18 @@ def tendax_traj_fn(solver, adjoint, rtol, atol, ts, t1, kw):
     ts = jnp.asarray(ts)
 
     def one(f, E):
-        sol = simulate(StringParams.human_tendon(E=E), f, t1, ts=ts, solver=solver,
-                       rtol=rtol, atol=atol, throw=False, adjoint=adjoint,
-                       **{"max_steps": 10_000_000, **kw})
+        sol = simulate(
+            StringParams.human_tendon(E=E),
+            f,
+            t1,
+            ts=ts,
+            solver=solver,
+            rtol=rtol,
+            atol=atol,
+            throw=False,
+            adjoint=adjoint,
+            **{"max_steps": 10_000_000, **kw},
+        )
         return sol.ys, sol.num_steps, sol.result == diffrax.RESULTS.successful
 
     fn = jax.jit(jax.vmap(one))
@@ -219,8 +249,17 @@ def tendax_grad_fn(solver, mode, rtol, atol, ts, t1, kw):
 
     def J(theta):
         p = StringParams.human_tendon(E=theta[0], eta=theta[1])
-        sol = simulate(p, GRAD_FREQ, t1, ts=ts, solver=solver, rtol=rtol, atol=atol,
-                       adjoint=adjoint, **{"max_steps": 10_000_000, **kw})
+        sol = simulate(
+            p,
+            GRAD_FREQ,
+            t1,
+            ts=ts,
+            solver=solver,
+            rtol=rtol,
+            atol=atol,
+            adjoint=adjoint,
+            **{"max_steps": 10_000_000, **kw},
+        )
         return jnp.mean(sol.ys[:, 1])
 
     if mode == "jacfwd":
@@ -243,8 +282,9 @@ def numbalsoda_traj(members, ts, rtol, atol):
     def run():
         out = np.empty((len(cs), len(ts), 4))
         for i, c in enumerate(cs):
-            usol, ok = lsoda(f.address, np.zeros(4), ts, data=c, rtol=rtol, atol=atol,
-                             mxstep=100_000_000)
+            usol, ok = lsoda(
+                f.address, np.zeros(4), ts, data=c, rtol=rtol, atol=atol, mxstep=100_000_000
+            )
             out[i] = usol if ok else np.nan
         return out
 
@@ -304,13 +344,15 @@ def numbalsoda_grad(ts, window, rtol, atol):
     t_eval = np.concatenate([[0.0], ts[(ts >= window[0]) & (ts <= window[1])]])
 
     def run():
-        u, ok = lsoda(fs.address, np.zeros(12), t_eval, data=c, rtol=rtol, atol=atol,
-                      mxstep=100_000_000)
+        u, ok = lsoda(
+            fs.address, np.zeros(12), t_eval, data=c, rtol=rtol, atol=atol, mxstep=100_000_000
+        )
         if not ok:
             return np.nan, np.full(2, np.nan)
         u = u[1:]
-        return u[:, 1].mean(), np.array([u[:, 5].mean() / pm.TABLE1["E"],
-                                         u[:, 9].mean() / pm.TABLE1["eta"]])
+        return u[:, 1].mean(), np.array(
+            [u[:, 5].mean() / pm.TABLE1["E"], u[:, 9].mean() / pm.TABLE1["eta"]]
+        )
 
     return run
 
@@ -343,8 +385,9 @@ def scipy_grad(ts, window, rtol, atol):
 
     def run():
         y = pm.radau(c, ts, rtol, atol, sens=True)[0][mask]
-        return y[:, 1].mean(), np.array([y[:, 5].mean() / pm.TABLE1["E"],
-                                         y[:, 9].mean() / pm.TABLE1["eta"]])
+        return y[:, 1].mean(), np.array(
+            [y[:, 5].mean() / pm.TABLE1["E"], y[:, 9].mean() / pm.TABLE1["eta"]]
+        )
 
     return run
 
@@ -370,24 +413,44 @@ def run_traj_workload(wname, members, ts, t1, ref, ref_idx, args, rtols, kw):
 
     def record(method, rtol, cold, warm, ys, extra):
         err = traj_error(ys[ref_idx], ref)
-        row = dict(workload=wname, method=method, rtol=rtol, atol=rtol * args.atol_scale,
-                   time_s=warm, cold_s=cold, error=err, **extra)
+        row = dict(
+            workload=wname,
+            method=method,
+            rtol=rtol,
+            atol=rtol * args.atol_scale,
+            time_s=warm,
+            cold_s=cold,
+            error=err,
+            **extra,
+        )
         rows.append(row)
-        print(f"  {wname:5s} {method:32s} rtol {rtol:7.0e}  {warm:8.3f} s  "
-              f"(first call {cold:7.2f} s)  error {err:8.1e}", flush=True)
+        print(
+            f"  {wname:5s} {method:32s} rtol {rtol:7.0e}  {warm:8.3f} s  "
+            f"(first call {cold:7.2f} s)  error {err:8.1e}",
+            flush=True,
+        )
 
     if "tendax" in args.methods:
         for label, solver, adjoint in tendax_variants(args):
             for rtol in rtols["tendax"]:
                 fn = tendax_traj_fn(solver, adjoint, rtol, rtol * args.atol_scale, ts, t1, kw)
-                cold, warm, (ys, steps, res) = timed(lambda fn=fn: fn(f_arr, E_arr),
-                                                     args.reps)
+                cold, warm, (ys, steps, res) = timed(lambda fn=fn: fn(f_arr, E_arr), args.reps)
                 ys, steps = np.asarray(ys), np.asarray(steps)
                 ok = np.asarray(res, dtype=bool)
                 ys = np.where(ok[:, None, None], ys, np.nan)
-                record(label, rtol, cold, warm, ys, dict(
-                    compile_s=max(cold - warm, 0.0), lockstep_steps=int(steps.max()),
-                    steps_sum=int(steps.sum()), failed=int((~ok).sum())))
+                record(
+                    label,
+                    rtol,
+                    cold,
+                    warm,
+                    ys,
+                    dict(
+                        compile_s=max(cold - warm, 0.0),
+                        lockstep_steps=int(steps.max()),
+                        steps_sum=int(steps.sum()),
+                        failed=int((~ok).sum()),
+                    ),
+                )
     for method in ("numbalsoda", "cvodes", "idas", "scipy"):
         if method not in args.methods:
             continue
@@ -408,9 +471,18 @@ def run_traj_workload(wname, members, ts, t1, ref, ref_idx, args, rtols, kw):
                 cold = warm = time.perf_counter() - t0
             else:
                 cold, warm, ys = timed(run, reps)
-            record(method, rtol, cold, warm, ys, dict(
-                setup_s=setup, failed=int(np.sum(~np.all(np.isfinite(ys), axis=(1, 2)))),
-                **stats))
+            record(
+                method,
+                rtol,
+                cold,
+                warm,
+                ys,
+                dict(
+                    setup_s=setup,
+                    failed=int(np.sum(~np.all(np.isfinite(ys), axis=(1, 2)))),
+                    **stats,
+                ),
+            )
     return rows
 
 
@@ -421,19 +493,32 @@ def run_grad_workload(ts, t1, window, ref, args, rtols, kw):
 
     def record(method, rtol, cold, warm, J, g, extra=None):
         err = grad_error(J, g, J_ref, g_ref)
-        rows.append(dict(workload="grad", method=method, rtol=rtol, atol=rtol * args.atol_scale,
-                         time_s=warm, cold_s=cold, error=err, J=float(J),
-                         grad=np.asarray(g, float).tolist(), **(extra or {})))
-        print(f"  grad  {method:32s} rtol {rtol:7.0e}  {warm:8.3f} s  "
-              f"(first call {cold:7.2f} s)  error {err:8.1e}", flush=True)
+        rows.append(
+            dict(
+                workload="grad",
+                method=method,
+                rtol=rtol,
+                atol=rtol * args.atol_scale,
+                time_s=warm,
+                cold_s=cold,
+                error=err,
+                J=float(J),
+                grad=np.asarray(g, float).tolist(),
+                **(extra or {}),
+            )
+        )
+        print(
+            f"  grad  {method:32s} rtol {rtol:7.0e}  {warm:8.3f} s  "
+            f"(first call {cold:7.2f} s)  error {err:8.1e}",
+            flush=True,
+        )
 
     if "tendax" in args.methods:
         for name in args.tendax_solver:
             solver = None if name == "default" else name
             for mode, label in (("grad", "jax.grad"), ("jacfwd", "jax.jacfwd ForwardMode")):
                 for rtol in rtols["tendax"]:
-                    fn = tendax_grad_fn(solver, mode, rtol, rtol * args.atol_scale, ts_win, t1,
-                                        kw)
+                    fn = tendax_grad_fn(solver, mode, rtol, rtol * args.atol_scale, ts_win, t1, kw)
                     try:
                         cold, warm, (v, g) = timed(fn, args.reps)
                         v, g = float(v), np.asarray(g)
@@ -441,8 +526,15 @@ def run_grad_workload(ts, t1, window, ref, args, rtols, kw):
                         print(f"  grad  tendax {name} {label} rtol {rtol:g} failed: {exc}")
                         cold = warm = float("nan")
                         v, g = np.nan, np.full(2, np.nan)
-                    record(f"tendax {name} {label}", rtol, cold, warm, v, g,
-                           dict(compile_s=max(cold - warm, 0.0)))
+                    record(
+                        f"tendax {name} {label}",
+                        rtol,
+                        cold,
+                        warm,
+                        v,
+                        g,
+                        dict(compile_s=max(cold - warm, 0.0)),
+                    )
     for method in ("numbalsoda", "cvodes", "idas", "scipy"):
         if method not in args.methods:
             continue
@@ -450,13 +542,14 @@ def run_grad_workload(ts, t1, window, ref, args, rtols, kw):
             atol = rtol * args.atol_scale
             t0 = time.perf_counter()
             if method == "numbalsoda":
-                run, label = numbalsoda_grad(ts, window, rtol, atol), \
-                    "numbalsoda sensitivity ODE"
+                run, label = numbalsoda_grad(ts, window, rtol, atol), "numbalsoda sensitivity ODE"
             elif method == "scipy":
                 run, label = scipy_grad(ts, window, rtol, atol), "scipy Radau sensitivity ODE"
             else:
-                run, label = casadi_grad(method, ts, window, rtol, atol), \
-                    f"{method} forward sensitivities"
+                run, label = (
+                    casadi_grad(method, ts, window, rtol, atol),
+                    f"{method} forward sensitivities",
+                )
             setup = time.perf_counter() - t0
             if method == "scipy":
                 t0 = time.perf_counter()
@@ -485,52 +578,83 @@ def summarize(rows, target):
         t_name = min(tendax, key=lambda m: best[m]["time_s"]) if tendax else None
         out[w] = dict(
             tendax_best=t_name,
-            rows=[dict(method=m, time_s=best[m]["time_s"] if m in best else None,
-                       rtol=best[m]["rtol"] if m in best else None,
-                       error=best[m]["error"] if m in best else None,
-                       over_tendax=(best[m]["time_s"] / t_ref
-                                    if m in best and t_ref else None))
-                  for m in methods])
+            rows=[
+                dict(
+                    method=m,
+                    time_s=best[m]["time_s"] if m in best else None,
+                    rtol=best[m]["rtol"] if m in best else None,
+                    error=best[m]["error"] if m in best else None,
+                    over_tendax=(best[m]["time_s"] / t_ref if m in best and t_ref else None),
+                )
+                for m in methods
+            ],
+        )
     return out
 
 
 def make_table(results) -> str:
     w, target = results["workloads"], results["target"]
-    out = [f"### tendax against its peers at matched accuracy{' (quick)' if w['quick'] else ''}"
-           "\n\n",
-           f"Load average {results['load_average_start']} at the start, "
-           f"{results['load_average_end']} at the end, on {os.cpu_count()} shared cores: "
-           "timings are noisy. Warm times, best of "
-           f"{w['reps']}; atol = {w['atol_scale']:g} x rtol. Errors against scipy Radau "
-           f"rtol {w['ref_rtol']:g}, atol {w['ref_atol']:g}.\n\n"]
-    names = dict(w1=f"W1: 12 frequencies x {w['t_w1']:g} s",
-                 batch=f"batch: {12 * 16} trajectories x {w['t_batch']:g} s",
-                 grad=f"grad: J and dJ/d(E, eta) at {GRAD_FREQ} Hz over "
-                      f"[{w['window'][0]:g}, {w['window'][1]:g}] s")
+    out = [
+        f"### tendax against its peers at matched accuracy{' (quick)' if w['quick'] else ''}\n\n",
+        f"Load average {results['load_average_start']} at the start, "
+        f"{results['load_average_end']} at the end, on {os.cpu_count()} shared cores: "
+        "timings are noisy. Warm times, best of "
+        f"{w['reps']}; atol = {w['atol_scale']:g} x rtol. Errors against scipy Radau "
+        f"rtol {w['ref_rtol']:g}, atol {w['ref_atol']:g}.\n\n",
+    ]
+    names = dict(
+        w1=f"W1: 12 frequencies x {w['t_w1']:g} s",
+        batch=f"batch: {12 * 16} trajectories x {w['t_batch']:g} s",
+        grad=f"grad: J and dJ/d(E, eta) at {GRAD_FREQ} Hz over "
+        f"[{w['window'][0]:g}, {w['window'][1]:g}] s",
+    )
     summ = results["summary"]
-    out.append(f"**Cheapest time reaching error <= {target:g}** "
-               "(peer time / best tendax time; > 1: tendax faster)\n\n")
+    out.append(
+        f"**Cheapest time reaching error <= {target:g}** "
+        "(peer time / best tendax time; > 1: tendax faster)\n\n"
+    )
     for wk, s in summ.items():
         out.append(f"{names[wk]}:\n\n")
-        out.append(markdown_table(
-            ["method", "time (s)", "at rtol", "error", "time / tendax"],
-            [[r["method"], r["time_s"] if r["time_s"] is not None else "not reached",
-              f"{r['rtol']:.0e}" if r["rtol"] else "-",
-              f"{r['error']:.1e}" if r["error"] is not None else "-",
-              f"{r['over_tendax']:.2f}" if r["over_tendax"] is not None else "-"]
-             for r in s["rows"]]))
+        out.append(
+            markdown_table(
+                ["method", "time (s)", "at rtol", "error", "time / tendax"],
+                [
+                    [
+                        r["method"],
+                        r["time_s"] if r["time_s"] is not None else "not reached",
+                        f"{r['rtol']:.0e}" if r["rtol"] else "-",
+                        f"{r['error']:.1e}" if r["error"] is not None else "-",
+                        f"{r['over_tendax']:.2f}" if r["over_tendax"] is not None else "-",
+                    ]
+                    for r in s["rows"]
+                ],
+            )
+        )
         out.append("\n")
     out.append("**Work-precision rows**\n\n")
     for wk in summ:
         out.append(f"{names[wk]}:\n\n")
-        out.append(markdown_table(
-            ["method", "rtol", "time (s)", "first call (s)", "error", "steps"],
-            [[r["method"], f"{r['rtol']:.0e}", r["time_s"], r["cold_s"], f"{r['error']:.1e}",
-              r.get("lockstep_steps", r.get("steps_sum", "-"))]
-             for r in results["rows"] if r["workload"] == wk]))
+        out.append(
+            markdown_table(
+                ["method", "rtol", "time (s)", "first call (s)", "error", "steps"],
+                [
+                    [
+                        r["method"],
+                        f"{r['rtol']:.0e}",
+                        r["time_s"],
+                        r["cold_s"],
+                        f"{r['error']:.1e}",
+                        r.get("lockstep_steps", r.get("steps_sum", "-")),
+                    ]
+                    for r in results["rows"]
+                    if r["workload"] == wk
+                ],
+            )
+        )
         out.append("\n")
-    out.append("steps: tendax lock-step steps (max over members); CVODES/IDAS steps summed "
-               "over members.\n")
+    out.append(
+        "steps: tendax lock-step steps (max over members); CVODES/IDAS steps summed over members.\n"
+    )
     return "".join(out)
 
 
@@ -545,9 +669,14 @@ def plot(results, path):
     for ax, wk in zip(axes[0], wks, strict=True):
         rows = [r for r in results["rows"] if r["workload"] == wk]
         for m in dict.fromkeys(r["method"] for r in rows):
-            pts = sorted((r["time_s"], r["error"]) for r in rows if r["method"] == m
-                         and np.isfinite(r["error"]) and r["error"] > 0
-                         and np.isfinite(r["time_s"]))
+            pts = sorted(
+                (r["time_s"], r["error"])
+                for r in rows
+                if r["method"] == m
+                and np.isfinite(r["error"])
+                and r["error"] > 0
+                and np.isfinite(r["time_s"])
+            )
             if pts:
                 t, e = np.array(pts).T
                 style = "-o" if m.startswith("tendax") else "--s"
@@ -566,29 +695,55 @@ def plot(results, path):
 def main(argv=None):
     ap = argparse.ArgumentParser(
         description="tendax vs numbalsoda, casadi CVODES/IDAS and scipy Radau on the [P14] "
-        "string model, at matched accuracy (work-precision).")
-    ap.add_argument("--quick", action="store_true",
-                    help="horizons / 10 and two rtols per method (a smoke run)")
-    ap.add_argument("--skip", action="append", default=[],
-                    help=f"methods to leave out, comma separated, from {', '.join(METHODS)}")
-    ap.add_argument("--workloads", default="w1,batch,grad",
-                    help="comma-separated subset of w1, batch, grad")
+        "string model, at matched accuracy (work-precision)."
+    )
+    ap.add_argument(
+        "--quick", action="store_true", help="horizons / 10 and two rtols per method (a smoke run)"
+    )
+    ap.add_argument(
+        "--skip",
+        action="append",
+        default=[],
+        help=f"methods to leave out, comma separated, from {', '.join(METHODS)}",
+    )
+    ap.add_argument(
+        "--workloads", default="w1,batch,grad", help="comma-separated subset of w1, batch, grad"
+    )
     ap.add_argument("--reps", type=int, default=3, help="warm repeats (best of N)")
-    ap.add_argument("--tendax-solver", action="append", default=None,
-                    help="solver name passed to simulate(solver=...); 'default' for None; "
-                         "repeat for several (each also runs with diffrax.ForwardMode())")
-    ap.add_argument("--tendax-kw", action="append", default=[],
-                    help="extra KEY=VALUE keyword of tendax.string.simulate (repeatable)")
-    ap.add_argument("--rtols", action="append", default=[],
-                    help="METHOD=R1,R2,... rtol list of one method (repeatable)")
-    ap.add_argument("--atol-scale", type=float, default=1e-2,
-                    help="atol = scale x rtol for every method (m; default 1e-2)")
+    ap.add_argument(
+        "--tendax-solver",
+        action="append",
+        default=None,
+        help="solver name passed to simulate(solver=...); 'default' for None; "
+        "repeat for several (each also runs with diffrax.ForwardMode())",
+    )
+    ap.add_argument(
+        "--tendax-kw",
+        action="append",
+        default=[],
+        help="extra KEY=VALUE keyword of tendax.string.simulate (repeatable)",
+    )
+    ap.add_argument(
+        "--rtols",
+        action="append",
+        default=[],
+        help="METHOD=R1,R2,... rtol list of one method (repeatable)",
+    )
+    ap.add_argument(
+        "--atol-scale",
+        type=float,
+        default=1e-2,
+        help="atol = scale x rtol for every method (m; default 1e-2)",
+    )
     ap.add_argument("--target", type=float, default=1e-6, help="error to reach")
     ap.add_argument("--ref-rtol", type=float, default=1e-12, help="reference Radau rtol")
     ap.add_argument("--ref-atol", type=float, default=1e-14, help="reference Radau atol")
-    ap.add_argument("--cache-dir", default=None,
-                    help="where the reference .npz files live (default benchmarks/results, "
-                         "--quick: /tmp/tendax-peers)")
+    ap.add_argument(
+        "--cache-dir",
+        default=None,
+        help="where the reference .npz files live (default benchmarks/results, "
+        "--quick: /tmp/tendax-peers)",
+    )
     args = ap.parse_args(argv)
     skip = {s.strip() for item in args.skip for s in item.split(",") if s.strip()}
     if skip - set(METHODS):
@@ -615,58 +770,103 @@ def main(argv=None):
     cache = args.cache_dir or ("/tmp/tendax-peers" if args.quick else str(RESULTS_DIR))
     tag = "_quick" if args.quick else ""
     results = dict(
-        workloads=dict(quick=args.quick, t_w1=wl["t_w1"], t_batch=wl["t_batch"],
-                       window=list(wl["window"]), dt_save=DT_SAVE, freqs=FREQS.tolist(),
-                       E_batch=E_BATCH.tolist(), batch_ref_members=BATCH_REF_MEMBERS,
-                       rtols=wl["rtols"], atol_scale=args.atol_scale, reps=reps,
-                       ref_rtol=args.ref_rtol, ref_atol=args.ref_atol,
-                       tendax_solvers=args.tendax_solver, tendax_kw=kw,
-                       methods=args.methods),
-        target=args.target, load_average_start=load_average(),
+        workloads=dict(
+            quick=args.quick,
+            t_w1=wl["t_w1"],
+            t_batch=wl["t_batch"],
+            window=list(wl["window"]),
+            dt_save=DT_SAVE,
+            freqs=FREQS.tolist(),
+            E_batch=E_BATCH.tolist(),
+            batch_ref_members=BATCH_REF_MEMBERS,
+            rtols=wl["rtols"],
+            atol_scale=args.atol_scale,
+            reps=reps,
+            ref_rtol=args.ref_rtol,
+            ref_atol=args.ref_atol,
+            tendax_solvers=args.tendax_solver,
+            tendax_kw=kw,
+            methods=args.methods,
+        ),
+        target=args.target,
+        load_average_start=load_average(),
         caveat="2 CPU cores shared with other jobs: absolute times are noisy; the ratios "
-               "within one run are the figure to read.")
-    print(f"peers: methods {args.methods}, workloads {wanted}, load {load_average()}",
-          flush=True)
+        "within one run are the figure to read.",
+    )
+    print(f"peers: methods {args.methods}, workloads {wanted}, load {load_average()}", flush=True)
 
     worst = check_models(args.methods)
     results["model_check_max_rel_diff"] = worst
-    print(f"right-hand sides agree with tendax.string.vector_field (max rel diff "
-          f"{worst:.1e})", flush=True)
+    print(
+        f"right-hand sides agree with tendax.string.vector_field (max rel diff {worst:.1e})",
+        flush=True,
+    )
 
     rows = []
     if "w1" in wanted:
         t0 = time.perf_counter()
-        ref, hit = pref.trajectories(f"{cache}/peers_reference_w1{tag}.npz", FREQS,
-                                     np.full(FREQS.size, pm.TABLE1["E"]), wl["ts_w1"],
-                                     args.ref_rtol, args.ref_atol, label="W1 reference")
+        ref, hit = pref.trajectories(
+            f"{cache}/peers_reference_w1{tag}.npz",
+            FREQS,
+            np.full(FREQS.size, pm.TABLE1["E"]),
+            wl["ts_w1"],
+            args.ref_rtol,
+            args.ref_atol,
+            label="W1 reference",
+        )
         results["reference_w1"] = dict(cached=hit, seconds=time.perf_counter() - t0)
         print(f"W1 reference {'cached' if hit else 'computed'}", flush=True)
         members = [(f, pm.TABLE1["E"]) for f in FREQS]
-        rows += run_traj_workload("w1", members, wl["ts_w1"], wl["t_w1"], ref,
-                                  np.arange(FREQS.size), args, wl["rtols"], kw)
+        rows += run_traj_workload(
+            "w1",
+            members,
+            wl["ts_w1"],
+            wl["t_w1"],
+            ref,
+            np.arange(FREQS.size),
+            args,
+            wl["rtols"],
+            kw,
+        )
     if "batch" in wanted:
         members = [(f, E) for E in E_BATCH for f in FREQS]
         idx = np.array([members.index(m) for m in BATCH_REF_MEMBERS])
         t0 = time.perf_counter()
         ref, hit = pref.trajectories(
-            f"{cache}/peers_reference_batch{tag}.npz", [m[0] for m in BATCH_REF_MEMBERS],
-            [m[1] for m in BATCH_REF_MEMBERS], wl["ts_batch"], args.ref_rtol, args.ref_atol,
-            label="batch reference")
+            f"{cache}/peers_reference_batch{tag}.npz",
+            [m[0] for m in BATCH_REF_MEMBERS],
+            [m[1] for m in BATCH_REF_MEMBERS],
+            wl["ts_batch"],
+            args.ref_rtol,
+            args.ref_atol,
+            label="batch reference",
+        )
         results["reference_batch"] = dict(cached=hit, seconds=time.perf_counter() - t0)
         print(f"batch reference {'cached' if hit else 'computed'}", flush=True)
-        rows += run_traj_workload("batch", members, wl["ts_batch"], wl["t_batch"], ref, idx,
-                                  args, wl["rtols"], kw)
+        rows += run_traj_workload(
+            "batch", members, wl["ts_batch"], wl["t_batch"], ref, idx, args, wl["rtols"], kw
+        )
     if "grad" in wanted:
         t0 = time.perf_counter()
-        J_ref, g_ref, hit = pref.gradient(f"{cache}/peers_reference_grad{tag}.npz", GRAD_FREQ,
-                                          wl["ts_w1"], wl["window"], args.ref_rtol,
-                                          args.ref_atol)
-        results["reference_grad"] = dict(cached=hit, seconds=time.perf_counter() - t0,
-                                         J=J_ref, grad=g_ref.tolist())
-        print(f"gradient reference {'cached' if hit else 'computed'}: J = {J_ref:.6e}, "
-              f"dJ/dE = {g_ref[0]:.6e}, dJ/deta = {g_ref[1]:.6e}", flush=True)
-        rows += run_grad_workload(wl["ts_w1"], wl["t_w1"], wl["window"], (J_ref, g_ref), args,
-                                  wl["rtols"], kw)
+        J_ref, g_ref, hit = pref.gradient(
+            f"{cache}/peers_reference_grad{tag}.npz",
+            GRAD_FREQ,
+            wl["ts_w1"],
+            wl["window"],
+            args.ref_rtol,
+            args.ref_atol,
+        )
+        results["reference_grad"] = dict(
+            cached=hit, seconds=time.perf_counter() - t0, J=J_ref, grad=g_ref.tolist()
+        )
+        print(
+            f"gradient reference {'cached' if hit else 'computed'}: J = {J_ref:.6e}, "
+            f"dJ/dE = {g_ref[0]:.6e}, dJ/deta = {g_ref[1]:.6e}",
+            flush=True,
+        )
+        rows += run_grad_workload(
+            wl["ts_w1"], wl["t_w1"], wl["window"], (J_ref, g_ref), args, wl["rtols"], kw
+        )
 
     results["rows"] = rows
     results["summary"] = summarize(rows, args.target)
