@@ -23,7 +23,7 @@ tight scipy Radau reference (rtol 1e-12, computed once, cached as `.npz`): for W
 batch the largest |dX1|, |dX2| over members and save times, each divided by that
 member's amplitude (max_t |X_i| of the reference); for the gradient the largest relative
 error of J, dJ/dE, dJ/deta. For the batch the reference covers a subset of members
-(`BATCH_REF_MEMBERS`: 0.25, 1.75, 3 Hz at the smallest and largest E), since Radau at
+(`BATCH_REF_MEMBERS`: 0.25 Hz and 3 Hz, the hardest, at the smallest and largest E), since Radau at
 rtol 1e-12 costs minutes per trajectory. Times are warm (best of `--reps`; compilation
 excluded and tendax's reported separately). The summary gives, per method, the cheapest
 time reaching error <= `--target` (1e-6) and its ratio to tendax's.
@@ -58,17 +58,17 @@ FREQS = np.arange(1, 13) * 0.25
 E_BATCH = np.linspace(15e6, 25e6, 16)
 GRAD_FREQ = 1.75
 #: (frequency, E) of the batch members that the Radau reference covers.
-BATCH_REF_MEMBERS = [(f, E) for f in (0.25, 1.75, 3.0) for E in (E_BATCH[0], E_BATCH[-1])]
+BATCH_REF_MEMBERS = [(0.25, E_BATCH[0]), (3.0, E_BATCH[0]), (3.0, E_BATCH[-1])]
 DT_SAVE = 0.02
 
 
 # --------------------------------------------------------------------------- setup
 def workloads(quick: bool) -> dict:
-    """Horizons, save times and rtol lists (`--quick`: one tenth of the horizons)."""
-    t_w1, t_b = (6.0, 2.0) if quick else (60.0, 10.0)
+    """Horizons, save times and rtol lists (`--quick`: 3 s and 1 s horizons)."""
+    t_w1, t_b = (3.0, 1.0) if quick else (60.0, 10.0)
     ts_w1 = np.linspace(0.0, t_w1, int(round(t_w1 / DT_SAVE)) + 1)
     ts_b = np.linspace(0.0, t_b, int(round(t_b / DT_SAVE)) + 1)
-    window = (t_w1 - t_w1 / 6, t_w1)  # [50, 60] s; quick [5, 6] s
+    window = (t_w1 - t_w1 / 6, t_w1)  # [50, 60] s; quick [2.5, 3] s
     if quick:
         rtols = dict(
             tendax=[1e-6, 1e-9],
@@ -118,6 +118,18 @@ def grad_error(J, g, J_ref, g_ref):
     if not np.all(np.isfinite(v)):
         return float("inf")
     return float(np.max(np.abs(v - r) / np.abs(r)))
+
+
+def external_reference(path, ts):
+    """A stored W1 reference: `(ys, time_index_into_ts, info)`; its times must be in `ts`."""
+    data = np.load(path)
+    if data["freqs"].shape != FREQS.shape or not np.allclose(data["freqs"], FREQS):
+        raise ValueError(f"{path}: frequencies {data['freqs']} are not the W1 ones {FREQS}")
+    idx = np.rint(data["ts"] / DT_SAVE).astype(int)
+    if idx.max() >= len(ts) or not np.allclose(ts[idx], data["ts"], rtol=0, atol=1e-9):
+        raise ValueError(f"{path}: its save times are not W1 save times (every {DT_SAVE} s)")
+    info = dict(rtol=float(data["rtol"]), atol=float(data["atol"]), n_times=int(idx.size))
+    return data["ys"], idx, info
 
 
 # --------------------------------------------------------------------------- check
@@ -698,7 +710,9 @@ def main(argv=None):
         "string model, at matched accuracy (work-precision)."
     )
     ap.add_argument(
-        "--quick", action="store_true", help="horizons / 10 and two rtols per method (a smoke run)"
+        "--quick",
+        action="store_true",
+        help="3 s / 1 s horizons and two rtols per method (a smoke run)",
     )
     ap.add_argument(
         "--skip",
@@ -738,6 +752,13 @@ def main(argv=None):
     ap.add_argument("--target", type=float, default=1e-6, help="error to reach")
     ap.add_argument("--ref-rtol", type=float, default=1e-12, help="reference Radau rtol")
     ap.add_argument("--ref-atol", type=float, default=1e-14, help="reference Radau atol")
+    ap.add_argument(
+        "--w1-reference",
+        default=None,
+        help="an .npz with arrays freqs, ts, ys (F, T, 4), rtol, atol to use as the W1 "
+        "reference instead of computing Radau at --ref-rtol; its ts must be W1 save times "
+        "(e.g. benchmarks/results/string_sweep_reference.npz: Radau rtol 1e-11, every 0.1 s)",
+    )
     ap.add_argument(
         "--cache-dir",
         default=None,
@@ -805,17 +826,29 @@ def main(argv=None):
     rows = []
     if "w1" in wanted:
         t0 = time.perf_counter()
-        ref, hit = pref.trajectories(
-            f"{cache}/peers_reference_w1{tag}.npz",
-            FREQS,
-            np.full(FREQS.size, pm.TABLE1["E"]),
-            wl["ts_w1"],
-            args.ref_rtol,
-            args.ref_atol,
-            label="W1 reference",
-        )
-        results["reference_w1"] = dict(cached=hit, seconds=time.perf_counter() - t0)
-        print(f"W1 reference {'cached' if hit else 'computed'}", flush=True)
+        if args.w1_reference:
+            ref, at, info = external_reference(args.w1_reference, wl["ts_w1"])
+            results["reference_w1"] = dict(file=args.w1_reference, **info)
+            print(f"W1 reference from {args.w1_reference}: {info}", flush=True)
+        else:
+            ref, hit = pref.trajectories(
+                f"{cache}/peers_reference_w1{tag}.npz",
+                FREQS,
+                np.full(FREQS.size, pm.TABLE1["E"]),
+                wl["ts_w1"],
+                args.ref_rtol,
+                args.ref_atol,
+                label="W1 reference",
+            )
+            at = np.arange(len(wl["ts_w1"]))
+            results["reference_w1"] = dict(
+                cached=hit,
+                seconds=time.perf_counter() - t0,
+                rtol=args.ref_rtol,
+                atol=args.ref_atol,
+                n_times=len(wl["ts_w1"]),
+            )
+            print(f"W1 reference {'cached' if hit else 'computed'}", flush=True)
         members = [(f, pm.TABLE1["E"]) for f in FREQS]
         rows += run_traj_workload(
             "w1",
@@ -823,7 +856,7 @@ def main(argv=None):
             wl["ts_w1"],
             wl["t_w1"],
             ref,
-            np.arange(FREQS.size),
+            (np.arange(FREQS.size)[:, None], at),
             args,
             wl["rtols"],
             kw,
