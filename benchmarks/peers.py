@@ -240,7 +240,7 @@ def tendax_traj_fn(solver, adjoint, rtol, atol, ts, t1, kw):
             atol=atol,
             throw=False,
             adjoint=adjoint,
-            **{"max_steps": 10_000_000, **kw},
+            **kw,  # tendax's own defaults (max_steps, ...) unless --tendax-kw
         )
         return sol.ys, sol.num_steps, sol.result == diffrax.RESULTS.successful
 
@@ -270,7 +270,7 @@ def tendax_grad_fn(solver, mode, rtol, atol, ts, t1, kw):
             rtol=rtol,
             atol=atol,
             adjoint=adjoint,
-            **{"max_steps": 10_000_000, **kw},
+            **kw,  # tendax's own defaults (max_steps, ...) unless --tendax-kw
         )
         return jnp.mean(sol.ys[:, 1])
 
@@ -442,7 +442,7 @@ def run_traj_workload(wname, members, ts, t1, ref, ref_idx, args, rtols, kw):
             flush=True,
         )
 
-    if "tendax" in args.methods:
+    if "tendax" in args.methods and ("tendax", wname) not in args.skip_pairs:
         for label, solver, adjoint in tendax_variants(args):
             for rtol in rtols["tendax"]:
                 fn = tendax_traj_fn(solver, adjoint, rtol, rtol * args.atol_scale, ts, t1, kw)
@@ -464,7 +464,7 @@ def run_traj_workload(wname, members, ts, t1, ref, ref_idx, args, rtols, kw):
                     ),
                 )
     for method in ("numbalsoda", "cvodes", "idas", "scipy"):
-        if method not in args.methods:
+        if method not in args.methods or (method, wname) in args.skip_pairs:
             continue
         reps = 1 if method == "scipy" else args.reps
         for rtol in rtols[method]:
@@ -525,7 +525,7 @@ def run_grad_workload(ts, t1, window, ref, args, rtols, kw):
             flush=True,
         )
 
-    if "tendax" in args.methods:
+    if "tendax" in args.methods and ("tendax", "grad") not in args.skip_pairs:
         for name in args.tendax_solver:
             solver = None if name == "default" else name
             for mode, label in (("grad", "jax.grad"), ("jacfwd", "jax.jacfwd ForwardMode")):
@@ -548,7 +548,7 @@ def run_grad_workload(ts, t1, window, ref, args, rtols, kw):
                         dict(compile_s=max(cold - warm, 0.0)),
                     )
     for method in ("numbalsoda", "cvodes", "idas", "scipy"):
-        if method not in args.methods:
+        if method not in args.methods or (method, "grad") in args.skip_pairs:
             continue
         for rtol in rtols[method]:
             atol = rtol * args.atol_scale
@@ -611,8 +611,15 @@ def make_table(results) -> str:
         f"Load average {results['load_average_start']} at the start, "
         f"{results['load_average_end']} at the end, on {os.cpu_count()} shared cores: "
         "timings are noisy. Warm times, best of "
-        f"{w['reps']}; atol = {w['atol_scale']:g} x rtol. Errors against scipy Radau "
-        f"rtol {w['ref_rtol']:g}, atol {w['ref_atol']:g}.\n\n",
+        f"{w['reps']} (scipy: one call); atol = {w['atol_scale']:g} x rtol. Errors against "
+        "scipy Radau references: "
+        + "; ".join(
+            f"{k[10:]} rtol {v['rtol']:g}, atol {v['atol']:g}"
+            + (f" ({v['n_times']} save times)" if "n_times" in v else "")
+            for k, v in results.items()
+            if k.startswith("reference_")
+        )
+        + ".\n\n",
     ]
     names = dict(
         w1=f"W1: 12 frequencies x {w['t_w1']:g} s",
@@ -718,7 +725,8 @@ def main(argv=None):
         "--skip",
         action="append",
         default=[],
-        help=f"methods to leave out, comma separated, from {', '.join(METHODS)}",
+        help=f"methods to leave out, comma separated, from {', '.join(METHODS)}; "
+        "METHOD:WORKLOAD leaves it out of one workload only (e.g. scipy:batch)",
     )
     ap.add_argument(
         "--workloads", default="w1,batch,grad", help="comma-separated subset of w1, batch, grad"
@@ -767,9 +775,12 @@ def main(argv=None):
     )
     args = ap.parse_args(argv)
     skip = {s.strip() for item in args.skip for s in item.split(",") if s.strip()}
-    if skip - set(METHODS):
+    pairs = {tuple(x.split(":", 1)) for x in skip if ":" in x}
+    skip -= {x for x in skip if ":" in x}
+    if (skip | {m for m, _ in pairs}) - set(METHODS):
         ap.error(f"unknown method(s) in --skip: {sorted(skip - set(METHODS))}")
     args.methods = [m for m in METHODS if m not in skip]
+    args.skip_pairs = pairs
     args.tendax_solver = args.tendax_solver or ["default"]
     wanted = [s.strip() for s in args.workloads.split(",") if s.strip()]
     if set(wanted) - {"w1", "batch", "grad"}:
@@ -874,7 +885,13 @@ def main(argv=None):
             args.ref_atol,
             label="batch reference",
         )
-        results["reference_batch"] = dict(cached=hit, seconds=time.perf_counter() - t0)
+        results["reference_batch"] = dict(
+            cached=hit,
+            seconds=time.perf_counter() - t0,
+            rtol=args.ref_rtol,
+            atol=args.ref_atol,
+            members=BATCH_REF_MEMBERS,
+        )
         print(f"batch reference {'cached' if hit else 'computed'}", flush=True)
         rows += run_traj_workload(
             "batch", members, wl["ts_batch"], wl["t_batch"], ref, idx, args, wl["rtols"], kw
@@ -890,7 +907,12 @@ def main(argv=None):
             args.ref_atol,
         )
         results["reference_grad"] = dict(
-            cached=hit, seconds=time.perf_counter() - t0, J=J_ref, grad=g_ref.tolist()
+            cached=hit,
+            seconds=time.perf_counter() - t0,
+            J=J_ref,
+            grad=g_ref.tolist(),
+            rtol=args.ref_rtol,
+            atol=args.ref_atol,
         )
         print(
             f"gradient reference {'cached' if hit else 'computed'}: J = {J_ref:.6e}, "
