@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import _calibrate, _mtu, _string, _tendon
+from . import _calibrate, _model_grid, _mtu, _string, _tendon
 
 FAMILIES = [_string, _mtu, _tendon, _calibrate]
 
@@ -27,6 +27,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="family", required=True)
     for family in FAMILIES:
         family.add_parser(sub)
+    _model_grid.register(sub)  # `tendon grid`, `mtu grid`
     return parser
 
 

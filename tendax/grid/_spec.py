@@ -267,30 +267,45 @@ def _check_scalar(params):
 # -- the tendon law [M12 §2] -----------------------------------------------------
 
 
-def tendon_member(p, args, *, strains, rtol, atol, max_steps):
-    """Stress and stiffness `k_t = E_t A_t / x_o` [M12, eq. 1] at the given strains."""
-    from ..tendon._stress_strain import stress_strain
+def tendon_member(p, args, *, strains, law, rtol, atol, max_steps):
+    """Stress and stiffness `k_t = E_t A_t / x_o` [M12, eq. 1] at the given strains:
+    of the multiscale law (`tendax.tendon.stress_strain`) or its linear bound
+    `E_t = V_f Ê + (1 - V_f) E_m` [M12, eq. 11] (the matrix alone in compression)."""
+    eps = jnp.asarray(strains)
+    if law == "linear":
+        matrix = (1 - p.V_f) * p.E_m
+        E_t = jnp.where(eps >= 0, p.V_f * p.E_hat + matrix, matrix)
+        sigma, steps, ok = E_t * eps, jnp.asarray(0), jnp.asarray(True)
+    else:
+        from ..tendon._stress_strain import stress_strain
 
-    ss = stress_strain(p, jnp.asarray(strains), rtol=rtol, atol=atol, max_steps=max_steps,
-                       throw=False)
-    ok = jnp.all(jnp.isfinite(ss.sigma_t))
+        ss = stress_strain(p, eps, rtol=rtol, atol=atol, max_steps=max_steps, throw=False)
+        E_t, sigma, steps = ss.E_t, ss.sigma_t, ss.num_steps[0]
+        ok = jnp.all(jnp.isfinite(sigma))
     return {
-        "stiffness": ss.E_t * p.A_t / p.x_o, "stress": ss.sigma_t,
-        "num_steps": ss.num_steps[0], "result": jnp.where(ok, CODE_SUCCESS, 2),
+        "stiffness": E_t * p.A_t / p.x_o, "stress": sigma,
+        "num_steps": steps, "result": jnp.where(ok, CODE_SUCCESS, 2),
     }
 
 
-def tendon_model(params=None, *, strains=(0.01, 0.02, 0.04), rtol: float = 1e-10,
-                 atol: float = 1e-12, max_steps: int = 16_384) -> GridModel:
-    """The multiscale tendon law [M12 §2] as a `GridModel` (axes: any `TendonParams`
-    float field); per member the stiffness `k_t = E_t A_t / x_o` [M12, eq. 1] (N/m)
-    and the tissue stress (Pa) at `strains`, from `tendax.tendon.stress_strain`.
+TENDON_LAWS = ("multiscale", "linear")
 
-    **Raises:** `ValueError` for non-scalar `params`, bad strains or tolerances.
+
+def tendon_model(params=None, *, strains=(0.01, 0.02, 0.04), law: str = "multiscale",
+                 rtol: float = 1e-10, atol: float = 1e-12,
+                 max_steps: int = 16_384) -> GridModel:
+    """The tendon law [M12 §2] as a `GridModel` (axes: any `TendonParams` float field);
+    per member the stiffness `k_t = E_t A_t / x_o` [M12, eq. 1] (N/m) and the tissue
+    stress (Pa) at `strains`, of the multiscale law (`law="multiscale"`,
+    `tendax.tendon.stress_strain`) or of its linear bound (`"linear"`, [M12, eq. 11]).
+
+    **Raises:** `ValueError` for non-scalar `params`, an unknown law, bad strains or
+    tolerances.
     """
     from ..tendon._params import TendonParams
     from ..tendon._stress_strain import check_strain
 
+    check_choice("law", law, TENDON_LAWS)
     params = TendonParams.cat_soleus() if params is None else params
     _check_scalar(params)
     s = np.asarray(strains, dtype=np.float64).reshape(-1)
@@ -300,8 +315,8 @@ def tendon_model(params=None, *, strains=(0.01, 0.02, 0.04), rtol: float = 1e-10
     check_strain(s, "strains")
     check_positive("rtol", rtol)
     check_positive("atol", atol)
-    settings = dict(strains=tuple(float(v) for v in s), rtol=float(rtol), atol=float(atol),
-                    max_steps=check_count("max_steps", max_steps, 1))
+    settings = dict(strains=tuple(float(v) for v in s), law=law, rtol=float(rtol),
+                    atol=float(atol), max_steps=check_count("max_steps", max_steps, 1))
     coords = (("strain", tuple(float(v) for v in s)),)
     outputs = (
         Output("stiffness", (s.size,), unit="N/m", dims=("strain",), coords=coords,
