@@ -1,17 +1,15 @@
-"""`tendax.sweep_grid`: against scipy, file format, resume, sharding over 2 devices, CLI."""
+"""`tendax.sweep_grid` (the string model through `tendax.grid.run_grid`): against scipy,
+zarr store layout, resume, xarray view, CLI."""
 
 import argparse
-import os
-import subprocess
-import sys
 
 import numpy as np
 import pytest
-from helpers import ROOT, string_reference
+from helpers import string_reference
 
 import tendax
 from tendax.cli._grid import add_grid_parser
-from tendax.grid._string_grid import STAT_NAMES
+from tendax.grid._spec import STAT_NAMES
 from tendax.string import StringParams
 
 # Short trajectories (t1 = 3 periods - 1 sample, 0.7-1.4 s) keep the module fast.
@@ -25,7 +23,7 @@ RESULT_NAMES = ("poincare",) + STAT_NAMES + ("num_steps", "result", "chunk", "do
 
 @pytest.fixture(scope="module")
 def grid(tmp_path_factory):
-    path = tmp_path_factory.mktemp("grid") / "grid.npz"
+    path = tmp_path_factory.mktemp("grid") / "grid.zarr"
     return path, tendax.sweep_grid(None, AXES, out=path, chunk_size=4, **KW)
 
 
@@ -78,13 +76,18 @@ def test_grid_matches_scipy(grid, member):
     assert res.result[member] == 0 and res.num_steps[member] > 0
 
 
-def test_file_holds_result_and_layout(grid):
+def test_store_holds_result_and_layout(grid):
+    import zarr
+
     path, res = grid
-    with np.load(path) as f:
-        names = set(f.files)
-    assert names == {"meta", "axis_freq", "axis_E", "axis_eta", *RESULT_NAMES}
+    g = zarr.open_group(str(path), mode="r")
+    names = {k for k, _ in g.arrays()}
+    assert names == {"order", "done", "poincare", *STAT_NAMES, "num_steps", "result"}
+    # One zarr chunk per run chunk along the member axis.
+    assert g["poincare"].chunks == (4, 2, 4) and g["done"].chunks == (4,)
+    assert g.attrs["tendax_grid"]["axes"]["E"] == AXES["E"]
     loaded = tendax.GridResult.load(path)
-    _assert_same(loaded, res, rtol=0)  # the file is the result, bit for bit
+    _assert_same(loaded, res, rtol=0)  # the store is the result, bit for bit
     assert loaded.meta == res.meta and loaded.shape == (3, 2, 2)
     assert res.poincare.shape == (12, 2, 4) and res.done.all()
     # 12 members in chunks of 4: chunk ids 0, 1, 2, four members each.
@@ -92,6 +95,21 @@ def test_file_holds_result_and_layout(grid):
     # C-order flattening: reshape puts axis values back on their grid index.
     np.testing.assert_array_equal(res.reshape(res.point("E"))[:, 1, :], 20e6)
     np.testing.assert_array_equal(res.reshape(res.point("freq"))[2], 4.0)
+
+
+def test_xarray_view_has_axes_units_and_outputs(grid):
+    path, res = grid
+    ds = tendax.grid.open(path)
+    assert ds.sizes["freq"] == 3 and ds.sizes["E"] == 2 and ds.sizes["eta"] == 2
+    assert ds.freq.attrs["units"] == "Hz" and ds.E.attrs["units"] == "Pa"
+    assert ds.x2_mean.attrs["units"] == "m"
+    np.testing.assert_array_equal(ds.poincare.values, res.reshape(res.poincare))
+    # Selection by value picks the member at that grid point.
+    sel = ds.x2_mean.sel(E=19e6, method="nearest").sel(freq=3.0, eta=2e8)
+    i = np.flatnonzero((res.point("E") == 20e6) & (res.point("freq") == 3.0)
+                       & (res.point("eta") == 2e8))[0]
+    assert float(sel) == res.x2_mean[i]
+    assert list(ds.state.values) == ["X1", "X2", "X1_dot", "X2_dot"]
 
 
 def test_unsorted_run_gives_same_members_and_sort_groups_by_cost(grid):
@@ -127,8 +145,9 @@ def test_resume_with_other_grid_raises(grid, change):
 def test_resume_from_foreign_file_raises(tmp_path):
     path = tmp_path / "other.npz"
     np.savez(path, x=np.zeros(3))
-    with pytest.raises(ValueError, match="not a readable sweep_grid file"):
+    with pytest.raises(ValueError, match="not a tendax grid store"):
         tendax.sweep_grid(None, AXES, out=path, **KW)
+    assert np.load(path)["x"].shape == (3,)  # untouched
 
 
 @pytest.mark.parametrize("axes, kw, match", [
@@ -148,74 +167,26 @@ def test_bad_input_raises(axes, kw, match):
         tendax.sweep_grid(params, axes, out=None, progress=False, **kw)
 
 
-def test_two_devices_and_resume_match_single_device(grid, tmp_path):
-    # A fresh interpreter with two host devices: the sharded run, and a run stopped
-    # after one chunk then resumed, must reproduce the single-device members.
-    code = f"""
-import sys, jax, tendax
-assert jax.device_count() == 2, jax.devices()
-axes, kw = {AXES!r}, {KW!r}
-full, part = sys.argv[1], sys.argv[2]
-tendax.sweep_grid(None, axes, out=full, chunk_size=3, **kw)  # rounded up to 4
-first = tendax.sweep_grid(None, axes, out=part, chunk_size=4, max_chunks=1, **kw)
-assert first.done.sum() == 4, first.done
-tendax.sweep_grid(None, axes, out=part, chunk_size=4, **kw)
-"""
-    full, part = tmp_path / "full.npz", tmp_path / "part.npz"
-    env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2",
-           "JAX_PLATFORMS": "cpu"}
-    proc = subprocess.run([sys.executable, "-c", code, str(full), str(part)], env=env,
-                          cwd=ROOT, capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    _, res = grid
-    full, part = tendax.GridResult.load(full), tendax.GridResult.load(part)
-    _assert_equivalent(full, res)
-    _assert_equivalent(part, res)
-    np.testing.assert_array_equal(full.chunk, res.chunk)  # chunk_size 3 -> 4
-    np.testing.assert_array_equal(part.chunk, res.chunk)  # resumed at chunk 1
+def test_several_devices_are_refused():
+    import jax
+
+    with pytest.raises(ValueError, match="executor=dask"):
+        tendax.sweep_grid(None, AXES, out=None, devices=[jax.devices()[0]] * 2, **KW)
 
 
-MULTIPROCESS = """
-import sys, jax, tendax
-jax.config.update("jax_cpu_collectives_implementation", "gloo")
-jax.distributed.initialize(coordinator_address=sys.argv[1], num_processes=2,
-                           process_id=int(sys.argv[2]))
-assert jax.process_count() == 2 and jax.device_count() == 2
-axes, kw = {AXES!r}, {KW!r}
-tendax.sweep_grid(None, axes, out=sys.argv[3], chunk_size=4, max_chunks=1, **kw)
-res = tendax.sweep_grid(None, axes, out=sys.argv[3], chunk_size=4, **kw)
-assert res.done.sum() == (12 if jax.process_index() == 0 else 8), res.done
-"""
-
-
-@pytest.mark.slow
-@pytest.mark.skipif(os.environ.get("TENDAX_TEST_MULTIPROCESS") != "1",
-                    reason="two jax.distributed processes; set TENDAX_TEST_MULTIPROCESS=1")
-def test_two_processes_with_jax_distributed_match_single_process(grid, tmp_path):
-    # The multi-host path on one machine: two processes of one CPU device each,
-    # joined by jax.distributed (gloo collectives), stopped after one chunk and resumed.
-    import socket
-
-    with socket.socket() as s:
-        s.bind(("localhost", 0))
-        address = f"localhost:{s.getsockname()[1]}"
-    out = tmp_path / "mp.npz"
-    code = MULTIPROCESS.format(AXES=AXES, KW=KW)
-    env = {**os.environ, "JAX_PLATFORMS": "cpu", "XLA_FLAGS": ""}
-    procs = [subprocess.Popen([sys.executable, "-c", code, address, str(i), str(out)],
-                              env=env, cwd=ROOT, stderr=subprocess.PIPE, text=True)
-             for i in range(2)]
-    errs = [p.communicate(timeout=600)[1] for p in procs]
-    assert all(p.returncode == 0 for p in procs), errs[0][-2000:] + errs[1][-2000:]
-    _, res = grid
-    # Process 0 wrote every member, equivalent to the single-process run.
-    _assert_equivalent(tendax.GridResult.load(out), res)
+def test_max_chunks_then_resume_matches_full_run(grid, tmp_path):
+    path, res = grid
+    part = tmp_path / "part.zarr"
+    first = tendax.sweep_grid(None, AXES, out=part, chunk_size=4, max_chunks=1, **KW)
+    assert first.done.sum() == 4 and np.all(np.isnan(first.x1_max[~first.done]))
+    again = tendax.sweep_grid(None, AXES, out=part, chunk_size=4, **KW)
+    _assert_same(again, res, rtol=0)  # same chunks, same compiled solve: bit for bit
 
 
 def test_cli_grid_reports_failed_members(grid, tmp_path, capsys):
     parser = argparse.ArgumentParser()
     add_grid_parser(parser.add_subparsers(dest="action", required=True))
-    out = tmp_path / "cli.npz"
+    out = tmp_path / "cli.zarr"
     # The module's settings (one compiled solve). 1 mHz means t1 = 1750 s, ~6000
     # periods of the 3.46 Hz longitudinal mode: far more than max_steps = 5000 allow
     # any accurate solver, while 4 Hz takes ~500-800 steps.
@@ -224,12 +195,12 @@ def test_cli_grid_reports_failed_members(grid, tmp_path, capsys):
         "--periods", "2", "--transient", "1", "--samples", "4", "--chunk", "4",
         "--max-steps", "5000", "--out", str(out), "--no-progress",
     ])
-    with pytest.warns(RuntimeWarning, match="2 of 4 trajectories failed"):
+    with pytest.warns(RuntimeWarning, match="2 of 4 members failed"):
         assert args.func(args) == 0
     assert "grid 2x2x1 (freq, E, Z): 4/4 done, 2 failed" in capsys.readouterr().out
     res = tendax.GridResult.load(out)
     np.testing.assert_array_equal(res.axes["E"], [10e6, 20e6])
-    assert res.meta["max_steps"] == 5000
+    assert res.meta["settings"]["max_steps"] == 5000
     # Failed members are flagged and NaN, never silently wrong numbers.
     slow = res.point("freq") == 0.001
     assert np.all(res.result[slow] != 0) and np.all(np.isnan(res.x1_max[slow]))
@@ -242,16 +213,13 @@ def test_cli_grid_reports_failed_members(grid, tmp_path, capsys):
 
 
 def test_compile_chunk_is_the_grid_solve():
-    import dataclasses
-
-    import jax
-
     kw = {k: v for k, v in KW.items() if k != "progress"}
-    compiled = tendax.grid.compile_chunk(3, devices=jax.devices()[:1], **kw)
+    compiled = tendax.grid.compile_chunk(3, **kw)
     # The chunk solve sweep_grid runs (members x (X1, X2, X1', X2') Poincaré points),
     # compiled ahead of time; its memory use is what sizes chunk_size.
     assert compiled.memory_analysis().temp_size_in_bytes > 0
-    p = StringParams(**{k: np.full(3, float(getattr(StringParams(), k)))
-                        for k in (f.name for f in dataclasses.fields(StringParams))})
-    out = compiled(p, np.array([2.0, 3.0, 4.0]), np.zeros(4))
+    model = tendax.grid.string_model(**kw)
+    values = tendax.grid._run.member_values(model, {"freq": np.array([2.0, 3.0, 4.0])},
+                                            np.arange(3))
+    out = compiled(model.params, values)
     assert out["poincare"].shape == (3, KW["n_periods"], 4) and np.all(out["result"] == 0)

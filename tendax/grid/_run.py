@@ -27,7 +27,7 @@ import numpy as np
 from .._internal._validate import check_count
 from . import _store
 from ._result import GridResult
-from ._spec import GridModel, check_axes, param_axes, params_record, split_static
+from ._spec import GridModel, check_axes, get_field, param_axes, params_record, split_static
 
 _COST_BLOCK = 1 << 20
 
@@ -60,6 +60,18 @@ def axis_values(axes: dict, flat_index: np.ndarray) -> dict:
     shape = tuple(len(v) for v in axes.values())
     sub = np.unravel_index(flat_index, shape)
     return {k: np.asarray(v)[i] for (k, v), i in zip(axes.items(), sub, strict=True)}
+
+
+def member_values(model: GridModel, axes: dict, flat_index: np.ndarray) -> dict:
+    """Every parameter field and model argument of the members at `flat_index`: the
+    axis values, the base value (or argument default) elsewhere. All fields are
+    always batched so that one compiled solve serves any choice of axes."""
+    m = flat_index.size
+    values = {k: np.full(m, float(get_field(model.params, k))) for k in
+              param_axes(model.params)}
+    values.update({k: np.full(m, float(d)) for k, (_, d) in model.args.items()})
+    values.update(axis_values(axes, flat_index))
+    return values
 
 
 def run_order(model: GridModel, axes: dict, sort: bool) -> np.ndarray:
@@ -115,7 +127,7 @@ def run_chunk(target, model: GridModel, axes: dict, chunk_size: int, k: int) -> 
     idx = np.asarray(g["order"][a:b])
     m = idx.size
     padded = np.concatenate([idx, np.full(chunk_size - m, idx[-1])])
-    values = axis_values(axes, padded)
+    values = member_values(model, axes, padded)
     got = jax.device_get(chunk_solve(model)(model.params, values))
     path = target if isinstance(target, str | os.PathLike) else "<memory>"
     try:

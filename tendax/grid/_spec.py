@@ -142,6 +142,8 @@ def check_axes(model: GridModel, axes) -> dict:
         if v.ndim != 1 or v.size == 0:
             raise ValueError(f"axis {name!r} must be a non-empty 1-D array, got {v.shape}.")
         check_finite(f"axes[{name!r}]", v)
+        if name in model.args:  # model arguments (frequencies, times) are > 0
+            check_positive(f"axes[{name!r}]", v, unit=model.args[name][0])
         out[name] = v
     # Each field axis through the Module's own checks (domain, unit warning).
     fields = {k: v for k, v in out.items() if k not in model.args}

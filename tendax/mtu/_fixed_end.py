@@ -23,6 +23,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array
 
+from .._internal import _xarray
 from .._internal._batching import as_arrays, floats_as_arrays, map_over_batch, require
 from .._internal._errors import raise_if_failed
 from .._internal._validate import check_choice, check_positive, check_ts, is_concrete
@@ -98,6 +99,9 @@ class FECResult(eqx.Module):
     """Solver steps."""
     result: diffrax.RESULTS
     """diffrax result code."""
+
+    def to_xarray(self):  # an xarray.Dataset: tendax/_internal/_xarray.py
+        return _xarray.fec_to_xarray(self)
 
     def peak_force(self):
         """Largest saved `force` (N)."""

@@ -14,6 +14,7 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array
 
+from .._internal import _xarray
 from .._internal._batching import as_arrays, batch_shape, map_over_batch, require
 from .._internal._errors import raise_if_failed
 from .._internal._validate import (
@@ -60,6 +61,9 @@ class SweepResult(eqx.Module):
     result: diffrax.RESULTS
     """diffrax result of each trajectory, shape `(F,)` (success unless `throw=False`
     and that solve failed; its states are then NaN from the failure on)."""
+    def to_xarray(self, params=None):  # an xarray.Dataset: tendax/_internal/_xarray.py
+        return _xarray.sweep_to_xarray(self, params)
+
     n_transient: int = eqx.field(static=True)
     n_periods: int = eqx.field(static=True)
     samples_per_period: int = eqx.field(static=True)

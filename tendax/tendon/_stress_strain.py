@@ -35,6 +35,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike
 
+from .._internal import _xarray
 from .._internal._batching import as_arrays, batch_shape, map_over_batch, require
 from .._internal._errors import raise_if_failed
 from .._internal._params import UnitWarning
@@ -66,6 +67,9 @@ class StressStrain(eqx.Module):
     """Mean axial material strain of the collagen `eps_c` (-)."""
     num_steps: Array
     """ODE steps (or increments) taken."""
+
+    def to_xarray(self):  # an xarray.Dataset: tendax/_internal/_xarray.py
+        return _xarray.stress_strain_to_xarray(self)
 
 
 def linear_stiffness(params: TendonParams):

@@ -1,0 +1,378 @@
+"""Faults of `tendax.grid.run_grid`: kills, signals, dask workers, bad stores, full disks.
+
+Real processes throughout: the driver runs in a forkserver child (tendax imported once
+by the server) and is SIGKILLed at random moments; the dask tests use one real
+`LocalCluster` of two single-threaded worker processes for the module. The model is
+the tendon law's linear bound [M12, eq. 11], analytic, so that compiling costs
+nothing; the dask tests add a fixed amount of arithmetic per member (`SPIN`) so that
+a chunk lasts long enough for a worker to die in it.
+"""
+
+import json
+import multiprocessing
+import os
+import pathlib
+import random
+import shutil
+import signal
+import subprocess
+import threading
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from tendax import grid
+from tendax.grid._spec import GridModel, Output, tendon_member
+
+MODEL = grid.tendon_model(law="linear", strains=(-0.01, 0.02, 0.05))
+# 8 x 5 x 5 = 200 members in chunks of 2: 100 chunks, ~5 zarr files each, so that
+# most of the run is spent writing chunks and the kills land in writes.
+AXES = {"E_hat": np.linspace(0.8e9, 1.2e9, 8), "V_f": np.linspace(0.3, 0.7, 5),
+        "E_m": np.linspace(0.5e6, 2e6, 5)}
+CHUNK = 2
+KILLS = 10
+
+
+def _same(a, b):
+    assert a.meta == b.meta
+    for name in (*a.outputs, "done", "chunk"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+
+
+def _chunks_written(out):
+    done = pathlib.Path(out) / "done" / "c"
+    return len(os.listdir(done)) if done.exists() else 0
+
+
+def _no_leftovers(path):
+    path = pathlib.Path(path)
+    assert not list(path.rglob("*.partial")), "orphan zarr temporary files"
+    assert not list(path.parent.glob(f".{path.name}.creating-*")), "orphan store creation"
+
+
+@pytest.fixture(scope="module")
+def reference():
+    return grid.run_grid(MODEL, AXES, chunk_size=CHUNK, progress=False)
+
+
+def test_linear_law_matches_eq11(reference):
+    # k_t = A_t/x_o (V_f E_hat + (1 - V_f) E_m) in tension [M12, eq. 11], matrix only
+    # in compression: an independent formula for every member.
+    p = MODEL.params
+    vf, eh, em = (reference.point(k) for k in ("V_f", "E_hat", "E_m"))
+    k_lin = p.A_t / p.x_o * (vf * eh + (1 - vf) * em)
+    np.testing.assert_allclose(reference.stiffness[:, 1], k_lin, rtol=1e-14)
+    np.testing.assert_allclose(reference.stiffness[:, 0], p.A_t / p.x_o * (1 - vf) * em,
+                               rtol=1e-14)
+    np.testing.assert_allclose(reference.stress[:, 2], 0.05 * k_lin * p.x_o / p.A_t,
+                               rtol=1e-14)
+    ds = reference.to_xarray()
+    assert ds.stiffness.dims == ("E_hat", "V_f", "E_m", "strain")
+    assert ds.E_hat.attrs["units"] == "Pa" and ds.stiffness.attrs["units"] == "N/m"
+
+
+def test_driver_sigkill_at_random_moments_then_resume_is_bitwise_equal(reference, tmp_path):
+    ctx = multiprocessing.get_context("forkserver")
+    ctx.set_forkserver_preload(["tendax.grid", "zarr", "tqdm"])
+    out = tmp_path / "killed.zarr"
+    rng = random.Random(10)
+    kw = dict(chunk_size=CHUNK, out=str(out), progress=False)
+    interrupted = 0
+    for i in range(KILLS):
+        proc = ctx.Process(target=grid.run_grid, args=(MODEL, AXES), kwargs=kw)
+        proc.start()
+        # Kill 0 lands while the store is created or the solve compiled; the others
+        # after a random number of further chunks, plus up to 20 ms: in a chunk's
+        # solve or in one of its five writes.
+        start = _chunks_written(out)
+        target = start + (0 if i == 0 else rng.randint(1, 12))
+        t0 = time.monotonic()
+        while proc.is_alive() and time.monotonic() - t0 < 120 and (
+                not out.exists() or _chunks_written(out) < target):
+            time.sleep(0.002)
+        time.sleep(rng.uniform(0.0, 0.02))
+        if proc.is_alive():
+            os.kill(proc.pid, signal.SIGKILL)
+            interrupted += 1
+        proc.join()
+        if out.exists() and grid.GridResult.load(out).done.all():
+            break
+    assert interrupted >= KILLS // 2, "the run ended before most kills: lengthen it"
+    partial = grid.GridResult.load(out)  # readable after every kill
+    assert 0 < partial.done.sum() < partial.size or interrupted < KILLS
+    final = grid.run_grid(MODEL, AXES, **kw)
+    _same(final, reference)  # nothing lost, duplicated or different
+    _no_leftovers(out)
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_signal_stops_after_the_chunk_and_says_how_to_resume(reference, tmp_path, signum,
+                                                              capsys):
+    out = tmp_path / "sig.zarr"
+    stopper = threading.Thread(target=_signal_when_started, args=(out, signum))
+    stopper.start()
+    with pytest.raises(grid.GridInterrupted, match="rerun the same command") as err:
+        grid.run_grid(MODEL, AXES, chunk_size=CHUNK, out=out, progress=False)
+    stopper.join()
+    assert signal.Signals(signum).name in str(err.value)
+    assert "finishing the current chunk" in capsys.readouterr().err
+    partial = grid.GridResult.load(out)
+    assert 0 < partial.done.sum() < partial.size
+    # Whole chunks only: the stop waited for the chunk's done entries.
+    assert partial.done.sum() % CHUNK == 0
+    _same(grid.run_grid(MODEL, AXES, chunk_size=CHUNK, out=out, progress=False), reference)
+    _no_leftovers(out)
+
+
+def _signal_when_started(out, signum):
+    done = pathlib.Path(out) / "done" / "c"
+    t0 = time.monotonic()
+    while not done.exists() and time.monotonic() - t0 < 60:
+        time.sleep(0.002)
+    os.kill(os.getpid(), signum)
+
+
+def test_cli_reports_interrupt_with_exit_code_130(capsys):
+    import argparse
+
+    from tendax.cli._grid import run_and_report
+
+    args = argparse.Namespace(scheduler=None, workers=None, out="x.zarr")
+
+    def run(executor):
+        raise grid.GridInterrupted("SIGTERM: stopped after a chunk; rerun the same command")
+
+    assert run_and_report(run, args) == 130
+    assert "tendax: SIGTERM: stopped" in capsys.readouterr().err
+
+
+# -- stores that are not ours, damaged, or of another grid ------------------------
+
+
+def _snapshot(path):
+    path = pathlib.Path(path)
+    files = [path] if path.is_file() else sorted(p for p in path.rglob("*") if p.is_file())
+    return {str(p): p.read_bytes() for p in files}
+
+
+@pytest.fixture
+def store(reference, tmp_path):
+    out = tmp_path / "g.zarr"
+    grid.run_grid(MODEL, AXES, chunk_size=CHUNK, out=out, progress=False, max_chunks=3)
+    return out
+
+
+def test_foreign_directory_and_file_are_refused_untouched(tmp_path):
+    d = tmp_path / "mine"
+    d.mkdir()
+    (d / "notes.txt").write_text("precious")
+    f = tmp_path / "grid.npz"
+    np.savez(f, x=np.zeros(3))
+    for path, match in ((d, "not a readable tendax grid store"), (f, "is a file")):
+        before = _snapshot(path)
+        for resume in (True, False):
+            with pytest.raises(ValueError, match=match) as err:
+                grid.run_grid(MODEL, AXES, chunk_size=CHUNK, out=path, resume=resume,
+                              progress=False)
+            assert str(path) in str(err.value) and "choose another out" in str(err.value)
+        assert _snapshot(path) == before
+
+
+def test_truncated_or_corrupt_store_is_refused_untouched(store):
+    meta = store / "zarr.json"
+    meta.write_bytes(meta.read_bytes()[:40])  # truncated group metadata
+    before = _snapshot(store)
+    with pytest.raises(ValueError, match="not a readable tendax grid store"):
+        grid.run_grid(MODEL, AXES, chunk_size=CHUNK, out=store, progress=False)
+    with pytest.raises(ValueError, match="not a readable tendax grid store"):
+        grid.GridResult.load(store)
+    assert _snapshot(store) == before
+
+
+def test_corrupt_done_chunk_is_refused(store):
+    (store / "done" / "c" / "0").write_bytes(b"\x00garbage")
+    with pytest.raises(ValueError, match="done mask .* unreadable"):
+        grid.run_grid(MODEL, AXES, chunk_size=CHUNK, out=store, progress=False)
+
+
+def test_store_of_another_grid_or_settings_is_refused(store):
+    before = _snapshot(store)
+    other = grid.tendon_model(law="linear", strains=(0.02,))
+    for model, axes, cs in ((MODEL, {**AXES, "E_m": AXES["E_m"][:4]}, CHUNK),
+                            (other, AXES, CHUNK), (MODEL, AXES, 4)):
+        with pytest.raises(ValueError, match="different grid or other settings"):
+            grid.run_grid(model, axes, chunk_size=cs, out=store, progress=False)
+    assert _snapshot(store) == before
+
+
+def test_issue_example_is_refused_by_its_estimate(tmp_path):
+    # 3751 x 4501 x 4 = 67.5 M members at chunk 4: ~17 M chunks of every array. Refused
+    # with the estimate before anything is allocated or written (it was killed by
+    # the kernel at 23 GB).
+    from tendax.cli._main import main
+
+    t0 = time.monotonic()
+    code = main(["string", "grid", "--freqs", "0.25:4:0.001", "--E", "5e6:50e6:1e4",
+                 "--eta", "1e8:4e8:1e8", "--chunk", "4", "--max-chunks", "1",
+                 "--out", str(tmp_path / "big.zarr"), "--no-progress"])
+    assert code == 2 and time.monotonic() - t0 < 60
+    assert not (tmp_path / "big.zarr").exists()
+
+
+def test_estimate_scales_with_members():
+    small = grid._store.estimate(MODEL, 10_000, 100)
+    big = grid._store.estimate(MODEL, 100_000, 100)
+    per = sum(o.nbytes for o in MODEL.outputs) + 9
+    assert small["store_bytes"] >= 10_000 * per and big["files"] > 9 * small["files"]
+    assert big["driver_bytes"] - small["driver_bytes"] == 32 * 90_000
+
+
+# -- read-only and full disks (tmpfs mounts; root in CI) --------------------------
+
+
+def _mount_tmpfs(path, options):
+    path.mkdir()
+    try:
+        subprocess.run(["mount", "-t", "tmpfs", "-o", options, "tmpfs", str(path)],
+                       check=True, capture_output=True, timeout=30)
+    except (OSError, subprocess.SubprocessError) as err:
+        pytest.skip(f"cannot mount a tmpfs here ({err}); needs root")
+    return path
+
+
+def _umount(path):
+    subprocess.run(["umount", "-l", str(path)], check=False, capture_output=True)
+
+
+def test_read_only_directory_is_refused_before_any_chunk(tmp_path):
+    if os.geteuid() != 0:
+        ro = tmp_path / "ro"
+        ro.mkdir()
+        ro.chmod(0o555)
+    else:  # root writes through permission bits: a read-only mount
+        ro = _mount_tmpfs(tmp_path / "ro", "ro,size=1m")
+    try:
+        with pytest.raises(ValueError, match="cannot write in .*nothing was computed"):
+            grid.run_grid(MODEL, AXES, chunk_size=CHUNK, out=ro / "g.zarr", progress=False)
+    finally:
+        if os.geteuid() == 0:
+            _umount(ro)
+
+
+def test_full_disk_is_refused_with_the_estimate_and_data_kept(reference, tmp_path):
+    disk = _mount_tmpfs(tmp_path / "disk", "size=512k")
+    try:
+        small = disk / "small.zarr"
+        axes = {"E_hat": AXES["E_hat"], "V_f": AXES["V_f"]}  # 40 members, fits
+        grid.run_grid(MODEL, axes, chunk_size=CHUNK, out=small, progress=False,
+                      max_chunks=2)
+        before = _snapshot(small)
+        # A grid whose estimate exceeds the free space: refused, nothing created.
+        big = {"E_hat": np.linspace(0.8e9, 1.2e9, 2000), **{"V_f": AXES["V_f"]}}
+        with pytest.raises(ValueError, match="needs up to .* free on its disk"):
+            grid.run_grid(MODEL, big, chunk_size=500, out=disk / "big.zarr", progress=False)
+        assert not (disk / "big.zarr").exists()
+        # Fill the disk, then resume: refused up front (the rest does not fit) ...
+        with open(disk / "filler", "wb") as fh, pytest.raises(OSError):
+            while True:
+                fh.write(b"\0" * 4096)
+                fh.flush()
+        with pytest.raises(ValueError, match="free on its disk|no space left"):
+            grid.run_grid(MODEL, axes, chunk_size=CHUNK, out=small, progress=False)
+        # ... and a chunk written anyway meets ENOSPC as a clear error.
+        with pytest.raises(ValueError, match="no space left .* rerun"):
+            for k in range(2, 20):
+                grid.run_chunk(str(small), MODEL, grid.GridResult.load(small).axes, CHUNK,
+                               k)
+        res = grid.GridResult.load(small)  # the store stays readable
+        assert res.done.sum() >= 4
+        _no_leftovers(small)
+        (disk / "filler").unlink()
+        done = grid.run_grid(MODEL, axes, chunk_size=CHUNK, out=small, progress=False)
+        ref = grid.run_grid(MODEL, axes, chunk_size=CHUNK, progress=False)
+        _same(done, ref)
+        assert before  # the first chunks' files existed before the faults
+    finally:
+        _umount(disk)
+
+
+# -- dask: one LocalCluster of two single-threaded worker processes ----------------
+
+SPIN = 300_000
+
+
+def spin_member(p, args, *, strains, law, rtol, atol, max_steps, spin):
+    """The linear tendon law plus `spin` dependent iterations (a chunk that lasts)."""
+    out = tendon_member(p, args, strains=strains, law=law, rtol=rtol, atol=atol,
+                        max_steps=max_steps)
+    x = jax.lax.fori_loop(0, spin, lambda i, x: jnp.sin(x) + 1e-3, p.V_f)
+    return {**out, "work": x}
+
+
+SPIN_MODEL = GridModel("tendon-spin", MODEL.params, spin_member,
+                       MODEL.outputs + (Output("work"),), {**MODEL.settings, "spin": SPIN})
+
+
+@pytest.fixture(scope="module")
+def client():
+    distributed = pytest.importorskip("distributed")
+    import cloudpickle
+
+    cloudpickle.register_pickle_by_value(__import__(__name__))  # spin_member to workers
+    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                       dashboard_address=None)
+    c = distributed.Client(cluster)
+    yield c
+    c.close()
+    cluster.close()
+
+
+@pytest.fixture(scope="module")
+def spin_reference():
+    return grid.run_grid(SPIN_MODEL, AXES, chunk_size=8, progress=False)
+
+
+def test_dask_workers_write_the_same_store(client, spin_reference, tmp_path, capsys):
+    out = tmp_path / "dask.zarr"
+    res = grid.run_grid(SPIN_MODEL, AXES, chunk_size=8, out=out, executor=client)
+    _same(res, spin_reference)  # bit for bit: the same compiled solve on each worker
+    assert "member/s" in capsys.readouterr().err  # progress with rate and ETA
+    _no_leftovers(out)
+
+
+def test_sigkill_of_a_worker_mid_run_completes_equal(client, spin_reference, tmp_path):
+    out = tmp_path / "worker-kill.zarr"
+    pids = client.run(os.getpid)
+    victim = sorted(pids.values())[0]
+    killed = {}
+
+    def kill_when_half_started():
+        done = out / "done" / "c"
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < 120:
+            if done.exists() and len(list(done.iterdir())) >= 3:
+                break
+            time.sleep(0.005)
+        killed["at"] = len(list(done.iterdir())) if done.exists() else 0
+        os.kill(victim, signal.SIGKILL)
+
+    killer = threading.Thread(target=kill_when_half_started)
+    killer.start()
+    res = grid.run_grid(SPIN_MODEL, AXES, chunk_size=8, out=out, executor=client,
+                        progress=False)
+    killer.join()
+    assert killed["at"] < 25, "the grid ended before the kill: lengthen the chunks"
+    _same(res, spin_reference)  # the dead worker's chunk ran again elsewhere
+    _no_leftovers(out)
+
+
+def test_definition_is_json_and_checked(store):
+    meta = json.loads((store / "zarr.json").read_text())["attributes"]["tendax_grid"]
+    assert meta["model"] == "tendon" and meta["chunk_size"] == CHUNK
+    assert meta["units"]["E_hat"] == "Pa" and meta["settings"]["law"] == "linear"
+    shutil.rmtree(store / "order")  # a store missing an array
+    with pytest.raises(ValueError, match="not a readable tendax grid store"):
+        grid.GridResult.load(store)
