@@ -1,68 +1,56 @@
-"""Throughput and memory of `tendax.sweep_grid` against grid size, chunk size, devices.
+"""Throughput, scaling and memory of `tendax.grid.run_grid`: in-process vs dask workers.
 
-Workload: the [P14] string model on a grid freq x E x eta, freq in 2-4 Hz, E in
-10-30 MPa, eta in 1e8-4e8 N s/m^2 (Table-1 values elsewhere), 1 transient period + 1
-kept period sampled 4 times, so each trajectory covers t1 = 1.75/f = 0.44-0.88 s;
-Kvaerno5, rtol 1e-6, atol 1e-9, X(0) = 0. Every run writes its `.npz` after each
-chunk, as a real run does.
+Workloads (both streamed to a zarr store, as a real run):
 
-Measured, all in one process with two host devices
-(`XLA_FLAGS=--xla_force_host_platform_device_count=2`, set here before jax loads;
-"1 device" runs use `jax.devices()[:1]`):
+- string: the [P14] string model on freq x E x eta (2-4 Hz, 10-30 MPa, 1e8-4e8 N s/m^2),
+  1 transient + 1 kept period sampled 4 times (t1 = 0.44-0.88 s per member),
+  Kvaerno5, rtol 1e-6, atol 1e-9; 10^4 members, chunk 256;
+- mtu: the fixed-end contraction [M12 §3.3] on muscle.F_max x tendon.eta_t x
+  tendon.E_hat (10 x 10 x 10 = 10^3 members), t1 = 0.3 s, 301 saves, chunk 50;
 
-1. grid size 1e2, 1e3, 1e4 at chunk 512, on 1 and 2 devices;
-2. chunk size 64, 256 and one chunk of the whole grid (the unchunked baseline, as
-   `tendax.string.sweep` runs it) at 1e3, 1 and 2 devices;
-3. members sorted by expected cost (default) against grid order (freq the first,
-   slowest-varying axis, or the last), 1e3, 1 device, on a wider grid (freq
-   0.5-4 Hz, t1 up to 3.5 s) whose members' costs differ more.
+each run by the in-process executor and by a `LocalCluster` of 1 and of 2 worker
+processes with one thread each. Reported: wall time and members/s (warm: every
+process compiled the chunk solve in a warm-up grid first), the scaling efficiency
+(2-worker rate / (2 x 1-worker rate)), the driver's peak RSS above its level before
+the run (sampled every 5 ms), each worker's peak RSS (`ru_maxrss`, its lifetime) and
+the store size on disk. Then the driver's memory at 10^4 and 10^5 string members
+(the latter stopped after `--max-chunks` chunks): it holds only the run order.
 
-Reported: trajectories per second (warm: each chunk shape is compiled in a warm-up
-call first; `compile_s` is that call), the lock-step efficiency (solver steps the
-members need / steps the batch pays, each chunk running as long as its slowest
-member), the peak RSS above the pre-run level (sampled every 5 ms; on CPU the
-devices' memory is the process's) and XLA's temporary buffer size for one chunk.
-
+The machine is shared (other jobs run beside this one), so the timings are noisy.
 Run from the repository root: `python benchmarks/grid_scaling.py [--quick]`.
 """
 
 from __future__ import annotations
 
+import argparse
 import os
+import resource
+import shutil
+import subprocess
+import tempfile
+import threading
+import time
 
-if "xla_force_host_platform_device_count" not in os.environ.get("XLA_FLAGS", ""):
-    os.environ["XLA_FLAGS"] = (
-        os.environ.get("XLA_FLAGS", "") + " --xla_force_host_platform_device_count=2"
-    ).strip()
+import numpy as np
+from _common import current_rss_mb, markdown_table, write_results
 
-import argparse  # noqa: E402
-import tempfile  # noqa: E402
-import threading  # noqa: E402
-import time  # noqa: E402
+from tendax import grid
 
-import jax  # noqa: E402
-import numpy as np  # noqa: E402
-from _common import current_rss_mb, markdown_table, write_results  # noqa: E402
-
-import tendax  # noqa: E402
-
-SETTINGS = dict(n_transient=1, n_periods=1, samples_per_period=4, rtol=1e-6, atol=1e-9)
-SHAPES = {100: (4, 5, 5), 1000: (10, 10, 10), 10_000: (25, 20, 20)}
+STRING = dict(n_transient=1, n_periods=1, samples_per_period=4, rtol=1e-6, atol=1e-9)
+SHAPES = {1000: (10, 10, 10), 10_000: (25, 20, 20), 100_000: (50, 50, 40)}
 
 
-def grid_axes(n: int, freq_last: bool = False, fmin: float = 2.0) -> dict:
+def string_axes(n):
     nf, ne, nh = SHAPES[n]
-    axes = {"freq": np.linspace(fmin, 4.0, nf), "E": np.linspace(10e6, 30e6, ne),
+    return {"freq": np.linspace(2.0, 4.0, nf), "E": np.linspace(10e6, 30e6, ne),
             "eta": np.linspace(1e8, 4e8, nh)}
-    if freq_last:  # grid order then mixes all frequencies in every chunk
-        axes = {"E": axes["E"], "eta": axes["eta"], "freq": axes["freq"]}
-    return axes
 
 
-def _oracle_efficiency(steps: np.ndarray, chunk: int) -> float:
-    """Lock-step efficiency had the members been chunked by their measured steps."""
-    s = np.sort(steps)
-    return s.sum() / sum(chunk * s[i : i + chunk].max() for i in range(0, s.size, chunk))
+def mtu_axes(n):
+    k = round(n ** (1 / 3))
+    return {"muscle.F_max": np.linspace(20.0, 30.0, k),
+            "tendon.eta_t": np.linspace(2.0, 6.0, k),
+            "tendon.E_hat": np.linspace(0.8e9, 1.2e9, k)}
 
 
 class PeakRSS:
@@ -82,137 +70,123 @@ class PeakRSS:
     def __exit__(self, *exc):
         self._stop.set()
         self._thread.join()
-        self.peak = max(self.peak, current_rss_mb())
-        self.extra = self.peak - self.base
+        self.extra = max(self.peak, current_rss_mb()) - self.base
 
 
-def xla_temp_mb(chunk: int, devices) -> float:
-    """XLA's temporary buffers for one compiled chunk (MiB, all devices together)."""
-    compiled = tendax.grid.compile_chunk(chunk, devices=devices, max_steps=200_000,
-                                         **SETTINGS)
-    return compiled.memory_analysis().temp_size_in_bytes / 2**20
+def _maxrss_mb():
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
-class Bench:
-    def __init__(self, progress: bool, repeat: int):
-        self.progress, self.repeat = progress, repeat
-        self.compiled: dict = {}
-        self.tmp = tempfile.mkdtemp(prefix="grid_scaling_")
+def du_mb(path) -> float:
+    out = subprocess.run(["du", "-sk", str(path)], capture_output=True, text=True).stdout
+    return int(out.split()[0]) / 1024
 
-    def run(self, n: int, chunk: int, n_dev: int, sort: bool = True,
-            freq_last: bool = False, fmin: float = 2.0) -> dict:
-        axes, devices = grid_axes(n, freq_last, fmin), jax.devices()[:n_dev]
-        kw = dict(SETTINGS, chunk_size=chunk, devices=devices, sort=sort)
-        cs = -(-min(chunk, n) // n_dev) * n_dev
-        if (cs, n_dev) not in self.compiled:
-            start = time.perf_counter()
-            tendax.sweep_grid(None, axes, out=None, max_chunks=1, progress=False, **kw)
-            self.compiled[(cs, n_dev)] = time.perf_counter() - start
-        out = os.path.join(self.tmp, f"g{n}_{cs}_{n_dev}_{sort:d}{freq_last:d}_{fmin}.npz")
-        walls = []
-        with PeakRSS() as mem:
-            for _ in range(self.repeat):  # best of `repeat`: the cores are shared
-                start = time.perf_counter()
-                res = tendax.sweep_grid(None, axes, out=out, resume=False,
-                                        progress=self.progress, **kw)
-                walls.append(time.perf_counter() - start)
-        wall = min(walls)
-        steps = res.num_steps.astype(float)
-        lockstep = sum(cs * steps[res.chunk == c].max() for c in np.unique(res.chunk))
-        row = {
-            "n": n, "chunk": cs, "devices": n_dev, "sort": sort, "freq_last": freq_last,
-            "fmin": fmin,
-            "wall_s": wall, "walls_s": walls,
-            "traj_per_s": n / wall, "steps_mean": steps.mean(), "steps_max": steps.max(),
-            "lockstep_efficiency": steps.sum() / lockstep,
-            "oracle_efficiency": _oracle_efficiency(steps, cs),
-            "us_per_member_step": 1e6 * wall * n_dev / lockstep,
-            "peak_rss_extra_mb": mem.extra, "peak_rss_mb": mem.peak,
-            "compile_s": self.compiled[(cs, n_dev)],
-            "failed": int(np.sum(res.result != 0)),
-            "load_1min": os.getloadavg()[0],  # other agents share the 2 cores
-        }
-        print(f"n={n:>6} chunk={cs:>5} dev={n_dev} sort={sort:d}{freq_last:d} "
-              f"wall={wall:7.2f}s {row['traj_per_s']:8.1f} traj/s "
-              f"eff={row['lockstep_efficiency']:.2f} rss+={mem.extra:6.1f}MiB "
-              f"failed={row['failed']}", flush=True)
-        return row
+
+def clients(workers):
+    from distributed import Client, LocalCluster
+
+    for w in workers:
+        if w == 0:
+            yield 0, None
+            continue
+        cluster = LocalCluster(n_workers=w, threads_per_worker=1, processes=True,
+                               dashboard_address=None)
+        client = Client(cluster)
+        try:
+            yield w, client
+        finally:
+            client.close()
+            cluster.close()
+
+
+def run_one(name, model, axes, chunk, client, workers, tmp, max_chunks=None):
+    # Warm-up: a small grid of the same model and chunk size, enough chunks that every
+    # worker compiles the chunk solve (the timed run then measures solves and writes).
+    warm_axes = {k: v[:2] for k, v in axes.items()}
+    first = next(iter(warm_axes))
+    warm_axes[first] = np.linspace(axes[first][0], axes[first][-1],
+                                   chunk * max(workers, 1) * 2 // 4 + 1)
+    t0 = time.perf_counter()
+    grid.run_grid(model, warm_axes, chunk_size=chunk, out=os.path.join(tmp, "warm.zarr"),
+                  resume=False, executor=client, progress=False)
+    warm_s = time.perf_counter() - t0
+    out = os.path.join(tmp, f"{name}-{workers}.zarr")
+    with PeakRSS() as rss:
+        t0 = time.perf_counter()
+        res = grid.run_grid(model, axes, chunk_size=chunk, out=out, resume=False,
+                            executor=client, progress=False, max_chunks=max_chunks)
+        wall = time.perf_counter() - t0
+    members = int(res.done.sum())
+    worker_mb = (sorted(v / 1024 for v in client.run(
+        lambda: resource.getrusage(resource.RUSAGE_SELF).ru_maxrss).values())
+        if client is not None else [])
+    row = {
+        "workload": name, "executor": "in-process" if client is None else "LocalCluster",
+        "workers": workers, "members": members, "grid": res.size, "chunk": chunk,
+        "wall_s": wall, "members_per_s": members / wall, "warmup_s": warm_s,
+        "driver_peak_extra_mb": rss.extra, "driver_maxrss_mb": _maxrss_mb(),
+        "worker_maxrss_mb": worker_mb, "store_mb": du_mb(out),
+        "failed": int((res.done & (res.result != 0)).sum()),
+    }
+    shutil.rmtree(out, ignore_errors=True)
+    return row
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="grids up to 1e3 only")
-    ap.add_argument("--progress", action="store_true", help="progress bars on stderr")
-    ap.add_argument("--repeat", type=int, default=2, help="timed runs per config (best)")
+    ap.add_argument("--quick", action="store_true", help="10^3 string, 10^2 MTU members")
+    ap.add_argument("--string-n", type=int, default=None)
+    ap.add_argument("--mtu-n", type=int, default=None)
+    ap.add_argument("--max-chunks", type=int, default=8, help="chunks of the 10^5 run")
+    ap.add_argument("--workers", default="0,1,2", help="0 = in-process")
     args = ap.parse_args()
-    assert jax.device_count() >= 2, "needs two devices (XLA_FLAGS set before jax)"
-    bench = Bench(args.progress, args.repeat)
-    sizes = [100, 1000] if args.quick else [100, 1000, 10_000]
-    t_start = time.perf_counter()
-
-    by_size = [bench.run(n, 512, d) for n in sizes for d in (1, 2)]
-    by_chunk = [bench.run(1000, c, d) for c in (64, 256, 1000) for d in (1, 2)]
-    by_sort = [bench.run(1000, c, 1, sort=s, freq_last=fl, fmin=0.5) for c in (64, 256)
-               for s, fl in ((True, False), (False, False), (False, True))]
-    temp = {c: xla_temp_mb(c, jax.devices()[:1]) for c in (64, 256, 1000)}
-    for row in by_chunk:
-        if row["devices"] == 1:
-            row["xla_temp_mb"] = temp[row["chunk"]]
-
-    def find(rows, **kv):
-        return next(r for r in rows if all(r[k] == v for k, v in kv.items()))
-
-    t1 = "1.75/f = 0.44-0.88 s"
-    md = [f"# sweep_grid scaling\n\nString model, freq 2-4 Hz x E 10-30 MPa x eta "
-          f"1e8-4e8, t1 = {t1} per trajectory, Kvaerno5 rtol 1e-6; two host devices "
-          "on a shared 2-core CPU (load average ~7-9 from other jobs: timings are "
-          "noisy, best of --repeat runs). Warm runs (compile excluded), output file "
-          "written after every chunk. Lock-step eff. = steps needed / steps paid by the "
-          "batch.\n\n## Grid size (chunk 512)\n"]
+    n_string = args.string_n or (1000 if args.quick else 10_000)
+    n_mtu = args.mtu_n or (125 if args.quick else 1000)
+    workers = [int(w) for w in args.workers.split(",")]
+    tmp = tempfile.mkdtemp(prefix="grid_scaling_")
+    string = grid.string_model(**STRING)
+    mtu = grid.mtu_model(t1=0.3, n_save=301)
     rows = []
-    for n in sizes:
-        one, two = find(by_size, n=n, devices=1), find(by_size, n=n, devices=2)
-        for r in (one, two):
-            rows.append([n, r["devices"], r["chunk"], r["wall_s"], r["traj_per_s"],
-                         r["traj_per_s"] / one["traj_per_s"], r["lockstep_efficiency"],
-                         r["us_per_member_step"], r["peak_rss_mb"]])
-    md.append(markdown_table(
-        ["trajectories", "devices", "chunk", "wall s", "traj/s", "vs 1 device",
-         "lock-step eff.", "device-us/member-step", "peak RSS MiB"], rows))
-    md.append("\n## Chunk size (1e3 trajectories; chunk 1000 = unchunked baseline)\n")
-    rows = []
-    for r in by_chunk:
-        base = find(by_chunk, chunk=1000, devices=r["devices"])
-        rows.append([r["chunk"], r["devices"], r["wall_s"], r["traj_per_s"],
-                     r["traj_per_s"] / base["traj_per_s"], r["lockstep_efficiency"],
-                     r["peak_rss_mb"], r.get("xla_temp_mb", ""), r["compile_s"]])
-    md.append(markdown_table(
-        ["chunk", "devices", "wall s", "traj/s", "vs unchunked", "lock-step eff.",
-         "peak RSS MiB", "XLA temp MiB", "compile+1 chunk s"], rows))
-    md.append("\n## Sorting members by expected cost (1e3 trajectories, freq 0.5-4 Hz, "
-              "1 device; oracle = chunks sorted by the measured steps)\n")
-    rows = []
-    labels = {(True, False): "sorted by cost (default)",
-              (False, False): "grid order, freq axis first",
-              (False, True): "grid order, freq axis last"}
-    for r in by_sort:
-        s = find(by_sort, chunk=r["chunk"], sort=True)
-        rows.append([r["chunk"], labels[(r["sort"], r["freq_last"])], r["wall_s"],
-                     r["traj_per_s"], r["lockstep_efficiency"],
-                     s["lockstep_efficiency"] / r["lockstep_efficiency"],
-                     r["oracle_efficiency"]])
-    md.append(markdown_table(
-        ["chunk", "order", "wall s", "traj/s", "lock-step eff.",
-         "sorted eff. / this eff.", "oracle eff."], rows))
-    total = time.perf_counter() - t_start
-    md.append(f"\nWhole benchmark: {total:.0f} s.\n")
-    table = "".join(md)
-    print(table)
-    write_results("grid_scaling_quick" if args.quick else "grid_scaling", {
-        "workload": {"t1": t1, **SETTINGS, "shapes": SHAPES, "solver": "Kvaerno5"},
-        "by_size": by_size, "by_chunk": by_chunk, "by_sort": by_sort,
-        "xla_temp_mb": temp, "total_s": total,
-    }, table)
+    start = time.perf_counter()
+    for w, client in clients(workers):
+        rows.append(run_one("string", string, string_axes(n_string), 256, client, w, tmp))
+        print(rows[-1], flush=True)
+        rows.append(run_one("mtu", mtu, mtu_axes(n_mtu), 50, client, w, tmp))
+        print(rows[-1], flush=True)
+    # Driver memory against grid size (in-process; the 10^5 grid stopped early).
+    mem = []
+    for n, max_chunks in ((10_000, args.max_chunks), (100_000, args.max_chunks)):
+        r = run_one("string-memory", string, string_axes(n), 256, None, 0, tmp,
+                    max_chunks=max_chunks)
+        mem.append(r)
+        print(r, flush=True)
+    for r in rows:
+        one = next((q for q in rows if q["workload"] == r["workload"] and q["workers"] == 1),
+                   None)
+        r["vs_1_worker"] = r["members_per_s"] / one["members_per_s"] if one else None
+        r["efficiency"] = (r["vs_1_worker"] / r["workers"]
+                           if one and r["workers"] else None)
+    load = os.getloadavg()
+    md = [
+        "# grid scaling (tendax.grid.run_grid)\n",
+        f"Shared 2-core machine, load average {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} "
+        "(1/5/15 min) at the end: other jobs ran beside this one, so the timings are "
+        "noisy. Warm runs (every process compiled first); zarr store written chunk by "
+        "chunk. Efficiency = rate / (workers x 1-worker rate).\n",
+        "## Executors\n",
+        markdown_table(rows, ["workload", "executor", "workers", "members", "chunk",
+                              "wall_s", "members_per_s", "vs_1_worker", "efficiency",
+                              "driver_peak_extra_mb", "worker_maxrss_mb", "store_mb"]),
+        "\n## Driver memory against grid size (in-process, stopped after "
+        f"{args.max_chunks} chunks)\n",
+        markdown_table(mem, ["grid", "members", "chunk", "driver_peak_extra_mb",
+                             "store_mb", "members_per_s"]),
+        f"\nWhole benchmark: {time.perf_counter() - start:.0f} s.\n",
+    ]
+    write_results("grid_scaling", {"rows": rows, "memory": mem, "loadavg": load,
+                                   "string_settings": STRING}, "\n".join(md))
+    print("\n".join(md))
+    shutil.rmtree(tmp, ignore_errors=True)
 
 
 if __name__ == "__main__":

@@ -276,10 +276,9 @@ def test_full_disk_is_refused_with_the_estimate_and_data_kept(reference, tmp_pat
             grid.run_grid(MODEL, big, chunk_size=500, out=disk / "big.zarr", progress=False)
         assert not (disk / "big.zarr").exists()
         # Fill the disk, then resume: refused up front (the rest does not fit) ...
-        with open(disk / "filler", "wb") as fh, pytest.raises(OSError):
-            while True:
+        with open(disk / "filler", "wb", buffering=0) as fh, pytest.raises(OSError):
+            while True:  # unbuffered: the write itself meets ENOSPC
                 fh.write(b"\0" * 4096)
-                fh.flush()
         with pytest.raises(ValueError, match="free on its disk|no space left"):
             grid.run_grid(MODEL, axes, chunk_size=CHUNK, out=small, progress=False)
         # ... and a chunk written anyway meets ENOSPC as a clear error.
@@ -294,7 +293,7 @@ def test_full_disk_is_refused_with_the_estimate_and_data_kept(reference, tmp_pat
         done = grid.run_grid(MODEL, axes, chunk_size=CHUNK, out=small, progress=False)
         ref = grid.run_grid(MODEL, axes, chunk_size=CHUNK, progress=False)
         _same(done, ref)
-        assert before  # the first chunks' files existed before the faults
+        assert all(k in _snapshot(small) for k in before)  # nothing written was lost
     finally:
         _umount(disk)
 

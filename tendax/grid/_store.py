@@ -112,6 +112,8 @@ def check_writable(directory) -> None:
         probe.write_bytes(b"0")
         probe.unlink()
     except OSError as err:
+        if err.errno == errno.ENOSPC:
+            raise disk_error(err, directory, "checking it is writable") from err
         raise ValueError(
             f"cannot write in {os.fspath(directory)!r} ({err.strerror or err}): choose a "
             "writable out (or fix the permissions); nothing was computed."

@@ -76,7 +76,8 @@ def save_sweep(path, result: SweepResult, params: StringParams, *, low=None,
     start = result.n_transient * result.samples_per_period
     step = result.samples_per_period
     # [P14, eq. 16] with batched fields put in front of (F, T).
-    p_ft = jax.tree.map(lambda v: np.asarray(v, dtype=float)[..., None, None], params)
+    p_ft = jax.tree.map(lambda v: np.broadcast_to(np.asarray(v, dtype=float), batch)[
+        ..., None, None], params)
     arrays = {
         "freqs": freqs,
         "ts": ts,
@@ -84,7 +85,7 @@ def save_sweep(path, result: SweepResult, params: StringParams, *, low=None,
         "X2": ys[..., 1],
         "X1_dot": ys[..., 2],
         "X2_dot": ys[..., 3],
-        "z0": np.asarray(muscle_command(p_ft, freqs[:, None], ts)),
+        "z0": np.asarray(muscle_command(p_ft, np.broadcast_to(freqs[:, None], ts.shape), ts)),
         "poincare": np.asarray(result.poincare),
         "poincare_ts": ts[..., start : start + result.n_periods * step : step],
         "num_steps": np.asarray(result.num_steps),
