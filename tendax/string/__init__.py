@@ -20,3 +20,5 @@ from ._solve import default_y0 as default_y0
 from ._solve import simulate as simulate
 from ._solve import solve as solve
 from ._solve import sweep as sweep
+from ._steady import SteadyState as SteadyState
+from ._steady import steady_state as steady_state
