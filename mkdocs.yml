@@ -1,0 +1,74 @@
+site_name: tendax
+site_description: A differentiable, vectorised JAX simulator of tendons and muscle-tendon units
+docs_dir: docs
+strict: true
+theme:
+  name: material
+  features:
+    - navigation.sections
+    - content.code.copy
+  palette:
+    - scheme: default
+      primary: indigo
+
+nav:
+  - Home: index.md
+  - Getting started: getting-started.md
+  - Models:
+      - String model [P14]: string.md
+      - Multiscale tendon [M12]: tendon.md
+      - Hill muscle [M12]: muscle.md
+      - Muscle-tendon unit [M12]: mtu.md
+  - API reference:
+      - Overview: api/index.md
+      - tendax.string: api/string.md
+      - tendax.tendon: api/tendon.md
+      - tendax.muscle: api/muscle.md
+      - tendax.mtu: api/mtu.md
+      - tendax.dynamics: api/dynamics.md
+      - tendax.calibrate: api/calibrate.md
+      - tendax.grid: api/grid.md
+      - tendax.solvers: api/solvers.md
+      - tendax.plot: api/plot.md
+  - Benchmarks: performance.md
+  - Command line: cli.md
+
+# Broken links and anchors between pages are errors (strict turns warnings into errors).
+validation:
+  omitted_files: warn
+  absolute_links: warn
+  unrecognized_links: warn
+  anchors: warn
+
+markdown_extensions:
+  - admonition
+  - attr_list
+  - tables
+  - toc:
+      permalink: true
+  - pymdownx.superfences
+  - pymdownx.highlight
+  - pymdownx.arithmatex:
+      generic: true
+
+hooks:
+  - mkdocs_hooks.py
+
+plugins:
+  - search
+  - mkdocstrings:
+      handlers:
+        python:
+          paths: [.]
+          options:
+            docstring_style: null
+            show_root_heading: false
+            show_root_full_path: true
+            heading_level: 2
+            show_source: false
+            show_submodules: false
+            members_order: source
+            filters: ["!^_"]
+            show_signature_annotations: false
+            separate_signature: true
+            merge_init_into_class: true
