@@ -10,7 +10,10 @@ Format (one header line, then numbers; `#` lines before the header carry metadat
 
 Every column needs a unit in brackets (`[-]` for a dimensionless one); values are
 converted to SI on reading (`strain [%]`, `stress [MPa]`, `stiffness [N/mm]`, ...).
-A metadata line `key = number unit` becomes `meta[key]` in SI, any other value a string.
+A metadata line `key = number unit` with a finite number and a unit of `UNITS` becomes
+`meta[key]` in SI; any other value (`# subject = 12 years old`) stays a string.
+The file is UTF-8, with or without the byte-order mark that Excel writes; numbers are
+plain decimals (`1.5`, `-2e-3`; no `1_5`, no thousands separators).
 """
 
 from __future__ import annotations
@@ -40,6 +43,8 @@ SI_UNIT = {
     "kN/m": "N/m", "m/s": "m/s", "mm/s": "m/s", "kg": "kg", "g": "kg", "N s/m": "N s/m",
 }
 
+_NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
+_NONFINITE = re.compile(r"[+-]?(nan|inf|infinity)", re.IGNORECASE)
 _HEADER = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*[\[(]\s*([^\])]*?)\s*[\])]\s*$")
 
 
@@ -55,6 +60,9 @@ class Curve:
     """Metadata from the `# key = value unit` lines (numbers in SI)."""
     path: str | None = None
     """The file it came from."""
+    lines: dict = dataclasses.field(default_factory=dict)
+    """Line number in the file of each metadata key and of each data row
+    (`lines["freq"]`, `lines[("row", i)]`), for messages."""
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.columns[name]
@@ -77,17 +85,42 @@ def _unit_factor(unit: str, where: str) -> float:
     return UNITS[unit]
 
 
-def _parse_meta(text: str, where: str):
+def _parse_meta(text: str):
+    """`(key, value)`: SI float for `number unit` with a known unit, else the string."""
     key, _, value = text.partition("=")
     key, value = key.strip(), value.strip()
     parts = value.split(None, 1)
-    try:
-        number = float(parts[0])
-    except (ValueError, IndexError):
+    if not parts or not _NUMBER.fullmatch(parts[0]):
         return key, value
-    if len(parts) == 2:
-        return key, number * _unit_factor(parts[1].strip(), where)
-    return key, number
+    if len(parts) == 1:
+        return key, float(parts[0])
+    unit = parts[1].strip()
+    return key, float(parts[0]) * UNITS[unit] if unit in UNITS else value
+
+
+def _read_lines(path: str) -> list:
+    """The file's lines as text (UTF-8, an optional BOM dropped)."""
+    with open(path, "rb") as fh:
+        raw = fh.read()
+    try:
+        return raw.decode("utf-8-sig").splitlines()
+    except UnicodeDecodeError as e:
+        line = raw.count(b"\n", 0, e.start) + 1
+        raise ValueError(
+            f"{path}, line {line}: byte {raw[e.start:e.start + 1]!r} is not UTF-8 (the file "
+            "is probably Latin-1/Windows-1252); save it as UTF-8 (Excel: 'CSV UTF-8', "
+            "or `iconv -f latin1 -t utf-8`)."
+        ) from None
+
+
+def _number(field: str, where: str) -> float:
+    if _NUMBER.fullmatch(field):
+        return float(field)
+    if _NONFINITE.fullmatch(field):
+        raise ValueError(f"{where}: value is {field}; every value must be a finite number.")
+    hint = (" (underscores are not digit separators here: write 15 or 1.5)"
+            if "_" in field else "")
+    raise ValueError(f"{where}: {field!r} is not a number{hint}.")
 
 
 def load_curve(path, *, required=(), monotone=None) -> Curve:
@@ -110,17 +143,16 @@ def load_curve(path, *, required=(), monotone=None) -> Curve:
     path = os.fspath(path)
     if not os.path.isfile(path):
         raise ValueError(f"{path}: no such file.")
-    with open(path, encoding="utf-8") as fh:
-        lines = fh.read().splitlines()
-    meta, header_no = {}, None
+    lines = _read_lines(path)
+    meta, where, header_no = {}, {}, None
     for no, line in enumerate(lines, start=1):
         text = line.strip()
         if not text:
             continue
         if text.startswith("#"):
             if "=" in text:
-                key, value = _parse_meta(text[1:], f"{path}, line {no}")
-                meta[key] = value
+                key, value = _parse_meta(text[1:])
+                meta[key], where[key] = value, no
             continue
         header_no = no
         break
@@ -158,15 +190,8 @@ def load_curve(path, *, required=(), monotone=None) -> Curve:
             )
         row = []
         for name, field in zip(names, fields, strict=True):
-            try:
-                value = float(field)
-            except ValueError:
-                raise ValueError(
-                    f"{path}, line {no}, column {name!r}: {field!r} is not a number."
-                ) from None
-            if not math.isfinite(value):
-                raise ValueError(f"{path}, line {no}, column {name!r}: value is {field}.")
-            row.append(value)
+            row.append(_number(field, f"{path}, line {no}, column {name!r}"))
+        where[("row", len(rows))] = no
         rows.append(row)
         row_lines.append(no)
     if len(rows) < 2:
@@ -183,7 +208,7 @@ def load_curve(path, *, required=(), monotone=None) -> Curve:
                 f"{path}, line {row_lines[i]}: column {name!r} must increase, got "
                 f"{rows[i][names.index(name)]!r} after {rows[i - 1][names.index(name)]!r}."
             )
-    return Curve(columns=columns, units=units, meta=meta, path=path)
+    return Curve(columns=columns, units=units, meta=meta, path=path, lines=where)
 
 
 def save_curve(path, columns: dict, *, units: dict, meta: dict | None = None) -> None:
@@ -208,3 +233,99 @@ def save_curve(path, columns: dict, *, units: dict, meta: dict | None = None) ->
         fh.write(", ".join(f"{n} [{units[n]}]" for n in names) + "\n")
         for row in np.stack(arrays, axis=1):
             fh.write(", ".join(repr(float(v)) for v in row) + "\n")
+
+
+# ----------------------------------------------------------------- checks of a record
+# The ready-made fits (`_models.py`) take a `Curve` or a plain mapping of arrays; these
+# checks run before any array reaches JAX, and name the file and line where there is one.
+
+
+def _origin(data, name: str, i: int | None = None) -> str:
+    path = getattr(data, "path", None)
+    if path is None:
+        return f"column {name!r}" + ("" if i is None else f" (index {i})") + " of the data"
+    line = getattr(data, "lines", {}).get(("row", i)) if i is not None else None
+    return f"{path}" + ("" if line is None else f", line {line}") + f", column {name!r}"
+
+
+def record_column(data, names, what: str) -> np.ndarray:
+    """The first of `names` in `data` as a finite 1-D float64 array of >= 2 samples.
+
+    **Raises:** `ValueError` naming the column (and file and line for a `Curve`) when
+    none is present, or the column is not 1-D, has fewer than two samples or holds a
+    NaN/inf.
+    """
+    for name in names:
+        if name in data:
+            break
+    else:
+        have = data.names if isinstance(data, Curve) else sorted(data)
+        raise ValueError(f"{what} needs a column named one of {list(names)}; found {have}.")
+    try:
+        values = np.asarray(data[name], dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{what}: {_origin(data, name)} is not numeric.") from None
+    if values.ndim != 1:
+        raise ValueError(
+            f"{what}: {_origin(data, name)} must be 1-D (one value per sample), got shape "
+            f"{values.shape}."
+        )
+    if values.size < 2:
+        raise ValueError(
+            f"{what}: {_origin(data, name)} has {values.size} value(s); a fit needs at "
+            "least two samples."
+        )
+    bad = np.flatnonzero(~np.isfinite(values))
+    if bad.size:
+        i = int(bad[0])
+        raise ValueError(
+            f"{what}: {_origin(data, name, i)} is {values[i]} ({bad.size} non-finite "
+            "value(s)); remove those samples or replace them with measured numbers."
+        )
+    return values
+
+
+def check_lengths(data, what: str, **columns) -> None:
+    """`ValueError` unless every column of `columns` (name -> array) has one length."""
+    sizes = {name: np.size(v) for name, v in columns.items()}
+    if len(set(sizes.values())) > 1:
+        listed = ", ".join(f"{n!r} {k}" for n, k in sizes.items())
+        where = getattr(data, "path", None) or "the data"
+        raise ValueError(
+            f"{what}: the columns of {where} differ in length ({listed} values); give "
+            "every column one value per sample."
+        )
+
+
+def record_freq(data, freq=None) -> float:
+    """The forcing frequency (Hz): `freq`, else the `# freq = ... Hz` line of a `Curve`.
+
+    **Raises:** `ValueError` when neither is given, or the value is not a finite
+    frequency > 0, naming the file and line of a bad `# freq` line.
+    """
+    path = getattr(data, "path", None)
+    if freq is None:
+        meta = getattr(data, "meta", {})
+        if "freq" not in meta:
+            where = f" above the header of {path}" if path else " above the header of the file"
+            raise ValueError(
+                "the string fit needs the forcing frequency: pass --freq HZ on the command "
+                f"line (freq= in Python) or add a line '# freq = 1.5 Hz'{where}."
+            )
+        freq, line = meta["freq"], data.lines.get("freq")
+        if not isinstance(freq, float) or not (math.isfinite(freq) and freq > 0):
+            raise ValueError(
+                f"{path}, line {line}: freq = {freq!r} is not a frequency > 0 with a unit; "
+                "write e.g. '# freq = 1.5 Hz' (or pass --freq HZ)."
+            )
+        return freq
+    try:
+        value = float(freq)
+    except (TypeError, ValueError):
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise ValueError(
+            f"the forcing frequency must be a finite number > 0 (Hz), got {freq!r}; pass "
+            "--freq HZ on the command line (freq= in Python)."
+        )
+    return value

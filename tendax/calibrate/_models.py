@@ -20,7 +20,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..mtu._params import MTUParams
-from ._data import Curve
+from ._data import Curve, check_lengths, record_column, record_freq
 from ._fit import fit, multistart
 
 STRING_FREE = ("E", "eta")
@@ -29,11 +29,7 @@ MTU_FREE = ("muscle.F_max", "tendon.eta_t")
 
 
 def _column(data, names, what):
-    for name in names:
-        if name in data:
-            return np.asarray(data[name], dtype=float)
-    have = data.names if isinstance(data, Curve) else sorted(data)
-    raise ValueError(f"{what} needs a column named one of {list(names)}; found {have}.")
+    return record_column(data, names, what)  # finite, 1-D, >= 2 samples (_data.py)
 
 
 def _scale(values, noise, name):
@@ -113,10 +109,8 @@ def string_data(data, *, freq=None, t1=None, y0=None, noise=None) -> dict:
     """
     t = _column(data, ("t",), "the string fit")
     x1, x2 = _column(data, ("X1",), "the string fit"), _column(data, ("X2",), "the string fit")
-    if freq is None:
-        freq = getattr(data, "meta", {}).get("freq")
-        if freq is None:
-            raise ValueError("the string fit needs the forcing frequency: pass freq= (Hz).")
+    check_lengths(data, "the string fit", t=t, X1=x1, X2=x2)
+    freq = record_freq(data, freq)
     if t[0] < 0:
         raise ValueError(f"times must be >= 0, got t[0] = {t[0]}.")
     n1, n2 = (None, None) if noise is None else noise
@@ -190,15 +184,16 @@ def tendon_data(data, *, noise=None):
     """
     names = data.names if isinstance(data, Curve) else list(data)
     if "strain" in names and "stress" in names:
-        kind, x, y = "stress", data["strain"], data["stress"]
+        kind, pair = "stress", ("strain", "stress")
     elif "force" in names and "stiffness" in names:
-        kind, x, y = "stiffness", data["force"], data["stiffness"]
+        kind, pair = "stiffness", ("force", "stiffness")
     else:
         raise ValueError(
             "the tendon fit needs columns strain [-], stress [Pa] or force [N], "
             f"stiffness [N/m]; found {names}."
         )
-    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    x, y = (_column(data, (c,), "the tendon fit") for c in pair)
+    check_lengths(data, "the tendon fit", **{pair[0]: x, pair[1]: y})
     d = {"x": jnp.asarray(x), "y": jnp.asarray(y), "scale": jnp.asarray(_scale(y, noise, kind))}
     return kind, d
 
@@ -265,6 +260,7 @@ def mtu_data(data, *, t1=None, noise=None) -> dict:
     """Data pytree of `MTUResiduals` from a curve with `t` (s) and `force` (N)."""
     t = _column(data, ("t",), "the mtu fit")
     force = _column(data, ("force",), "the mtu fit")
+    check_lengths(data, "the mtu fit", t=t, force=force)
     if t[0] < 0:
         raise ValueError(f"times must be >= 0, got t[0] = {t[0]}.")
     return {
