@@ -35,6 +35,14 @@ from ._transforms import field_kind as field_kind
 from ._transforms import to_natural as to_natural
 from ._transforms import to_unconstrained as to_unconstrained
 
+# Goodness of fit, start designs, multiple shooting (issue 11a).
+from ._fit import STOP_REASONS as STOP_REASONS
+from ._multistart import start_design as start_design
+from ._multistart import unit_design as unit_design
+from ._verdict import Verdict as Verdict
+from ._verdict import fit_verdict as fit_verdict
+from ._verdict import runs_test as runs_test
+
 
 def __getattr__(name):
     if name == "DEFAULT_KINDS":

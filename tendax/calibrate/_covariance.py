@@ -206,19 +206,22 @@ class Evaluator:
         else:
             value = 0.5 * np.sum(np.square(r), axis=-1)
             grad = np.einsum("...np,...n->...p", jac, r)
-            self._recent.append((np.array(z, dtype=float), gauss_newton_distance(r, jac)))
+            self._recent.append((np.array(z, dtype=float), gauss_newton_distance(r, jac),
+                                 gauss_newton_step(r, jac)))
         bad = ~np.isfinite(value) | ~np.all(np.isfinite(grad), axis=-1)
         value = np.where(bad, np.inf, value / norm)
         grad = np.where(bad[..., None], 0.0, grad / np.expand_dims(norm, -1))
         return value, grad
 
 
-    def distance_se(self, z):
+    def distance_se(self, z, which: int = 1):
         """`gauss_newton_distance` at `z` `(p,)`/`(B, p)` from the recent evaluations
-        (the line search evaluated every accepted point); NaN where none matches."""
+        (the line search evaluated every accepted point); NaN where none matches.
+        `which=2`: `gauss_newton_step` instead."""
         z = np.asarray(z, dtype=float)
         out = np.full(z.shape[:-1], np.nan)
-        for zz, m in reversed(self._recent):
+        for item in reversed(self._recent):
+            zz, m = item[0], item[which]
             if zz.shape != z.shape:
                 continue
             hit = np.all(np.abs(zz - z) <= 1e-12 * (1 + np.abs(z)), axis=-1) & np.isnan(out)
@@ -247,6 +250,19 @@ def gauss_newton_distance(r, jac):
     dz = np.linalg.lstsq(jac, r, rcond=None)[0]
     pr = jac @ dz
     return float(np.sqrt((n - p) * (pr @ pr) / rr))
+
+
+def gauss_newton_step(r, jac):
+    """`max |dz|` of the Gauss--Newton step `dz = -(J^T J)^+ J^T r` (unconstrained
+    coordinates: a relative change for log-scaled fields). Batched over leading axes;
+    NaN for non-finite input."""
+    r = np.asarray(r, dtype=float)
+    jac = np.asarray(jac, dtype=float)
+    if r.ndim > 1:
+        return np.array([gauss_newton_step(a, b) for a, b in zip(r, jac, strict=True)])
+    if not (np.all(np.isfinite(jac)) and np.all(np.isfinite(r))):
+        return np.nan
+    return float(np.max(np.abs(np.linalg.lstsq(jac, r, rcond=None)[0]), initial=0.0))
 
 
 def evaluator(residuals, spec, jac_mode: str | None) -> Evaluator:

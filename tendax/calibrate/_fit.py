@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import time
 
 import jax
 import jax.numpy as jnp
@@ -23,6 +24,7 @@ import numpy as np
 import optax
 
 from ._covariance import Uncertainty, covariance, evaluator
+from ._verdict import Verdict, fit_verdict
 from ._transforms import (
     get_field,
     make_spec,
@@ -117,16 +119,36 @@ def _compiled(ev, opt, batch: bool, data_batched: bool):
     return jax.jit(init), jax.jit(step)
 
 
+STOP_REASONS = {
+    "gradient": "gradient below gtol",
+    "step_se": "Gauss-Newton step below se_tol standard errors",
+    "step": "Gauss-Newton step below xtol",
+    "ftol": "relative decrease below ftol",
+    "exact": "loss reached zero",
+    "stall": "no decrease for 3 steps, Gauss-Newton step above xtol",
+    "nonfinite": "loss not finite",
+    "max_steps": "ran out of steps",
+}
+"""Why a fit stopped: the key of `FitResult.stop_reason` and its meaning. The first five
+are stationary points (`converged`)."""
+
+
 @dataclasses.dataclass(frozen=True)
 class FitResult:
-    """The outcome of `fit` / `multistart`."""
+    """The outcome of `fit` / `multistart`.
+
+    Two separate questions: `converged` (did the optimiser stop at a stationary point?)
+    and `fit_ok` (do the residuals there look like the noise? `verdict`). A local
+    minimum of an oscillatory record is converged but not `fit_ok`.
+    """
 
     params: object
     """The params Module with the fitted free fields."""
     loss_history: np.ndarray
     """Loss `0.5 sum(r^2)` at the start and after every iteration, `(n_steps + 1,)`."""
     converged: bool
-    """True when the gradient or relative-decrease test passed before `steps` ran out."""
+    """True when the optimiser stopped at a stationary point (`stop_reason` one of the
+    stationary tests of `STOP_REASONS`) before `steps` ran out."""
     n_steps: int
     """Iterations taken."""
     free: tuple
@@ -139,11 +161,49 @@ class FitResult:
     """`multistart` only: the final loss of every start."""
     best_start: int | None = None
     """`multistart` only: the index of the start that was kept."""
+    verdict: Verdict | None = None
+    """Goodness of fit at the result (`tendax.calibrate.fit_verdict`; None for a
+    scalar loss)."""
+    stop_reason: str = ""
+    """Key of `STOP_REASONS`: which test ended the iterations."""
+    wall_time: float = float("nan")
+    """Seconds the fit took (compilation included)."""
+    time_per_start: float | None = None
+    """`multistart` only: `wall_time / n_starts`."""
+    start_values: np.ndarray | None = None
+    """`multistart` only: natural values of the free fields at every start `(S, p)`."""
+    method: str = "single shooting"
+    """How the record was fitted: `"single shooting"`, `"multiple shooting"` or
+    `"continuation"` (`tendax.calibrate.fit_shooting`)."""
+    stages: tuple = ()
+    """Multiple shooting / continuation: the `FitResult` of every stage before the
+    final one."""
 
     @property
     def loss(self) -> float:
         """Final loss."""
         return float(self.loss_history[-1])
+
+    @property
+    def fit_ok(self) -> bool:
+        """The residuals are consistent with the noise (`verdict.fit_ok`); False when
+        there is no verdict (a scalar loss)."""
+        return bool(self.verdict is not None and self.verdict.fit_ok)
+
+    def summary(self) -> str:
+        """Parameters with uncertainty, the convergence test that stopped the fit and
+        the goodness-of-fit verdict, as text."""
+        lines = []
+        if self.uncertainty is not None:
+            lines.append(self.uncertainty.summary())
+        else:
+            lines += [f"{n} = {v:.6g}" for n, v in zip(self.free, self.values, strict=False)]
+        lines.append(f"{self.method}: converged: {self.converged} after {self.n_steps} "
+                     f"iterations ({STOP_REASONS.get(self.stop_reason, self.stop_reason)}), "
+                     f"loss {self.loss:.6g} (start {float(self.loss_history[0]):.6g})")
+        if self.verdict is not None:
+            lines.append(self.verdict.summary())
+        return "\n".join(lines)
 
 
 def _prepare(residuals, params0, free, kinds, optimizer):
@@ -165,19 +225,51 @@ def _check_steps(steps, gtol, ftol):
         raise ValueError(f"gtol and ftol must be >= 0, got {gtol!r}, {ftol!r}.")
 
 
-def _iterate(ev, init, step, z, ctx, data, *, steps, gtol, ftol, se_tol, progress, desc):
-    """Host loop: jitted steps, convergence tests, progress bar."""
+def progress_bar(total: int, desc: str, progress):
+    """A `tqdm.auto` bar that works in a terminal, a notebook and a log file.
+
+    `progress=None` (auto): shown in a notebook or when stderr is a terminal, hidden
+    otherwise; `True`: always shown, updated at most every 10 s when stderr is
+    redirected (a log file gets a line now and then, not thousands); `False`: hidden.
+    """
+    import sys
+
     from tqdm.auto import tqdm
 
+    try:
+        from tqdm.notebook import tqdm as notebook_tqdm
+
+        in_notebook = issubclass(tqdm, notebook_tqdm)
+    except ImportError:  # pragma: no cover - ipywidgets missing
+        in_notebook = False
+    tty = bool(getattr(sys.stderr, "isatty", lambda: False)())
+    if progress is False:
+        disable = True
+    elif in_notebook or progress is None:
+        disable = False if in_notebook else None  # None: tqdm hides itself off a TTY
+    else:
+        disable = False
+    mininterval = 0.1 if (tty or in_notebook) else 10.0
+    return tqdm(total=int(total), desc=desc, disable=disable, leave=False,
+                mininterval=mininterval)
+
+
+def _iterate(ev, init, step, z, ctx, data, *, steps, gtol, ftol, se_tol, xtol, progress,
+             desc):
+    """Host loop: jitted steps, convergence tests, progress bar.
+
+    **Returns:** `(z, history, converged, n, reasons)` with one `STOP_REASONS` key per
+    member.
+    """
     # NumPy round trips keep the argument types fixed (no weak-type recompiles).
     z, state, value, grad = jax.tree.map(np.asarray, (z, *init(z, ctx, data)))
     shape = np.shape(value)
     history = [np.asarray(value)]
     done = np.zeros(shape, dtype=bool)
-    converged = np.zeros(shape, dtype=bool)
+    reasons = np.full(shape, "max_steps", dtype=object)
     stalls = np.zeros(shape, dtype=int)
     n = 0
-    with tqdm(total=int(steps), desc=desc, disable=not progress, leave=False) as bar:
+    with progress_bar(steps, desc, progress) as bar:
         for k in range(int(steps)):
             n, old = k + 1, history[-1]
             z, state, value, grad = jax.tree.map(
@@ -187,19 +279,27 @@ def _iterate(ev, init, step, z, ctx, data, *, steps, gtol, ftol, se_tol, progres
             with np.errstate(invalid="ignore"):  # inf - inf for a start that failed
                 decrease = old - v
                 ok_se = ev.distance_se(z) <= se_tol
+                ok_step = ev.distance_se(z, which=2) <= xtol
             ok_grad = g <= gtol * np.maximum(v, 1e-300)
             ok_f = (decrease > 0) & (decrease <= ftol * np.maximum(np.abs(old), 1e-300))
-            # Three steps without any change (a line search that found nothing) end it.
+            # Steps without any change (a line search that found nothing) end it; at
+            # the noise floor of the solver that is a stationary point when the
+            # Gauss-Newton step is below xtol, else a stall.
             stalls = np.where(decrease == 0, stalls + 1, 0)
-            new = ~done & (ok_grad | ok_f | ok_se | (v == 0))
-            converged |= new
-            done |= new | (stalls >= 3) | ~np.isfinite(v)
+            tests = (("exact", v == 0), ("gradient", ok_grad), ("step_se", ok_se),
+                     ("step", ok_step), ("ftol", ok_f), ("nonfinite", ~np.isfinite(v)),
+                     ("stall", stalls >= 3))
+            for name, hit in tests:
+                new = ~done & hit
+                reasons = np.where(new, name, reasons)
+                done = done | new
             history.append(v)
             bar.update(1)
             bar.set_postfix(loss=f"{float(np.min(v)) * float(ctx[2]):.6e}")
             if np.all(done):
                 break
-    return z, np.stack(history, axis=-1), converged, n
+    converged = np.isin(reasons, ("exact", "gradient", "step_se", "step", "ftol"))
+    return z, np.stack(history, axis=-1), converged, n, reasons
 
 
 def fit(
@@ -214,45 +314,57 @@ def fit(
     gtol: float = 1e-6,
     ftol: float = 1e-10,
     se_tol: float = 1e-3,
+    xtol: float = 1e-6,
     uncertainty: bool = True,
     jac_mode: str | None = None,
-    progress: bool = True,
+    noise_known: bool = False,
+    progress: bool | None = None,
 ) -> FitResult:
     """Fit the free fields of `params0` by minimising `0.5 sum(residuals(params, data)^2)`.
 
     The free fields are mapped to unconstrained coordinates by their kind (module
     docstring), the loss is normalised by its start value, and `optimizer` (default
     `optax.lbfgs()` with zoom line search) runs for at most `steps` iterations, each one
-    jitted; gradients flow through the diffrax solves inside `residuals`. Converged
-    when the Gauss--Newton step to the optimum is below `se_tol` standard errors
-    (`gauss_newton_distance`; vector residuals), `max|d loss/dz| <= gtol * loss`, or the
-    relative decrease of a step is `<= ftol`. The first test is statistical, so it
-    holds however noisy the solver makes the loss at the level of `rtol`. A vector
-    residual also gets the Gauss--Newton covariance (`covariance`).
+    jitted; gradients flow through the diffrax solves inside `residuals`.
+
+    Converged (a stationary point) when the Gauss--Newton step to the optimum is below
+    `se_tol` standard errors (`gauss_newton_distance`; vector residuals) or below `xtol`
+    in the unconstrained coordinates (a relative change `xtol` of a log-scaled field:
+    the test that holds on noise-free data, where the standard errors are the solver's
+    round-off), `max|d loss/dz| <= gtol * loss`, or the relative decrease of a step is
+    `<= ftol`. Whether the residuals there are consistent with the noise is a separate
+    question, answered by `FitResult.verdict` / `FitResult.fit_ok`. A vector residual
+    also gets the Gauss--Newton covariance (`covariance`).
 
     **Arguments:**
 
     - `residuals`: `residuals(params, data) -> array` (or a scalar loss); a module-level
-      function or a hashable callable, so repeated fits reuse the compiled step.
+      function or a hashable callable, so repeated fits reuse the compiled step. It may
+      define `n_channels` (channels interleaved in the residual vector, for the runs
+      test) and `observed(data)` (the scaled observations, for `R^2`).
     - `params0`: the start, any params Module (e.g. `tendax.StringParams`).
     - `data`: a pytree of arrays handed to `residuals`.
     - `free`: names of the fields to fit (`"a,b"` or a sequence; dotted for nested).
     - `kinds`: `{name: kind}` overriding the kind that follows from each field's
       declared domain (`tendax.calibrate.field_kind`).
     - `optimizer`: any optax transformation (default L-BFGS with line search).
-    - `steps`: maximum iterations; `se_tol`, `gtol`, `ftol`: convergence tests.
+    - `steps`: maximum iterations; `se_tol`, `xtol`, `gtol`, `ftol`: convergence tests.
     - `uncertainty`: compute the Gauss--Newton covariance at the fit.
     - `jac_mode`: how `J = dr/dz` is built: `"reverse"` (rows by `jax.vjp`; works
       through every tendax solve), `"forward"` (columns by `jax.linearize`; needs
       `diffrax.ForwardMode` in the solves, cheaper for a few parameters) or None (the
       residual callable's `jac_mode` attribute, else reverse).
-    - `progress`: show a progress bar with the loss.
+    - `noise_known`: the residuals are divided by the data's noise level, so the
+      verdict uses a chi-square test (else the relative RMS).
+    - `progress`: progress bar: None (auto: notebook or terminal), True, False.
 
-    **Returns:** a `FitResult` (fitted params, loss history, convergence flag, ...).
+    **Returns:** a `FitResult` (fitted params, loss history, `converged`, `verdict`,
+    ...).
 
     **Raises:** `ValueError` for an unknown free field, a bad kind, a start outside its
     kind's domain, bad `steps`/tolerances, or a non-finite loss at the start.
     """
+    tic = time.perf_counter()
     _check_steps(steps, gtol, ftol)
     spec, params0, scales, opt = _prepare(residuals, params0, free, kinds, optimizer)
     z0 = pack(params0, spec, scales)
@@ -260,12 +372,13 @@ def fit(
     norm = _start_norm(ev, params0, scales, data, z0)
     ctx = (params0, scales, norm)
     init, step = _compiled(ev, opt, False, False)
-    z, history, converged, n = _iterate(
+    z, history, converged, n, reasons = _iterate(
         ev, init, step, z0, ctx, data, steps=steps, gtol=gtol, ftol=ftol, se_tol=se_tol,
-        progress=progress, desc="fit",
+        xtol=xtol, progress=progress, desc="fit",
     )
     return _result(ev, spec, params0, scales, data, z, history * float(norm),
-                   bool(converged), n, uncertainty)
+                   bool(converged), n, uncertainty, noise_known, tic,
+                   stop_reason=str(reasons))
 
 
 def _start_norm(ev, params0, scales, data, z0, batched=False):
@@ -281,17 +394,31 @@ def _start_norm(ev, params0, scales, data, z0, batched=False):
     return jnp.asarray(value if value > 0 else 1.0)
 
 
-def _result(ev, spec, params0, scales, data, z, history, converged, n, want_unc, **extra):
+def verdict_of(residuals, params, data, r, p, noise_known) -> Verdict:
+    """`fit_verdict` of residuals `r` at `params`, with the residual callable's
+    `observed(data)` and `n_channels` when it defines them."""
+    observed = None
+    if hasattr(residuals, "observed"):
+        observed = np.asarray(residuals.observed(data))
+    return fit_verdict(r, p, noise_known=noise_known, observed=observed,
+                       n_channels=int(getattr(residuals, "n_channels", 1)))
+
+
+def _result(ev, spec, params0, scales, data, z, history, converged, n, want_unc,
+            noise_known, tic, **extra):
     params = unpack(z, params0, spec, scales)
-    unc = None
-    if want_unc and not ev.scalar_loss:
-        unc = covariance(ev.residuals, params, data, free=spec.names,
-                         kinds=dict(zip(spec.names, spec.kinds, strict=True)),
-                         jac_mode=ev.jac_mode)
+    unc = verdict = None
+    if not ev.scalar_loss:
+        r = np.asarray(ev.rj(z, (params0, scales, jnp.asarray(1.0)), data)[0])
+        verdict = verdict_of(ev.residuals, params, data, r, z.size, noise_known)
+        if want_unc:
+            unc = covariance(ev.residuals, params, data, free=spec.names,
+                             kinds=dict(zip(spec.names, spec.kinds, strict=True)),
+                             jac_mode=ev.jac_mode)
     return FitResult(
         params=params, loss_history=np.asarray(history), converged=converged, n_steps=n,
         free=spec.names, values=np.asarray(natural_values(z, spec, scales)),
-        uncertainty=unc, **extra,
+        uncertainty=unc, verdict=verdict, wall_time=time.perf_counter() - tic, **extra,
     )
 
 
@@ -302,6 +429,8 @@ def multistart(
     *,
     free,
     n_starts: int = 8,
+    bounds=None,
+    design: str = "lhs",
     spread: float = 1.0,
     seed: int = 0,
     starts=None,
@@ -311,51 +440,63 @@ def multistart(
     gtol: float = 1e-6,
     ftol: float = 1e-10,
     se_tol: float = 1e-3,
+    xtol: float = 1e-6,
     uncertainty: bool = True,
     jac_mode: str | None = None,
-    progress: bool = True,
+    noise_known: bool = False,
+    progress: bool | None = None,
 ) -> FitResult:
     """Fit from many starts in **one** vmapped job and keep the best.
 
-    Start 0 is `params0`; the others are `z0 + spread * N(0, 1)` in the unconstrained
-    coordinates (for a positive field, `spread = 1` is a factor `e` either way), or the
-    members of `starts`. All starts step together under `jax.vmap`; a converged start
-    is frozen while the others finish.
+    Start 0 is `params0`; the others fill a space-filling design (`design`: `"lhs"`
+    Latin hypercube, or `"sobol"` scrambled Sobol, which needs scipy) of the box
+    `bounds` in the unconstrained coordinates (`tendax.calibrate.start_design`); a
+    field without bounds spans `z0 +- spread` (for a positive field `spread = 1` is a
+    factor `e` either way). Or pass the members of `starts`. All starts step together
+    under `jax.vmap` over the optimiser loop, behind one progress bar; a start that has
+    converged is frozen while the others finish.
 
     **Arguments:** as `fit`, plus
 
-    - `n_starts`: number of random starts (ignored with `starts`).
-    - `spread`, `seed`: the random starts' spread in `z` and the PRNG seed.
+    - `n_starts`: number of starts, `params0` included (ignored with `starts`).
+    - `bounds`: `{name: (lo, hi)}` in natural units for scalar free fields.
+    - `design`, `seed`: the design and its seed; `spread`: the half-width of the box in
+      `z` of a field without bounds.
     - `starts`: a params Module whose free fields carry a leading batch axis `(S,)`.
 
-    **Returns:** the `FitResult` of the best start, with `start_losses` `(S,)` and
-    `best_start`.
+    **Returns:** the `FitResult` of the best start, with `start_losses` `(S,)`,
+    `start_values` `(S, p)`, `best_start` and `time_per_start`.
 
-    **Raises:** as `fit`; `ValueError` for `n_starts < 1` or a bad `starts`.
+    **Raises:** as `fit`; `ValueError` for `n_starts < 1`, a bad `starts`, `bounds` or
+    `design`.
     """
+    from ._multistart import start_design
+
+    tic = time.perf_counter()
     _check_steps(steps, gtol, ftol)
     spec, params0, scales, opt = _prepare(residuals, params0, free, kinds, optimizer)
     z0 = pack(params0, spec, scales)
     if starts is not None:
         zs = jax.vmap(lambda p: pack(p, spec, scales))(_batched_starts(starts, spec))
     else:
-        if int(n_starts) != n_starts or n_starts < 1:
-            raise ValueError(f"n_starts must be an integer >= 1, got {n_starts!r}.")
-        noise = jax.random.normal(jax.random.PRNGKey(seed), (int(n_starts), z0.size))
-        zs = z0[None, :] + spread * noise.at[0].set(0.0)
+        zs = jnp.asarray(start_design(spec, scales, z0, n_starts, bounds=bounds,
+                                      design=design, spread=spread, seed=seed))
     ev = evaluator(residuals, spec, jac_mode)
     norm = _start_norm(ev, params0, scales, data, z0)
     ctx = (params0, scales, norm)
     init, step = _compiled(ev, opt, True, False)
-    z, history, converged, n = _iterate(
+    z, history, converged, n, reasons = _iterate(
         ev, init, step, zs, ctx, data, steps=steps, gtol=gtol, ftol=ftol, se_tol=se_tol,
-        progress=progress, desc=f"multistart x{zs.shape[0]}",
+        xtol=xtol, progress=progress, desc=f"multistart x{zs.shape[0]}",
     )
     final = np.where(np.isfinite(history[:, -1]), history[:, -1], np.inf)
     best = int(np.argmin(final))
-    return _result(ev, spec, params0, scales, data, z[best], history[best] * float(norm),
-                   bool(converged[best]), n, uncertainty, start_losses=final * float(norm),
-                   best_start=best)
+    start_values = np.asarray(jax.vmap(lambda zz: natural_values(zz, spec, scales))(zs))
+    res = _result(ev, spec, params0, scales, data, z[best], history[best] * float(norm),
+                  bool(converged[best]), n, uncertainty, noise_known, tic,
+                  start_losses=final * float(norm), best_start=best,
+                  stop_reason=str(reasons[best]), start_values=start_values)
+    return dataclasses.replace(res, time_per_start=res.wall_time / zs.shape[0])
 
 
 def _batched_starts(starts, spec):
@@ -367,7 +508,8 @@ def _batched_starts(starts, spec):
 
 def fit_batch(residuals, params0, data_batch, *, free, kinds=None, optimizer=None,
               steps: int = 200, gtol: float = 1e-6, ftol: float = 1e-10,
-              se_tol: float = 1e-3, jac_mode: str | None = None, progress: bool = True):
+              se_tol: float = 1e-3, xtol: float = 1e-6, jac_mode: str | None = None,
+              progress: bool | None = None):
     """Fit every member of a data batch (leading axis on every leaf) in one vmapped job.
 
     For refits over noise realisations or bootstrap resamples, all from `params0`.
@@ -385,11 +527,9 @@ def fit_batch(residuals, params0, data_batch, *, free, kinds=None, optimizer=Non
     ev = evaluator(residuals, spec, jac_mode)
     norm = _start_norm(ev, params0, scales, data_batch, z0, batched=True)
     init, step = _compiled(ev, opt, True, True)
-    z, history, converged, _ = _iterate(
+    z, history, converged, _, _ = _iterate(
         ev, init, step, zs, (params0, scales, norm), data_batch, steps=steps, gtol=gtol,
-        ftol=ftol, se_tol=se_tol, progress=progress, desc="fit batch",
+        ftol=ftol, se_tol=se_tol, xtol=xtol, progress=progress, desc="fit batch",
     )
     values = jax.vmap(lambda zz: natural_values(zz, spec, scales))(z)
     return np.asarray(values), history[:, -1] * float(norm), converged
-
-

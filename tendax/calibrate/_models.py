@@ -60,7 +60,8 @@ def _fit_solver(solver):
 # So the residuals run each model's public core solve with diffrax.ForwardMode().
 
 
-def _run(residuals, params0, data, free, n_starts, kwargs):
+def _run(residuals, params0, data, free, n_starts, noise, kwargs):
+    kwargs.setdefault("noise_known", noise is not None)
     if n_starts > 1:
         return multistart(residuals, params0, data, free=free, n_starts=n_starts, **kwargs)
     return fit(residuals, params0, data, free=free, **kwargs)
@@ -81,6 +82,11 @@ class StringResiduals:
     atol: float = 1e-10
     max_steps: int = 16_384
     jac_mode = "forward"
+    n_channels = 2
+
+    def observed(self, data):
+        """The scaled observations in the layout of the residuals."""
+        return (data["obs"] / data["scale"][None, :]).reshape(-1)
 
     def predict(self, params, data):
         """Model `(X1, X2)` at `data["ts"]`, shape `(N, 2)`."""
@@ -151,7 +157,7 @@ def fit_string(data, params0=None, *, free=STRING_FREE, freq=None, t1=None, y0=N
     params0 = StringParams() if params0 is None else params0
     d = string_data(data, freq=freq, t1=t1, y0=y0, noise=noise)
     residuals = StringResiduals(forcing=forcing, solver=solver, rtol=rtol, atol=atol)
-    return _run(residuals, params0, d, free, n_starts, kwargs)
+    return _run(residuals, params0, d, free, n_starts, noise, kwargs)
 
 
 # ----------------------------------------------------------------- tendon law
@@ -167,6 +173,10 @@ class TendonResiduals:
     rtol: float = 1e-8
     atol: float = 1e-10
     jac_mode = "forward"
+
+    def observed(self, data):
+        """The scaled observations in the layout of the residuals."""
+        return data["y"] / data["scale"]
 
     def predict(self, params, data):
         """Model stress (Pa) at the strains `data["x"]`, or stiffness (N/m) at forces."""
@@ -224,7 +234,7 @@ def fit_tendon(data, params0=None, *, free=TENDON_FREE, noise=None, rtol=1e-8, a
     params0 = TendonParams.cat_soleus() if params0 is None else params0
     kind, d = tendon_data(data, noise=noise)
     residuals = TendonResiduals(kind=kind, rtol=rtol, atol=atol)
-    return _run(residuals, params0, d, free, n_starts, kwargs)
+    return _run(residuals, params0, d, free, n_starts, noise, kwargs)
 
 
 # ----------------------------------------------------------------- muscle-tendon unit
@@ -241,6 +251,10 @@ class MTUResiduals:
     atol: float = 1e-9
     max_steps: int = 16_384
     jac_mode = "forward"
+
+    def observed(self, data):
+        """The scaled observations in the layout of the residuals."""
+        return data["force"] / data["scale"]
 
     def predict(self, params, data):
         """Model MTU force `F = F_kt(x) + eta_t x'` (N) at `data["ts"]` [M12, eq. 20]."""
@@ -294,4 +308,4 @@ def fit_mtu(data, params0=None, *, free=MTU_FREE, tendon_model="multiscale", t1=
         raise ValueError(f"params0 must be an MTUParams, got {type(params0).__name__}.")
     d = mtu_data(data, t1=t1, noise=noise)
     residuals = MTUResiduals(tendon_model=tendon_model, rtol=rtol, atol=atol)
-    return _run(residuals, params0, d, free, n_starts, kwargs)
+    return _run(residuals, params0, d, free, n_starts, noise, kwargs)

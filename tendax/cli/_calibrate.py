@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import sys
 
 MODELS = ("tendon", "string", "mtu")
 
@@ -62,7 +63,8 @@ def run_calibrate(args: argparse.Namespace) -> int:
 
     curve = load_curve(args.data)
     noise = args.noise
-    kw = dict(steps=args.steps, n_starts=args.starts, progress=not args.no_progress)
+    kw = dict(steps=args.steps, n_starts=args.starts,
+              progress=False if args.no_progress else None)
     if args.free:
         kw["free"] = tuple(f.strip() for f in args.free.split(",") if f.strip())
     if args.model == "tendon":
@@ -83,6 +85,9 @@ def run_calibrate(args: argparse.Namespace) -> int:
     report = {
         "model": args.model, "data": os.path.abspath(args.data), "free": list(res.free),
         "values": res.values.tolist(), "converged": res.converged, "n_steps": res.n_steps,
+        "stop_reason": res.stop_reason, "method": res.method, "fit_ok": res.fit_ok,
+        "verdict": None if res.verdict is None else res.verdict.to_dict(),
+        "wall_time": res.wall_time, "time_per_start": res.time_per_start,
         "loss": res.loss, "loss_history": res.loss_history.tolist(),
         "uncertainty": None if res.uncertainty is None else res.uncertainty.to_dict(),
         "params": _to_json(res.params),
@@ -91,10 +96,29 @@ def run_calibrate(args: argparse.Namespace) -> int:
         json.dump(report, fh, indent=2)
     if not args.no_figures:
         _figures(args.model, curve, residuals.predict(res.params, data), res, out)
-    if res.uncertainty is not None:
-        print(res.uncertainty.summary())
-    print(f"converged: {res.converged} after {res.n_steps} iterations; wrote {out}")
+    print(res.summary())
+    print(f"wrote {out}")
+    if not res.fit_ok:
+        print(_bad_fit_message(args.model, res), file=sys.stderr)
+        return 1
     return 0
+
+
+def _bad_fit_message(model, res) -> str:
+    """What a user can do about a fit whose residuals do not look like the noise."""
+    hints = []
+    if model == "string" and res.method == "single shooting":
+        hints.append("fit by multiple shooting (--method shooting), which removes the "
+                     "phase ambiguity of a long oscillatory record")
+    if res.start_losses is None:
+        hints.append("try more starts (--starts 8)")
+    if res.verdict is not None and not res.verdict.noise_known:
+        hints.append("pass the noise level of the data (--noise) for a chi^2 test")
+    if not res.converged:
+        hints.append(f"allow more iterations (--steps; stopped: {res.stop_reason})")
+    return ("error: the fit is bad: " + (res.verdict.reason if res.verdict else "no verdict")
+            + ".\nThe values above are a local optimum, not an estimate. "
+            + "; ".join(hints) + ".")
 
 
 def _figures(model, curve, pred, res, out):
