@@ -22,8 +22,16 @@ import numpy as np
 from ..mtu._params import MTUParams
 from ._data import Curve
 from ._fit import fit, multistart
+from ._shooting import fit_shooting
 
 STRING_FREE = ("E", "eta")
+
+SHOOTING_PERIODS = 4.0
+"""`fit_string(method="auto")` fits by multiple shooting when the record spans more
+than this many periods of the longitudinal mode at the start."""
+SEGMENT_PERIODS = 2.0
+"""Periods of the longitudinal mode per shooting segment (default `n_segments`): a
+start within ~25 % of the frequency drifts less than half a cycle in a segment."""
 TENDON_FREE = ("r_a", "r_f", "E_hat")
 MTU_FREE = ("muscle.F_max", "tendon.eta_t")
 
@@ -101,6 +109,51 @@ class StringResiduals:
         )
         return sol.ys[:, :2]
 
+    # Record interface of multiple shooting and continuation (`fit_shooting`).
+
+    def record(self, data):
+        """Times, observations `(N, 2)`, channel scales, initial state, end time."""
+        return {"ts": data["ts"], "obs": data["obs"], "scale": data["scale"],
+                "y0": data["y0"], "t1": data["t1"]}
+
+    def window(self, data, n):
+        """The data of the first `n` samples (end time the `n`-th sample)."""
+        out = dict(data, ts=data["ts"][:n], obs=data["obs"][:n])
+        out["t1"] = jnp.asarray(float(np.asarray(data["ts"])[n - 1]))
+        return out
+
+    def segment(self, params, data, t0, t1, y0, ts):
+        """States `(m, 4)` at `ts` from `y0` at `t0` (same solve as `predict`)."""
+        import diffrax
+
+        from ..solvers import integrate
+        from ..string._model import vector_field
+
+        ys, _, _ = integrate(
+            vector_field, y0, t1, ts, (params, data["freq"], self.forcing),
+            solver=_fit_solver(self.solver), rtol=self.rtol, atol=self.atol,
+            max_steps=self.max_steps, dt0=1e-4 / data["freq"], t0=t0,
+            adjoint=diffrax.ForwardMode(),
+        )
+        return ys
+
+    def observe(self, ys):
+        """The observed channels `(X1, X2)` of states `(m, 4)`."""
+        return ys[:, :2]
+
+    def shooting_guess(self, params, data, idx):
+        """States `(len(idx), 4)` at samples `idx`: `X1`, `X2` and their rates from a
+        quadratic fit of the data at the sample and its two neighbours."""
+        ts, obs = np.asarray(data["ts"]), np.asarray(data["obs"])
+        out = []
+        for i in np.asarray(idx, dtype=int):
+            j = np.clip(np.arange(i - 1, i + 2), 0, ts.size - 1)
+            j = np.unique(j)
+            dt = ts[j] - ts[i]
+            coef = np.polyfit(dt, obs[j], deg=min(2, j.size - 1))  # (deg+1, 2)
+            out.append(np.concatenate([coef[-1], coef[-2]]))
+        return np.asarray(out)
+
     def __call__(self, params, data):
         # scale (2,) is per channel: explicit broadcast over the N samples.
         r = (self.predict(params, data) - data["obs"]) / data["scale"][None, :]
@@ -137,7 +190,7 @@ def string_data(data, *, freq=None, t1=None, y0=None, noise=None) -> dict:
 
 def fit_string(data, params0=None, *, free=STRING_FREE, freq=None, t1=None, y0=None,
                noise=None, forcing="additive", solver=None, rtol=1e-7, atol=1e-10,
-               n_starts=1, **kwargs):
+               n_starts=1, method="auto", n_segments=None, **kwargs):
     """Fit `StringParams` fields (default `E`, `eta`) to a measured `X1`/`X2` series.
 
     In the model `X1` follows `alpha/beta ~ E/eta` (the transverse mode is overdamped)
@@ -148,16 +201,32 @@ def fit_string(data, params0=None, *, free=STRING_FREE, freq=None, t1=None, y0=N
     **Arguments:** `data` a `Curve`/mapping with `t` (s), `X1`, `X2` (m); `params0`
     start (default `StringParams()`); `free`; `freq`, `t1`, `y0`, `noise` as
     `string_data`; `forcing`, `solver`, `rtol`, `atol` as `tendax.string.simulate`;
-    `n_starts > 1` runs `multistart`; `kwargs` go to `fit` (`steps`, `progress`, ...).
+    `n_starts > 1` runs `multistart`; `method` `"single"` (one solve of the whole
+    record), `"shooting"` (multiple shooting, `tendax.calibrate.fit_shooting`),
+    `"continuation"` or `"auto"`: multiple shooting when the record spans more than
+    `SHOOTING_PERIODS` periods of the longitudinal mode at `params0`
+    (`omega_n` [P14, eq. 13]), where the phase of `X2` makes the plain loss
+    multimodal; `n_segments` (default: one per `SEGMENT_PERIODS` periods, 2 to 16);
+    `kwargs` go to `fit` (`steps`, `progress`, ...).
 
-    **Returns:** a `FitResult`.
+    **Returns:** a `FitResult` (`method` says which was used).
     """
     from ..string._model import StringParams
 
     params0 = StringParams() if params0 is None else params0
     d = string_data(data, freq=freq, t1=t1, y0=y0, noise=noise)
     residuals = StringResiduals(forcing=forcing, solver=solver, rtol=rtol, atol=atol)
-    return _run(residuals, params0, d, free, n_starts, noise, kwargs)
+    periods = float(d["t1"]) * float(np.sqrt(params0.omega_n2)) / (2 * np.pi)
+    if method == "auto":
+        method = "shooting" if periods > SHOOTING_PERIODS else "single"
+    if method == "single":
+        return _run(residuals, params0, d, free, n_starts, noise, kwargs)
+    if n_segments is None:
+        n_segments = int(np.clip(np.ceil(periods / SEGMENT_PERIODS), 2, 16))
+        n_segments = min(n_segments, len(np.asarray(d["ts"])) // 2)
+    kwargs.setdefault("noise_known", noise is not None)
+    return fit_shooting(residuals, params0, d, free=free, method=method,
+                        n_segments=n_segments, n_starts=n_starts, **kwargs)
 
 
 # ----------------------------------------------------------------- tendon law

@@ -72,7 +72,11 @@ def start_design(spec, scales, z0, n_starts: int, *, bounds=None, design: str = 
                                  f"domain of kind {kind!r}, got {(a, b)!r}.")
             lo[start], hi[start] = min(za, zb), max(za, zb)
         start += size
-    u = unit_design(int(n_starts), z0.size, design=design, seed=seed)
-    zs = lo + (hi - lo) * u
-    zs[0] = z0
-    return zs
+    if int(n_starts) != n_starts or n_starts < 1:
+        raise ValueError(f"n_starts must be an integer >= 1, got {n_starts!r}.")
+    if design not in DESIGNS:
+        raise ValueError(f"design must be one of {DESIGNS}, got {design!r}.")
+    if n_starts == 1:
+        return z0[None, :]
+    u = unit_design(int(n_starts) - 1, z0.size, design=design, seed=seed)
+    return np.concatenate([z0[None, :], lo + (hi - lo) * u], axis=0)

@@ -31,6 +31,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                      help="noise sd of the data (SI; default: estimated from the fit)")
     cal.add_argument("--freq", type=float, default=None,
                      help="string: forcing frequency (Hz), default '# freq = ...' in the file")
+    cal.add_argument("--method", default="auto",
+                     choices=("auto", "single", "shooting", "continuation"),
+                     help="string: single shooting, multiple shooting, continuation, or "
+                          "auto (multiple shooting for a record of many oscillation periods)")
+    cal.add_argument("--segments", type=int, default=None,
+                     help="string, multiple shooting: number of segments (default: one per "
+                          "two periods of the longitudinal mode)")
     cal.add_argument("--tendon-model", default="multiscale", choices=("multiscale", "linear"),
                      help="mtu: tendon law")
     cal.add_argument("--no-progress", action="store_true", help="hide the progress bar")
@@ -73,7 +80,8 @@ def run_calibrate(args: argparse.Namespace) -> int:
         data = models.tendon_data(curve, noise=noise)[1]
     elif args.model == "string":
         n = None if noise is None else (noise, noise)
-        res = models.fit_string(curve, freq=args.freq, noise=n, **kw)
+        res = models.fit_string(curve, freq=args.freq, noise=n, method=args.method,
+                                n_segments=args.segments, **kw)
         residuals = models.StringResiduals()
         data = models.string_data(curve, freq=args.freq, noise=n)
     else:

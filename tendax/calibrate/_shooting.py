@@ -1,0 +1,245 @@
+"""Multiple shooting and continuation for fits of oscillatory time records.
+
+The least-squares loss of a long oscillatory record is full of local minima in a
+parameter that sets the frequency: a few per cent off, the model drifts a whole cycle
+out of phase over the record, and a gradient fit from there stops in a side lobe.
+**Multiple shooting** (Bock & Plitt, *IFAC Proc.* 17, 1984; in the spirit of
+DiffEqFlux's `multiple_shoot`) splits the record into `K` segments, starts segment
+`k >= 1` from a free state `s_k` and adds the mismatch between the end of segment `k`
+and `s_{k+1}` to the residuals, weighted by `1 / (continuity_tol * state scale)`.
+Within a short segment the phase cannot drift far, so the loss is nearly convex in
+the model parameters; continuity ties the segments into one trajectory as the fit
+converges. The segment states start from the data where the state is observed (and
+from a local quadratic fit of the data for its rate); the segments are solved in one
+`jax.vmap`.
+
+The shooting optimum is then polished by a plain (single-shooting) fit of the model
+parameters from there, so the reported `FitResult` has the residuals, the verdict and
+the Gauss--Newton covariance of the plain fit, at the optimum multiple shooting found.
+
+**Continuation** fits the first `window` of the record, then doubles it, each fit
+starting where the last one ended, up to the whole record.
+
+A residual callable supports both when it defines `record(data)` (the times,
+observations and scales), `window(data, n)` (the first `n` samples) and, for shooting,
+`segment(params, data, t0, t1, y0, ts)` (states at `ts` from `y0` at `t0`),
+`observe(ys)` and `shooting_guess(params, data, idx)`: `StringResiduals` does.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array
+
+from ._fit import FitResult, fit, multistart
+
+METHODS = ("single", "shooting", "continuation")
+
+
+class ShootingParams(eqx.Module):
+    """The unknowns of a multiple-shooting fit: the model's params and the segment
+    start states `s_k = guess_k + scale * delta_k`, `k = 1..K-1` (dimensionless
+    `delta`, 0 at the guess)."""
+
+    model: eqx.Module
+    delta: Array
+
+
+@dataclasses.dataclass(frozen=True)
+class ShootingResiduals:
+    """Residuals of a multiple-shooting fit: the data residuals of every segment
+    (`base`'s scaling) followed by the continuity residuals
+    `(end of segment k - s_{k+1}) / (continuity_tol * state scale)`."""
+
+    base: object
+    continuity_tol: float = 1e-3
+
+    @property
+    def jac_mode(self):
+        return getattr(self.base, "jac_mode", "reverse")
+
+    def states(self, sp, data):
+        """Segment start states `(K, S)`: the record's `y0`, then the free states."""
+        free = data["s_guess"] + data["s_scale"][None, :] * sp.delta
+        return jnp.concatenate([data["y0"][None, :], free], axis=0)
+
+    def __call__(self, sp, data):
+        starts = self.states(sp, data)
+
+        def one(t0, t1, y0, ts):
+            return self.base.segment(sp.model, data["base"], t0, t1, y0, ts)
+
+        ys = jax.vmap(one)(data["t0"], data["t1"], starts, data["seg_ts"])  # (K, m+1, S)
+        pred = jax.vmap(self.base.observe)(ys[:, :-1])  # (K, m, C)
+        scale = data["scale"][None, None, :]
+        r_data = (pred - data["obs"]) / scale * data["mask"][:, :, None]
+        jump = (ys[:-1, -1] - starts[1:]) / data["s_scale"][None, :]
+        return jnp.concatenate([r_data.reshape(-1), jump.reshape(-1) / self.continuity_tol])
+
+
+def segment_bounds(n: int, n_segments: int) -> np.ndarray:
+    """Sample indices `b_0 = 0 < b_1 < ... < b_K = n` of `K` near-equal segments.
+
+    **Raises:** `ValueError` unless `1 <= n_segments` and every segment gets 2 samples.
+    """
+    if int(n_segments) != n_segments or n_segments < 1:
+        raise ValueError(f"n_segments must be an integer >= 1, got {n_segments!r}.")
+    if n < 2 * n_segments:
+        raise ValueError(f"{n} samples cannot make {n_segments} segments of 2 samples or "
+                         "more; pass fewer segments.")
+    return np.round(np.linspace(0, n, int(n_segments) + 1)).astype(int)
+
+
+def shooting_data(residuals, params0, data, n_segments: int) -> dict:
+    """The data pytree of `ShootingResiduals` (segment times, masks, state guesses)."""
+    rec = residuals.record(data)
+    ts, obs = np.asarray(rec["ts"]), np.asarray(rec["obs"])
+    n, c = obs.shape
+    b = segment_bounds(n, n_segments)
+    k = len(b) - 1
+    m = int(np.max(np.diff(b)))
+    t_end = np.append(ts[b[1:-1]], float(rec["t1"]))
+    seg_ts = np.empty((k, m + 1))
+    mask = np.zeros((k, m))
+    seg_obs = np.zeros((k, m, c))
+    for j in range(k):
+        idx = np.arange(b[j], b[j + 1])
+        seg_ts[j, : idx.size] = ts[idx]
+        seg_ts[j, idx.size :] = t_end[j]  # padding (masked) and the end state
+        mask[j, : idx.size] = 1.0
+        seg_obs[j, : idx.size] = obs[idx]
+    guess = np.asarray(residuals.shooting_guess(params0, data, b[1:-1]), dtype=float)
+    y0 = np.asarray(rec["y0"], dtype=float)
+    s_scale = np.sqrt(np.mean(np.square(guess), axis=0)) if k > 1 else np.ones_like(y0)
+    s_scale = np.where(s_scale > 0, s_scale, 1.0)
+    t0 = np.concatenate([[0.0], ts[b[1:-1]]])
+    return {
+        "base": data, "seg_ts": jnp.asarray(seg_ts), "mask": jnp.asarray(mask),
+        "obs": jnp.asarray(seg_obs), "scale": jnp.asarray(rec["scale"]),
+        "t0": jnp.asarray(t0), "t1": jnp.asarray(t_end), "y0": jnp.asarray(y0),
+        "s_guess": jnp.asarray(guess.reshape(k - 1, y0.size)),
+        "s_scale": jnp.asarray(s_scale),
+    }
+
+
+def _stage_kwargs(kwargs):
+    """Settings of an inner stage: no covariance, no verdict-dependent extras."""
+    out = dict(kwargs)
+    out["uncertainty"] = False
+    return out
+
+
+def fit_shooting(residuals, params0, data, *, free, method: str = "shooting",
+                 n_segments: int = 8, continuity_tol: float = 1e-3, window: float = 0.125,
+                 n_starts: int = 1, **kwargs) -> FitResult:
+    """Fit a time record by multiple shooting or continuation, then polish by a plain fit.
+
+    **Arguments:**
+
+    - `residuals`: a record residual callable with the methods listed in the module
+      docstring (e.g. `StringResiduals`); `params0`, `data`, `free` as `fit`.
+    - `method`: `"shooting"` (multiple shooting), `"continuation"` (a growing window)
+      or `"single"` (a plain `fit`/`multistart`).
+    - `n_segments`: shooting segments (each needs 2 samples or more).
+    - `continuity_tol`: the state jump between segments, relative to each state's
+      scale, that costs as much as a one-noise-level misfit of a sample.
+    - `window`: continuation: the first window as a fraction of the record.
+    - `n_starts`: starts of the first stage (`multistart` when > 1).
+    - `kwargs`: as `fit` (`steps`, `noise_known`, `progress`, ...).
+
+    **Returns:** the polished `FitResult` with `method` set and the earlier stages in
+    `stages`; `wall_time` covers all stages.
+
+    **Raises:** `ValueError` for an unknown method, too many segments, a `window`
+    outside `(0, 1]`, or a residual callable without the record methods.
+    """
+    tic = time.perf_counter()
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}.")
+    ms = {k: kwargs.pop(k) for k in ("bounds", "design", "seed", "spread") if k in kwargs}
+    if method == "single":
+        if n_starts > 1:
+            return multistart(residuals, params0, data, free=free, n_starts=n_starts,
+                              **ms, **kwargs)
+        return fit(residuals, params0, data, free=free, **kwargs)
+    need = ("record", "window") + (("segment", "observe", "shooting_guess")
+                                   if method == "shooting" else ())
+    missing = [m for m in need if not hasattr(residuals, m)]
+    if missing:
+        raise ValueError(f"{type(residuals).__name__} cannot be fitted by {method}: it "
+                         f"lacks {missing} (see tendax.calibrate.fit_shooting).")
+    free = tuple(f.strip() for f in free.split(",")) if isinstance(free, str) else tuple(free)
+    stages = []
+    if method == "shooting":
+        sd = shooting_data(residuals, params0, data, n_segments)
+        sp0 = ShootingParams(model=params0, delta=jnp.zeros_like(sd["s_guess"]))
+        sfree = tuple(f"model.{f}" for f in free) + ("delta",)
+        kinds = {f"model.{k}": v for k, v in (kwargs.pop("kinds", None) or {}).items()}
+        kinds["delta"] = "real"
+        sres = ShootingResiduals(residuals, continuity_tol)
+        skw = _stage_kwargs(kwargs)
+        skw["noise_known"] = False
+        if n_starts > 1:
+            first = multistart(sres, sp0, sd, free=sfree, kinds=kinds,
+                               starts=_shooting_starts(params0, free, n_starts, sp0, ms),
+                               **skw)
+        else:
+            first = fit(sres, sp0, sd, free=sfree, kinds=kinds, **skw)
+        stages.append(first)
+        start = first.params.model
+        user_kinds = {k[len("model."):]: v for k, v in kinds.items() if k != "delta"}
+        if user_kinds:
+            kwargs["kinds"] = user_kinds
+    else:
+        if not 0 < window <= 1:
+            raise ValueError(f"window must be in (0, 1], got {window!r}.")
+        n = len(np.asarray(residuals.record(data)["ts"]))
+        start, frac = params0, float(window)
+        while frac < 1:
+            sub = residuals.window(data, max(int(round(frac * n)), 3))
+            if n_starts > 1 and not stages:
+                stage = multistart(residuals, start, sub, free=free, n_starts=n_starts,
+                                   **ms, **_stage_kwargs(kwargs))
+            else:
+                stage = fit(residuals, start, sub, free=free, **_stage_kwargs(kwargs))
+            stages.append(stage)
+            start, frac = stage.params, 2 * frac
+    final = fit(residuals, start, data, free=free, **kwargs)
+    name = "multiple shooting" if method == "shooting" else "continuation"
+    return dataclasses.replace(final, method=name, stages=tuple(stages),
+                               wall_time=time.perf_counter() - tic)
+
+
+def _shooting_starts(params0, free, n_starts, sp0, ms):
+    """Batched `ShootingParams` starts: the model fields from `start_design`, the
+    segment states at their data guess."""
+    from ._multistart import start_design
+    from ._transforms import make_spec, natural_values, real_scales
+    from ._transforms import pack as pack_z
+
+    spec = make_spec(params0, free, None)
+    scales = real_scales(params0, spec)
+    z0 = np.asarray(pack_z(params0, spec, scales))
+    zs = start_design(spec, scales, z0, n_starts, **ms)
+    values = [np.asarray(natural_values(jnp.asarray(z), spec, scales)) for z in zs]
+    values = np.stack(values)
+    model = params0
+    start = 0
+    for name, size, shape in zip(spec.names, spec.sizes, spec.shapes, strict=True):
+        col = values[:, start : start + size].reshape((len(zs),) + shape)
+        model = eqx.tree_at(lambda p, name=name: _get(p, name), model, jnp.asarray(col))
+        start += size
+    delta = jnp.broadcast_to(sp0.delta, (len(zs),) + sp0.delta.shape)
+    return ShootingParams(model=model, delta=delta)
+
+
+def _get(p, name):
+    import functools
+
+    return functools.reduce(getattr, name.split("."), p)

@@ -1,0 +1,51 @@
+"""Multiple shooting on the record where a plain fit fails: the string model's `X2`
+rings at its natural frequency, so over 8 s a 20 % error in `E` drifts the phase by
+~3 cycles and the single-shooting loss is full of side lobes. Data from the independent
+scipy reference (Radau, rtol 1e-10) with 1 % noise."""
+
+import numpy as np
+import pytest
+from helpers import string_reference
+
+import tendax
+from tendax import calibrate as cal
+
+TRUTH_E = 24e6
+FREQ = 1.25
+K_SE = 4.0  # |fit - truth| <= 4 se: a false failure has probability ~6e-5
+
+
+@pytest.fixture(scope="module")
+def record():
+    ts = np.linspace(0.0, 8.0, 201)
+    clean = string_reference(tendax.StringParams(E=TRUTH_E), FREQ, 8.0, ts, rtol=1e-10,
+                             atol=1e-13)[:, :2]
+    sig = 0.01 * np.sqrt(np.mean(clean**2, axis=0))
+    obs = clean + sig * np.random.default_rng(0).normal(size=clean.shape)
+    return {"t": ts, "X1": obs[:, 0], "X2": obs[:, 1]}, sig
+
+
+START = tendax.StringParams(E=20e6)
+
+
+def test_single_shooting_is_reported_bad(record):
+    data, sig = record
+    res = cal.fit_string(data, START, free=("E",), freq=FREQ, noise=sig, method="single",
+                         progress=False)
+    # A stationary point (the side lobe near 26 MPa), reported as such, and a bad fit.
+    assert res.method == "single shooting" and not res.fit_ok
+    assert res.verdict.reduced_chi2 > 10 and res.verdict.runs_p < 1e-3
+    assert abs(res.values[0] - TRUTH_E) > 10 * res.uncertainty.stderr[0]
+
+
+def test_multiple_shooting_finds_the_truth(record):
+    data, sig = record
+    res = cal.fit_string(data, START, free=("E",), freq=FREQ, noise=sig, progress=False)
+    assert res.method == "multiple shooting"  # the default for a record this long
+    assert res.converged and res.fit_ok, res.summary()
+    assert abs(res.values[0] - TRUTH_E) <= K_SE * res.uncertainty.stderr[0], res.summary()
+    # The shooting stage already reached the basin of the truth (10 %).
+    stage = res.stages[0]
+    assert abs(float(stage.params.model.E) / TRUTH_E - 1) < 0.1
+    # chi^2 consistent with the noise: reduced chi^2 within 4 sd of 1 (sd sqrt(2/dof)).
+    assert abs(res.verdict.reduced_chi2 - 1) < 4 * np.sqrt(2 / (res.verdict.n - res.verdict.p))
