@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import sys
 
 MODELS = ("tendon", "string", "mtu")
 
@@ -30,6 +31,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                      help="noise sd of the data (SI; default: estimated from the fit)")
     cal.add_argument("--freq", type=float, default=None,
                      help="string: forcing frequency (Hz), default '# freq = ...' in the file")
+    cal.add_argument("--method", default="auto",
+                     choices=("auto", "single", "shooting", "continuation"),
+                     help="string: single shooting, multiple shooting, continuation, or "
+                          "auto (multiple shooting for a record of many oscillation periods)")
+    cal.add_argument("--segments", type=int, default=None,
+                     help="string, multiple shooting: number of segments (default: one per "
+                          "two periods of the longitudinal mode)")
     cal.add_argument("--tendon-model", default="multiscale", choices=("multiscale", "linear"),
                      help="mtu: tendon law")
     cal.add_argument("--no-progress", action="store_true", help="hide the progress bar")
@@ -62,7 +70,8 @@ def run_calibrate(args: argparse.Namespace) -> int:
 
     curve = load_curve(args.data)
     noise = args.noise
-    kw = dict(steps=args.steps, n_starts=args.starts, progress=not args.no_progress)
+    kw = dict(steps=args.steps, n_starts=args.starts,
+              progress=False if args.no_progress else None)
     if args.free:
         kw["free"] = tuple(f.strip() for f in args.free.split(",") if f.strip())
     if args.model == "tendon":
@@ -71,7 +80,8 @@ def run_calibrate(args: argparse.Namespace) -> int:
         data = models.tendon_data(curve, noise=noise)[1]
     elif args.model == "string":
         n = None if noise is None else (noise, noise)
-        res = models.fit_string(curve, freq=args.freq, noise=n, **kw)
+        res = models.fit_string(curve, freq=args.freq, noise=n, method=args.method,
+                                n_segments=args.segments, **kw)
         residuals = models.StringResiduals()
         data = models.string_data(curve, freq=args.freq, noise=n)
     else:
@@ -83,6 +93,9 @@ def run_calibrate(args: argparse.Namespace) -> int:
     report = {
         "model": args.model, "data": os.path.abspath(args.data), "free": list(res.free),
         "values": res.values.tolist(), "converged": res.converged, "n_steps": res.n_steps,
+        "stop_reason": res.stop_reason, "method": res.method, "fit_ok": res.fit_ok,
+        "verdict": None if res.verdict is None else res.verdict.to_dict(),
+        "wall_time": res.wall_time, "time_per_start": res.time_per_start,
         "loss": res.loss, "loss_history": res.loss_history.tolist(),
         "uncertainty": None if res.uncertainty is None else res.uncertainty.to_dict(),
         "params": _to_json(res.params),
@@ -91,10 +104,29 @@ def run_calibrate(args: argparse.Namespace) -> int:
         json.dump(report, fh, indent=2)
     if not args.no_figures:
         _figures(args.model, curve, residuals.predict(res.params, data), res, out)
-    if res.uncertainty is not None:
-        print(res.uncertainty.summary())
-    print(f"converged: {res.converged} after {res.n_steps} iterations; wrote {out}")
+    print(res.summary())
+    print(f"wrote {out}")
+    if not res.fit_ok:
+        print(_bad_fit_message(args.model, res), file=sys.stderr)
+        return 1
     return 0
+
+
+def _bad_fit_message(model, res) -> str:
+    """What a user can do about a fit whose residuals do not look like the noise."""
+    hints = []
+    if model == "string" and res.method == "single shooting":
+        hints.append("fit by multiple shooting (--method shooting), which removes the "
+                     "phase ambiguity of a long oscillatory record")
+    if res.start_losses is None:
+        hints.append("try more starts (--starts 8)")
+    if res.verdict is not None and not res.verdict.noise_known:
+        hints.append("pass the noise level of the data (--noise) for a chi^2 test")
+    if not res.converged:
+        hints.append(f"allow more iterations (--steps; stopped: {res.stop_reason})")
+    return ("error: the fit is bad: " + (res.verdict.reason if res.verdict else "no verdict")
+            + ".\nThe values above are a local optimum, not an estimate. "
+            + "; ".join(hints) + ".")
 
 
 def _figures(model, curve, pred, res, out):
