@@ -16,6 +16,7 @@ import jax.numpy as jnp
 import numpy as np
 import optimistix as optx
 
+from .._internal._progress import progress_meter
 from .._internal._validate import check_count, check_tolerances
 from ._filter import StiffErrorFilter
 
@@ -105,7 +106,8 @@ def integrate(
     - `max_steps`: step budget, an integer >= 1.
     - `dt0`: initial step, or None for diffrax's automatic choice.
     - `throw`: raise inside jit (diffrax runtime error) on failure.
-    - `progress`: show a tqdm progress bar.
+    - `progress`: show a tqdm progress bar (`tendax._internal._progress`: refreshed at
+      most every 30 s when stderr is not a terminal; None: only on a terminal).
     - `jump_ts`: times of discontinuities of the right-hand side, handed to the
       step-size controller so no step straddles them.
     - `pcoeff`, `icoeff`, `dcoeff`: PID coefficients of the step-size controller
@@ -160,9 +162,7 @@ def integrate(
         max_steps=max_steps,
         throw=throw,
         **({} if adjoint is None else {"adjoint": adjoint}),
-        progress_meter=(
-            diffrax.TqdmProgressMeter() if progress else diffrax.NoProgressMeter()
-        ),
+        progress_meter=progress_meter(progress),
     )
     # A failed solve leaves inf at the save times it did not reach; NaN says "no value"
     # (and a finite value saved before the failure stays).
