@@ -92,12 +92,13 @@ def test_against_opensim(runs, i, label):
     force, l_f, v_f, a, l_mt = theirs[i]
     np.testing.assert_allclose(ours.mtu_length[i], l_mt, rtol=1e-12, err_msg=label)
     peak = np.max(force)
-    # Both integrators run far below the asked 1 % (OpenSim's accuracy 1e-9 is relative
-    # per step): measured <= 1e-6 of the peak; asserted at 1e-5.
+    # The same equations, so what is left is integration error, far below the asked 1 %:
+    # measured 0.6-1.1e-8 of the peak force, fiber length 3-6e-10 relative, velocity
+    # 1e-8-9e-8 of its largest value, activation 4-6e-9. Asserted with 100x margin.
     err_f = np.max(np.abs(ours.tendon_force[i] - force)) / peak
-    assert err_f < 1e-5, f"{label}: tendon force off by {err_f:.2e} of the peak"
-    np.testing.assert_allclose(ours.fiber_length[i], l_f, rtol=1e-6, err_msg=label)
+    assert err_f < 1e-6, f"{label}: tendon force off by {err_f:.2e} of the peak"
+    np.testing.assert_allclose(ours.fiber_length[i], l_f, rtol=1e-7, err_msg=label)
     v_scale = np.max(np.abs(v_f))
     err_v = np.max(np.abs(ours.fiber_velocity[i] - v_f)) / v_scale
-    assert err_v < 1e-4, f"{label}: fiber velocity off by {err_v:.2e} of its largest value"
-    np.testing.assert_allclose(ours.activation[i], a, rtol=0, atol=1e-7, err_msg=label)
+    assert err_v < 1e-5, f"{label}: fiber velocity off by {err_v:.2e} of its largest value"
+    np.testing.assert_allclose(ours.activation[i], a, rtol=0, atol=1e-6, err_msg=label)
