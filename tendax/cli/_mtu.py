@@ -1,4 +1,5 @@
-"""`tendax mtu ...` subcommands: the fixed-end contraction of [M12 §3.3, §4]."""
+"""`tendax mtu ...` subcommands: the fixed-end contraction of [M12 §3.3, §4] (`fec`) and
+the general MTU (`contract`: muscle model, tendon law, contraction type)."""
 
 from __future__ import annotations
 
@@ -26,6 +27,124 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     fec.add_argument("--out", default="tendax-out/mtu", help="output directory")
     fec.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     fec.set_defaults(func=run_fec)
+    _add_contract(actions)
+
+
+CONTRACTIONS = ("fixed", "stretch", "shortening", "sinusoid", "file")
+MUSCLES = ("degroote", "m12")
+TENDONS = ("degroote", "multiscale", "linear")
+
+
+def _add_contract(actions) -> None:
+    c = actions.add_parser(
+        "contract", help="general MTU: any muscle model, any tendon, a prescribed length")
+    c.add_argument("--muscle", default="degroote", choices=MUSCLES,
+                   help="muscle model: DeGroote-Fregly 2016 (OpenSim defaults) or the [M12] "
+                        "cat soleus (default degroote)")
+    c.add_argument("--osim", help="read the muscle from this OpenSim model file instead "
+                                  "(with --name)")
+    c.add_argument("--name", help="muscle name in the --osim file")
+    c.add_argument("--tendon", default=None, choices=TENDONS,
+                   help="tendon law (default: degroote for the DeGroote muscle, multiscale "
+                        "for m12); multiscale/linear use the cat soleus tendon with slack "
+                        "length x_o = the muscle's tendon slack length for DeGroote")
+    c.add_argument("--contraction", default="fixed", choices=CONTRACTIONS,
+                   help="fixed end, isokinetic stretch/shortening at --speed, a sinusoid, "
+                        "or l_MT(t) from --length-csv")
+    c.add_argument("--speed", type=float, default=0.1, help="ramp speed (m/s), > 0")
+    c.add_argument("--amplitude", type=float, default=0.01, help="sinusoid amplitude (m)")
+    c.add_argument("--frequency", type=float, default=2.0, help="sinusoid frequency (Hz)")
+    c.add_argument("--length-csv", help="CSV with columns t, l_MT (load_curve format)")
+    c.add_argument("--excitation-csv",
+                   help="CSV with columns t, u in [0, 1] (default: constant excitation 1)")
+    c.add_argument("--t1", type=float, default=0.5, help="final time (s)")
+    c.add_argument("--samples", type=int, default=501, help="save points")
+    c.add_argument("--rtol", type=float, default=1e-8)
+    c.add_argument("--atol", type=float, default=1e-10)
+    c.add_argument("--out", default="tendax-out/contract", help="output directory")
+    c.set_defaults(func=run_contract)
+
+
+CONTRACT_FIELDS = ("ts", "tendon_force", "fiber_length", "fiber_velocity", "pennation",
+                   "tendon_length", "mtu_length", "activation")
+
+
+def run_contract(args: argparse.Namespace) -> int:
+    """Run one contraction; write `contract.npz` (the `CONTRACT_FIELDS`, SI units) and
+    `contract_summary.json` (settings, peak force)."""
+    import jax.numpy as jnp
+    import numpy as np
+
+    from ..mtu import (
+        CollagenTendon,
+        DeGrooteTendon,
+        FixedLength,
+        Isokinetic,
+        MuscleTendonUnit,
+        SampledLength,
+        Sinusoid,
+        excitation_from_csv,
+        simulate_contraction,
+    )
+    from ..muscle import DeGrooteParams, MuscleParams, from_osim
+    from ..tendon import TendonParams
+
+    if args.osim:
+        if not args.name:
+            raise ValueError("--osim needs --name, the muscle's name in the file.")
+        unit = from_osim(args.osim, args.name)
+    elif args.muscle == "degroote":
+        unit = MuscleTendonUnit(DeGrooteParams(a_0=0.02), DeGrooteTendon())
+    else:
+        unit = MuscleTendonUnit(MuscleParams.cat_soleus(),
+                                CollagenTendon(TendonParams.cat_soleus()))
+    tendon = args.tendon or ("multiscale" if isinstance(unit.muscle, MuscleParams)
+                             else "degroote")
+    if tendon == "degroote" and not isinstance(unit.tendon, DeGrooteTendon):
+        unit = unit.with_tendon(DeGrooteTendon(l_s=float(unit.slack_length())))
+    elif tendon in ("multiscale", "linear"):
+        unit = unit.with_tendon(CollagenTendon(
+            TendonParams.cat_soleus(x_o=float(unit.slack_length())), tendon))
+    if isinstance(unit.muscle, MuscleParams):
+        l0 = float(unit.muscle.l_o) + float(unit.slack_length())
+    else:
+        l0 = float(unit.muscle.l_opt * np.cos(unit.muscle.alpha_opt)
+                   + 1.01 * unit.slack_length())
+    if args.contraction in ("stretch", "shortening") and args.speed <= 0:
+        raise ValueError(f"--speed must be > 0 (m/s), got {args.speed}; the contraction "
+                         "type sets the sign.")
+    if args.contraction == "fixed":
+        path = FixedLength(l0)
+    elif args.contraction in ("stretch", "shortening"):
+        sign = 1.0 if args.contraction == "stretch" else -1.0
+        path = Isokinetic(length=l0, speed=sign * args.speed, t_start=0.0, duration=args.t1)
+    elif args.contraction == "sinusoid":
+        path = Sinusoid(length=l0, amplitude=args.amplitude, frequency=args.frequency)
+    else:
+        if not args.length_csv:
+            raise ValueError("--contraction file needs --length-csv.")
+        path = SampledLength.from_csv(args.length_csv)
+    excitation = excitation_from_csv(args.excitation_csv) if args.excitation_csv else 1.0
+    if args.samples < 2:
+        raise ValueError(f"--samples must be >= 2, got {args.samples}.")
+    if not args.t1 > 0:
+        raise ValueError(f"t1 must be > 0 s, got {args.t1}.")
+    ts = jnp.linspace(0.0, args.t1, args.samples)
+    res = simulate_contraction(unit, path, t1=args.t1, ts=ts, excitation=excitation,
+                               rtol=args.rtol, atol=args.atol)
+    out = pathlib.Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    np.savez(out / "contract.npz", **{f: np.asarray(getattr(res, f)) for f in CONTRACT_FIELDS})
+    summary = {"muscle": type(unit.muscle).__name__, "tendon": tendon,
+               "contraction": args.contraction, "t1_s": args.t1,
+               "peak_force_N": float(res.peak_force()),
+               "final_fiber_length_mm": 1e3 * float(res.fiber_length[-1]),
+               "num_steps": int(res.num_steps)}
+    (out / "contract_summary.json").write_text(json.dumps(summary, indent=2))
+    print(f"{summary['muscle']} + {tendon} tendon, {args.contraction}: peak tendon force "
+          f"{summary['peak_force_N']:.2f} N ({summary['num_steps']} steps)")
+    print(f"wrote {out}/contract.npz, contract_summary.json")
+    return 0
 
 
 def summarize(res) -> dict:
