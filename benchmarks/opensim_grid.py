@@ -97,6 +97,8 @@ def main(argv=None) -> int:
         args.n, args.n_ref = 3, 3
     import opensim as osim
 
+    osim.Logger.setLevelString("Warn")
+
     S, F, A = grid(args.n)
     size = S.size
     ts = np.linspace(0.0, T1, 16)

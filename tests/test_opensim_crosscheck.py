@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 osim = pytest.importorskip("opensim")
+osim.Logger.setLevelString("Warn")  # not one info block per integrate() call
 
 from tendax.mtu import Isokinetic, simulate_contraction  # noqa: E402
 from tendax.muscle import from_osim  # noqa: E402
