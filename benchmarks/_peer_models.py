@@ -22,6 +22,7 @@ peers are imported lazily: only the ones that run need to be installed.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -141,6 +142,7 @@ def radau(c, ts, rtol, atol, sens=False):
 
 
 # --------------------------------------------------------------------------- numba
+@functools.cache
 def numba_cfuncs():
     """numbalsoda right-hand sides (`rhs`, `rhs_sens`) as numba `cfunc`s.
 

@@ -412,8 +412,10 @@ def tendax_variants(args):
     out = []
     for name in args.tendax_solver:
         solver = None if name == "default" else name
-        out.append((f"tendax {name}", solver, None))
-        out.append((f"tendax {name} ForwardMode", solver, diffrax.ForwardMode()))
+        if args.tendax_adjoint in ("both", "default"):
+            out.append((f"tendax {name}", solver, None))
+        if args.tendax_adjoint in ("both", "forward"):
+            out.append((f"tendax {name} ForwardMode", solver, diffrax.ForwardMode()))
     return out
 
 
@@ -529,6 +531,8 @@ def run_grad_workload(ts, t1, window, ref, args, rtols, kw):
         for name in args.tendax_solver:
             solver = None if name == "default" else name
             for mode, label in (("grad", "jax.grad"), ("jacfwd", "jax.jacfwd ForwardMode")):
+                if args.tendax_grad not in ("both", mode):
+                    continue
                 for rtol in rtols["tendax"]:
                     fn = tendax_grad_fn(solver, mode, rtol, rtol * args.atol_scale, ts_win, t1, kw)
                     try:
@@ -773,7 +777,30 @@ def main(argv=None):
         help="where the reference .npz files live (default benchmarks/results, "
         "--quick: /tmp/tendax-peers)",
     )
+    ap.add_argument(
+        "--tendax-adjoint",
+        choices=("both", "default", "forward"),
+        default="both",
+        help="W1/batch: tendax's default adjoint, diffrax.ForwardMode(), or both",
+    )
+    ap.add_argument(
+        "--tendax-grad",
+        choices=("both", "grad", "jacfwd"),
+        default="both",
+        help="gradient: jax.grad (default adjoint), jax.jacfwd (ForwardMode), or both",
+    )
+    ap.add_argument("--out", default=None, help="results name (default peers / peers_quick)")
+    ap.add_argument(
+        "--merge",
+        nargs="+",
+        default=None,
+        metavar="JSON",
+        help="only combine the rows of earlier runs' JSON files into --out (no solving)",
+    )
     args = ap.parse_args(argv)
+    if args.merge:
+        merge(args.merge, args.out or "peers", args.target)
+        return
     skip = {s.strip() for item in args.skip for s in item.split(",") if s.strip()}
     pairs = {tuple(x.split(":", 1)) for x in skip if ":" in x}
     skip -= {x for x in skip if ":" in x}
@@ -924,14 +951,35 @@ def main(argv=None):
         )
 
     results["rows"] = rows
-    results["summary"] = summarize(rows, args.target)
     results["load_average_end"] = load_average()
+    finish(results, args.out or f"peers{tag}", args.target)
+
+
+def merge(paths, name, target):
+    """Combine the rows of several runs (e.g. one process per workload) into one result."""
+    import json
+
+    runs = [json.loads(open(p).read()) for p in paths]
+    results = dict(runs[0])
+    results["rows"] = [r for run in runs for r in run["rows"]]
+    for run in runs[1:]:
+        results.update({k: v for k, v in run.items() if k.startswith("reference_")})
+    results["merged_from"] = [str(p) for p in paths]
+    results["load_average_start"] = [run["load_average_start"] for run in runs]
+    results["load_average_end"] = [run["load_average_end"] for run in runs]
+    results["machine"] = [run.get("machine") for run in runs]
+    finish(results, name, target)
+
+
+def finish(results, name, target):
+    """Summary, markdown table, JSON and PNG under benchmarks/results/<name>.*"""
+    results["summary"] = summarize(results["rows"], target)
     table = make_table(results)
-    write_results(f"peers{tag}", results, table)
-    plot(results, RESULTS_DIR / f"peers{tag}.png")
+    write_results(name, results, table)
+    plot(results, RESULTS_DIR / f"{name}.png")
     print(table)
     for wk, s in results["summary"].items():
-        print(f"{wk}: fastest tendax reaching {args.target:g}: {s['tendax_best']}")
+        print(f"{wk}: fastest tendax reaching {target:g}: {s['tendax_best']}")
         for r in s["rows"]:
             if r["over_tendax"] is not None and not r["method"].startswith("tendax"):
                 print(f"  {r['method']:32s} / tendax = {r['over_tendax']:.2f}")
