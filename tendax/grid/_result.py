@@ -147,7 +147,7 @@ def _base_params(meta):
     from ._spec import param_axes, set_fields
 
     model = meta["model"]
-    if model == "string":
+    if model in ("string", "lyapunov"):
         from ..string._model import StringParams
 
         base = StringParams()

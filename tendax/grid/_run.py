@@ -339,7 +339,10 @@ def _run_dask(client, target, model, axes, cs, todo, bar, stop, path) -> int:
     pending, failed = set(futures), 0
     try:
         while pending:
-            finished, pending = wait(pending, timeout=0.25, return_when="FIRST_COMPLETED")
+            try:  # a short wait, so that a signal is seen between chunks
+                finished, pending = wait(pending, timeout=0.25, return_when="FIRST_COMPLETED")
+            except TimeoutError:
+                finished = ()
             for f in finished:
                 info = f.result()  # a chunk's exception is raised here
                 failed += info["failed"]

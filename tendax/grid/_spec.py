@@ -375,3 +375,75 @@ def mtu_model(params=None, *, t1: float = 1.0, n_save: int = 1001,
         *_status_outputs(),
     )
     return GridModel("mtu", floats_as_arrays(params), mtu_member, outputs, settings)
+
+
+# -- Lyapunov spectrum of the string model [P14] ---------------------------------
+
+
+def lyapunov_member(p, args, *, n_periods, transient, n_qr, saves, forcing, last_exponent,
+                    solver, rtol, atol, max_steps, y0):
+    """The Lyapunov spectrum of one string trajectory (`tendax.dynamics.lyapunov_spectrum`)
+    over `n_periods` forcing periods after `transient` seconds."""
+    from ..dynamics import lyapunov_spectrum
+    from ..solvers import make_solver
+    from ..string._model import vector_field
+
+    f = args["freq"]
+    spec = lyapunov_spectrum(
+        vector_field, jnp.asarray(y0), (p, f, forcing), t_transient=transient,
+        t1=transient + n_periods / f, n_qr=n_qr, saves_per_interval=saves,
+        last_exponent=last_exponent, solver=make_solver(solver), rtol=rtol, atol=atol,
+        max_steps=max_steps, throw=False,
+    )
+    code = result_code(spec.result)
+    ok = code == CODE_SUCCESS
+    return {"exponents": jnp.where(ok, spec.exponents, jnp.nan),
+            "mean_trace": jnp.where(ok, spec.mean_trace, jnp.nan),
+            "num_steps": jnp.sum(spec.num_steps), "result": code}
+
+
+def lyapunov_model(params=None, *, n_periods: int = 100, transient: float = 40.0,
+                   n_qr: int = 100, saves: int = 1, forcing: str = "additive",
+                   last_exponent: str = "trace", solver: str = "kvaerno5",
+                   rtol: float = 1e-8, atol: float = 1e-10,
+                   max_steps: int = 200_000) -> GridModel:
+    """The Lyapunov spectrum of the string model [P14, eq. 17] as a `GridModel` (axes:
+    `"freq"` and any `StringParams` field): per member the 4 exponents (1/s) over
+    `n_periods` forcing periods after a `transient` (s), with `n_qr`
+    re-orthonormalisations, and the mean Jacobian trace (1/s), from
+    `tendax.dynamics.lyapunov_spectrum` (as `tendax.string.lyapunov_sweep`, with a
+    window of whole periods).
+
+    **Raises:** `ValueError` for bad counts, times, forcing or non-scalar `params`.
+    """
+    from ..string._model import FORCINGS, StringParams
+    from ..string._solve import default_y0
+
+    check_choice("forcing", forcing, FORCINGS)
+    check_choice("last_exponent", last_exponent, ("trace", "qr"))
+    params = StringParams() if params is None else params
+    _check_scalar(params)
+    if transient < 0 or not np.isfinite(transient):
+        raise ValueError(f"transient must be finite and >= 0 s, got {transient!r}.")
+    settings = dict(n_periods=check_count("n_periods", n_periods, 1),
+                    transient=float(transient), n_qr=check_count("n_qr", n_qr, 1),
+                    saves=check_count("saves", saves, 1), forcing=forcing,
+                    last_exponent=last_exponent, solver=str(solver).lower(),
+                    rtol=float(rtol), atol=float(atol),
+                    max_steps=check_count("max_steps", max_steps, 1),
+                    y0=tuple(float(v) for v in np.asarray(default_y0(forcing))))
+    outputs = (
+        Output("exponents", (4,), unit="1/s", dims=("exponent",),
+               description="Lyapunov exponents, largest first"),
+        Output("mean_trace", unit="1/s", description="time-averaged Jacobian trace"),
+        *_status_outputs(),
+    )
+    return GridModel("lyapunov", floats_as_arrays(params), lyapunov_member, outputs,
+                     settings, args={"freq": ("Hz", 1.0)}, required=("freq",),
+                     cost=string_cost_lyapunov)
+
+
+def string_cost_lyapunov(params, values, n, settings):
+    """As `string_cost`, with the simulated time `transient + n_periods / f`."""
+    return string_cost(params, values, n, {"n_transient": settings["transient"] *
+                                           values["freq"], "n_periods": settings["n_periods"]})
