@@ -1,7 +1,7 @@
 """Calibration: fit tendax parameters to measured curves, with uncertainty.
 
 Public namespace. The generic machinery (`fit`, `multistart`, `fit_batch`,
-`covariance`, `profile`) works with any residual function and params Module; the ready-made
+`covariance`) works with any residual function and params Module; the ready-made
 fits (`fit_string`, `fit_tendon`, `fit_mtu`) wrap the models of `docs/string.md`,
 `docs/tendon.md` and `docs/mtu.md`; `load_curve`/`save_curve` read and write the CSV
 data files.
@@ -30,6 +30,8 @@ from ._models import fit_tendon as fit_tendon
 from ._models import mtu_data as mtu_data
 from ._models import string_data as string_data
 from ._models import tendon_data as tendon_data
+from ._posterior import Posterior as Posterior
+from ._posterior import sample_posterior as sample_posterior
 from ._profile import Profile as Profile
 from ._profile import ProfileResult as ProfileResult
 from ._profile import profile as profile

@@ -16,12 +16,16 @@ the command line selects Agg itself.
   `plot_training`, `write_tendon_figures`.
 - Muscle-tendon unit [M12 §3-4]: `plot_fec`, `plot_muscle_curves`,
   `plot_tendon_tables`.
+- Calibration uncertainty: `plot_corner` (a `tendax.calibrate.Posterior`, with
+  Gauss--Newton and profile overlays), `plot_profile` (a `ProfileResult`).
 """
 
 from ._lyapunov import plot_lyapunov_sweep as plot_lyapunov_sweep
 from ._mtu import plot_fec as plot_fec
 from ._mtu import plot_muscle_curves as plot_muscle_curves
 from ._mtu import plot_tendon_tables as plot_tendon_tables
+from ._posterior import plot_corner as plot_corner
+from ._posterior import plot_profile as plot_profile
 from ._string import plot_beating as plot_beating
 from ._string import plot_low_frequency as plot_low_frequency
 from ._string import plot_phase as plot_phase

@@ -1,0 +1,132 @@
+"""Figures of calibration uncertainty: the NUTS posterior as a corner plot, with the
+Gauss--Newton ellipses and profile-likelihood intervals beside it, and the profiles.
+
+matplotlib is imported inside the functions, so `import tendax` stays light.
+"""
+
+from __future__ import annotations
+
+
+def plot_corner(posterior, *, uncertainty=None, profile=None, truths=None, bins: int = 30,
+                path=None):
+    """Corner plot of a `tendax.calibrate.Posterior`: histograms on the diagonal, draws
+    below it.
+
+    Optional overlays: the Gauss--Newton normal densities and 1-/2-sigma ellipses of
+    an `Uncertainty` (`FitResult.uncertainty`), the intervals of a `ProfileResult`
+    (dashed, diagonal) and the true values.
+
+    **Arguments:**
+
+    - `posterior`: the `Posterior` of `tendax.calibrate.sample_posterior`.
+    - `uncertainty`: an `Uncertainty` with the same names (None: no overlay).
+    - `profile`: a `ProfileResult` (None: no overlay).
+    - `truths`: true values `(p,)` (None: none drawn).
+    - `bins`: histogram bins.
+    - `path`: where to save the PNG (None: don't save).
+
+    **Returns:** the matplotlib `Figure`.
+    """
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    x = posterior.flat
+    names = list(posterior.names)
+    p = len(names)
+    fig, axes = plt.subplots(p, p, figsize=(2.3 * p + 0.6, 2.3 * p + 0.4), squeeze=False)
+    gn = None
+    if uncertainty is not None:
+        index = [list(uncertainty.names).index(n) for n in names]
+        gn = (np.asarray(uncertainty.values)[index],
+              np.asarray(uncertainty.cov)[np.ix_(index, index)])
+    for i in range(p):
+        for j in range(p):
+            ax = axes[i, j]
+            if j > i:
+                ax.axis("off")
+                continue
+            if i == j:
+                ax.hist(x[:, i], bins=bins, density=True, color="C0", alpha=0.6,
+                        label="NUTS")
+                if gn is not None and np.isfinite(gn[1][i, i]) and gn[1][i, i] > 0:
+                    m, s = gn[0][i], np.sqrt(gn[1][i, i])
+                    g = np.linspace(x[:, i].min(), x[:, i].max(), 200)
+                    ax.plot(g, np.exp(-0.5 * ((g - m) / s) ** 2) / (s * np.sqrt(2 * np.pi)),
+                            color="C1", label="Gauss-Newton")
+                if profile is not None and names[i] in profile.profiles:
+                    for end in profile.profiles[names[i]].interval:
+                        if np.isfinite(end):
+                            ax.axvline(end, color="C2", ls="--", lw=1)
+                    ax.plot([], [], color="C2", ls="--",
+                            label=f"profile {profile.level:.0%}")
+                ax.set_yticks([])
+            else:
+                ax.plot(x[:, j], x[:, i], ".", ms=1.5, alpha=0.3, color="C0")
+                if gn is not None:
+                    _ellipses(ax, gn[0][[j, i]], gn[1][np.ix_([j, i], [j, i])])
+            if truths is not None:
+                ax.axvline(truths[j], color="k", lw=0.8)
+                if i != j:
+                    ax.axhline(truths[i], color="k", lw=0.8)
+            if i == p - 1:
+                ax.set_xlabel(names[j])
+            else:
+                ax.set_xticklabels([])
+            if j == 0 and i > 0:
+                ax.set_ylabel(names[i])
+            elif i != j:
+                ax.set_yticklabels([])
+    axes[0, 0].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.05, 1.0))
+    c, d = posterior.samples.shape[:2]
+    fig.suptitle(f"posterior: {c} chain(s) x {d} draws, {posterior.divergences} divergences",
+                 fontsize=9)
+    fig.tight_layout()
+    if path is not None:
+        fig.savefig(path, dpi=120)
+    return fig
+
+
+def _ellipses(ax, mean, cov):
+    """1- and 2-sigma ellipses of a 2-D normal (skipped where `cov` is not finite)."""
+    import numpy as np
+
+    if not np.all(np.isfinite(cov)):
+        return
+    w, v = np.linalg.eigh(cov)
+    t = np.linspace(0, 2 * np.pi, 100)
+    circle = np.stack([np.cos(t), np.sin(t)])
+    for k in (1.0, 2.0):
+        pts = mean[:, None] + k * (v * np.sqrt(np.clip(w, 0, None))) @ circle
+        ax.plot(pts[0], pts[1], color="C1", lw=0.9)
+
+
+def plot_profile(result, path=None):
+    """The profile-likelihood statistic `D` of each profiled parameter, with its
+    threshold, the profile interval (dashed) and the Gauss--Newton interval (dotted).
+
+    **Arguments:** `result` a `tendax.calibrate.ProfileResult`; `path` where to save
+    the PNG (None: don't save).
+
+    **Returns:** the matplotlib `Figure`.
+    """
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    profs = list(result.profiles.values())
+    fig, axes = plt.subplots(1, len(profs), figsize=(3.6 * len(profs), 3.2), squeeze=False)
+    for ax, prof in zip(axes[0], profs, strict=True):
+        ax.plot(prof.grid, prof.statistic, "o-", ms=3, label="profile")
+        for k, end in enumerate(prof.gn_interval):
+            ax.axvline(end, color="C1", ls=":", lw=1, label="Gauss-Newton" if k else None)
+        ax.axhline(prof.threshold, color="0.4", lw=0.8)
+        for k, end in enumerate(prof.interval):
+            if np.isfinite(end):
+                ax.axvline(end, color="C2", ls="--", lw=1,
+                           label=f"profile {result.level:.0%}" if k else None)
+        ax.set_ylim(0, max(1.5 * prof.threshold, 1.0))
+        ax.set(xlabel=prof.name, ylabel="D = ΔRSS / σ²")
+    axes[0, 0].legend(fontsize=7)
+    fig.tight_layout()
+    if path is not None:
+        fig.savefig(path, dpi=120)
+    return fig

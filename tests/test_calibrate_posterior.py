@@ -1,0 +1,121 @@
+"""NUTS posterior (`tendax.calibrate.sample_posterior`) against analytic posteriors of
+linear-Gaussian problems: one whose model runs through a diffrax solve in forward
+mode (the custom-VJP gradient path of the ready-made residual models), one with the
+noise level integrated out (multivariate t); and the corner plot."""
+
+import dataclasses
+
+import diffrax
+import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from tendax import calibrate as cal
+
+pytest.importorskip("numpyro")  # the `bayes` extra, part of the `test` extra (CI has it)
+
+
+class Rates(eqx.Module):
+    a: float = 1.0
+    b: float = 2.0
+    c: float = -0.5
+
+
+N, SIGMA = 20, 0.1
+T = np.linspace(0.05, 1.0, N)
+# y' = a + b t + c t^2, y(0) = 0  =>  y(t) = a t + b t^2/2 + c t^3/3: linear in (a, b, c).
+DESIGN = np.stack([T, T**2 / 2, T**3 / 3], axis=1)
+TRUE = np.array([1.0, 2.0, -0.5])
+Y = DESIGN @ TRUE + SIGMA * np.random.default_rng(3).normal(size=N)
+DATA = {"t": T, "y": Y, "sigma": np.asarray(SIGMA)}
+REAL = {k: "real" for k in "abc"}  # z = x / |x0|: flat in z is flat in x
+DRAWS, CHAINS = 500, 2
+
+
+@dataclasses.dataclass(frozen=True)
+class ODEResiduals:
+    """Residuals of the diffrax solve of `y' = a + b t + c t^2` in noise units."""
+
+    jac_mode = "forward"
+
+    def __call__(self, p, d):
+        # Tsit5 (order 5) integrates a cubic exactly: the model is linear up to round-off.
+        sol = diffrax.diffeqsolve(
+            diffrax.ODETerm(lambda t, y, q: q.a + q.b * t + q.c * t**2), diffrax.Tsit5(),
+            0.0, 1.0, 0.05, jnp.asarray(0.0), args=p, saveat=diffrax.SaveAt(ts=d["t"]),
+            adjoint=diffrax.ForwardMode(),
+        )
+        return (sol.ys - d["y"]) / d["sigma"]
+
+
+def quadratic_noise_free_units(p, d):
+    """The same closed-form model, residuals in data units (the noise is unknown)."""
+    t = d["t"]
+    return p.a * t + p.b * t**2 / 2 + p.c * t**3 / 3 - d["y"]
+
+
+def _check(post, mean, cov):
+    # Monte-Carlo error: the mean of ESS effective draws has sd sd/sqrt(ESS), a sample
+    # sd a relative sd of ~0.8/sqrt(ESS) (0.71 for a normal, a little more for the
+    # t_17 tails); 4-sigma bounds with numpyro's ESS (measured 800-1100 of 1000).
+    sd = np.sqrt(np.diag(cov))
+    assert post.divergences == 0 and np.all(post.r_hat < 1.02), post.summary()
+    assert np.all(post.ess > 300), post.summary()
+    assert np.all(np.abs(post.mean - mean) <= 4 * sd / np.sqrt(post.ess)), post.summary()
+    np.testing.assert_allclose(post.sd, sd, rtol=4 * 0.8 / np.sqrt(post.ess.min()))
+    corr = cov / np.outer(sd, sd)
+    # Correlations (|rho| up to 0.98 here): sample error (1 - rho^2)/sqrt(ESS) < 0.04.
+    np.testing.assert_allclose(np.corrcoef(post.flat.T), corr, atol=0.1)
+
+
+def test_nuts_through_diffrax_matches_the_gaussian_posterior():
+    post = cal.sample_posterior(ODEResiduals(), Rates(), DATA, free="a,b,c", kinds=REAL,
+                                num_warmup=300, num_samples=DRAWS, num_chains=CHAINS,
+                                progress=False)
+    # Flat prior, known noise: N(beta_hat, sigma^2 (X'X)^-1).
+    beta = np.linalg.lstsq(DESIGN, Y, rcond=None)[0]
+    cov = SIGMA**2 * np.linalg.inv(DESIGN.T @ DESIGN)
+    assert post.samples.shape == (CHAINS, DRAWS, 3) and post.known_noise
+    _check(post, beta, cov)
+    q = post.quantile([0.025, 0.975])
+    assert q.shape == (2, 3) and "divergences" in post.summary()
+
+
+def test_nuts_with_the_noise_integrated_out_matches_the_t_posterior():
+    post = cal.sample_posterior(quadratic_noise_free_units, Rates(), DATA, free="a,b,c",
+                                kinds=REAL, sigma2=None, num_warmup=300,
+                                num_samples=DRAWS, num_chains=CHAINS, seed=1,
+                                progress=False)
+    # Jeffreys prior on sigma: multivariate t_nu(beta_hat, s^2 (X'X)^-1), nu = n - p,
+    # covariance nu / (nu - 2) s^2 (X'X)^-1.
+    beta, rss = np.linalg.lstsq(DESIGN, Y, rcond=None)[:2]
+    nu = N - 3
+    cov = nu / (nu - 2) * float(rss[0]) / nu * np.linalg.inv(DESIGN.T @ DESIGN)
+    assert not post.known_noise
+    _check(post, beta, cov)
+
+
+def test_bad_arguments():
+    with pytest.raises(ValueError, match="num_samples must be an integer >= 1"):
+        cal.sample_posterior(quadratic_noise_free_units, Rates(), DATA, free="a", kinds=REAL,
+                             num_samples=0)
+    with pytest.raises(ValueError, match="sigma2 must be > 0"):
+        cal.sample_posterior(quadratic_noise_free_units, Rates(), DATA, free="a", kinds=REAL,
+                             sigma2=-1.0)
+
+
+def test_corner_plot(tmp_path):
+    pytest.importorskip("matplotlib")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from tendax.plot import plot_corner
+
+    rng = np.random.default_rng(0)
+    draws = rng.normal(size=(2, 50, 2))
+    post = cal.Posterior(names=["a", "b"], samples=draws, z_samples=draws,
+                         r_hat=np.ones(2), ess=np.full(2, 100.0), divergences=0,
+                         accept_prob=0.9, known_noise=True)
+    fig = plot_corner(post, truths=[0.0, 0.0], path=tmp_path / "corner.png")
+    assert len(fig.axes) == 4 and (tmp_path / "corner.png").stat().st_size > 0
