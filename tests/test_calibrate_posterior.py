@@ -9,11 +9,10 @@ import diffrax
 import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
+import numpyro  # noqa: F401 - the `bayes` extra, part of the `test` extra: CI runs this
 import pytest
 
 from tendax import calibrate as cal
-
-pytest.importorskip("numpyro")  # the `bayes` extra, part of the `test` extra (CI has it)
 
 
 class Rates(eqx.Module):
@@ -106,7 +105,6 @@ def test_bad_arguments():
 
 
 def test_corner_plot(tmp_path):
-    pytest.importorskip("matplotlib")
     import matplotlib
 
     matplotlib.use("Agg")
