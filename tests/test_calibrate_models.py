@@ -145,3 +145,16 @@ def test_mtu_fit_recovers_F_max_and_eta_t(mtu_case):
 def test_string_fit_needs_a_frequency(string_case):
     with pytest.raises(ValueError, match="forcing frequency"):
         cal.fit_string(string_case[3], progress=False)
+
+
+def test_mtu_fit_of_noise_free_trace_reads_converged(mtu_case):
+    """Issue 11: the noise-free fit reached the truth but read "converged: False": at the
+    solver's noise floor no line search finds a decrease and the standard errors are
+    round-off, so only the Gauss-Newton step test (xtol) can see the stationary point."""
+    true, ts, clean = mtu_case
+    start = eqx.tree_at(lambda p: (p.muscle.F_max, p.tendon.eta_t), true, (32.0, 5.0))
+    res = cal.fit_mtu({"t": ts, "force": clean}, start, uncertainty=False, progress=False)
+    assert res.converged, res.summary()
+    # Noise level not stated: an exact fit (relative RMS at the solver's tolerance).
+    assert res.fit_ok and res.verdict.rel_rms < 1e-4, res.summary()
+    np.testing.assert_allclose(res.values, [true.muscle.F_max, true.tendon.eta_t], rtol=1e-4)

@@ -49,3 +49,32 @@ def test_multiple_shooting_finds_the_truth(record):
     assert abs(float(stage.params.model.E) / TRUTH_E - 1) < 0.1
     # chi^2 consistent with the noise: reduced chi^2 within 4 sd of 1 (sd sqrt(2/dof)).
     assert abs(res.verdict.reduced_chi2 - 1) < 4 * np.sqrt(2 / (res.verdict.n - res.verdict.p))
+
+
+def test_block_jacobian_equals_dense_forward_mode(record):
+    """The block-structured J of multiple shooting against jax.jacfwd of the residuals
+    (a short record, 3 segments, at a point off the optimum in every coordinate)."""
+    import jax
+    import jax.numpy as jnp
+
+    from tendax.calibrate import _shooting as sh
+    from tendax.calibrate import _transforms as tr
+
+    data, sig = record
+    d = cal.string_data({k: v[:31] for k, v in data.items()}, freq=FREQ, noise=sig)
+    base = cal.StringResiduals()
+    sd = sh.shooting_data(base, START, d, 3)
+    sp = sh.ShootingParams(model=START, delta=jnp.full_like(sd["s_guess"], 0.3))
+    spec = tr.make_spec(sp, ("model.E", "delta"), {"delta": "real"})
+    scales = tr.real_scales(sp, spec)
+    z = tr.pack(sp, spec, scales)
+    res = sh.ShootingResiduals(base)
+
+    def to_params(zz):
+        return tr.unpack(zz, sp, spec, scales)
+
+    r, jac = jax.jit(lambda zz: res.residuals_and_jacobian(zz, to_params, sd))(z)
+    dense = jax.jit(jax.jacfwd(lambda zz: res(to_params(zz), sd)))(z)
+    np.testing.assert_allclose(r, res(to_params(z), sd), rtol=0, atol=1e-9 * np.max(abs(r)))
+    np.testing.assert_allclose(jac, dense, rtol=0, atol=1e-9 * np.max(np.abs(dense)))
+    assert jac.shape == (r.size, 1 + 2 * 4)

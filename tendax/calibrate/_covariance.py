@@ -144,6 +144,11 @@ class Evaluator:
             def f(zz):
                 return residuals(unpack(zz, params0, spec, scales), data)
 
+            if hasattr(residuals, "residuals_and_jacobian"):
+                # A residual with structure (multiple shooting: block-sparse J) builds
+                # its own J = dr/dz from the map z -> params.
+                return residuals.residuals_and_jacobian(
+                    z, lambda zz: unpack(zz, params0, spec, scales), data)
             if jac_mode == "forward":
                 r, lin = jax.linearize(f, z)
                 jac = jax.vmap(lin, out_axes=-1)(jnp.eye(z.size))

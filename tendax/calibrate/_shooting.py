@@ -83,6 +83,64 @@ class ShootingResiduals:
         return jnp.concatenate([r_data.reshape(-1), jump.reshape(-1) / self.continuity_tol])
 
 
+    def residuals_and_jacobian(self, z, to_params, data):
+        """Residuals and `J = dr/dz` exploiting the block structure: segment `k`
+        depends on the model fields and its own start state only, so each segment is
+        differentiated by `p + S` forward-mode tangents (vmapped over the segments)
+        instead of `p + S (K - 1)`.
+
+        `z` is `(model fields, delta)` in that order (as `fit_shooting` builds it);
+        `to_params(z)` the `ShootingParams` it stands for.
+        """
+        nd = data["s_guess"].size
+        p = z.size - nd
+        za, zd = z[:p], z[p:]
+        sp = to_params(z)
+        starts = self.states(sp, data)
+        k, s_dim = starts.shape
+        # ds_k/dz of the free states: elementwise (delta is of kind "real").
+        e_d = jnp.concatenate([jnp.zeros(p), jnp.ones(nd)])
+        dd = jax.jvp(lambda zz: to_params(zz).delta, (z,), (e_d,))[1]  # (K-1, S)
+        dx = data["s_scale"][None, :] * dd  # ds_k / dz_delta_k, (K-1, S)
+
+        def seg_jac(x0, t0, t1, ts):
+            def g(a, x):
+                model = to_params(jnp.concatenate([a, zd])).model
+                return self.base.segment(model, data["base"], t0, t1, x, ts)
+
+            ys, lin = jax.linearize(g, za, x0)
+            ta = jnp.concatenate([jnp.eye(p), jnp.zeros((s_dim, p))])
+            tx = jnp.concatenate([jnp.zeros((p, s_dim)), jnp.eye(s_dim)])
+            return ys, jax.vmap(lin)(ta, tx)  # (m+1, S), (p+S, m+1, S)
+
+        ys, dys = jax.vmap(seg_jac)(starts, data["t0"], data["t1"], data["seg_ts"])
+        w = data["mask"][:, :, None] / data["scale"][None, None, :]  # (K, m, C)
+        r_data = (jax.vmap(self.base.observe)(ys[:, :-1]) - data["obs"]) * w
+        dobs = jax.vmap(jax.vmap(self.base.observe))(dys[:, :, :-1]) * w[:, None]  # (K,p+S,m,C)
+        m, c = r_data.shape[1:]
+        one_hot = jnp.eye(k)[:, 1:]  # segment k -> free state k-1 (none for k = 0)
+        dx_seg = jnp.concatenate([jnp.zeros((1, s_dim)), dx], axis=0)  # (K, S)
+        j_data_a = jnp.moveaxis(dobs[:, :p], 1, -1).reshape(k * m * c, p)
+        j_data_x = jnp.moveaxis(dobs[:, p:], 1, -1) * dx_seg[:, None, None, :]  # (K,m,C,S)
+        j_data_d = jnp.einsum("kmcs,kj->kmcjs", j_data_x, one_hot).reshape(k * m * c, nd)
+        inv = 1.0 / (data["s_scale"] * self.continuity_tol)  # (S,)
+        r_jump = (ys[:-1, -1] - starts[1:]) * inv[None, :]  # (K-1, S)
+        j_jump_a = jnp.moveaxis(dys[:-1, :p, -1], 1, -1) * inv[None, :, None]  # (K-1,S,p)
+        # d jump_k / d delta_k (k >= 1): the segment's end state by its start state.
+        own = jnp.swapaxes(dys[:-1, p:, -1], 1, 2) * dx_seg[:-1, None, :] * inv[None, :, None]
+        own = jnp.einsum("kst,kj->ksjt", own, one_hot[:-1])  # (K-1, S, K-1, S)
+        # d jump_k / d delta_{k+1} = -I ds_{k+1}/dz / (s_scale tol).
+        nxt = jnp.einsum("ks,kj,st->ksjt", -dx * inv[None, :], jnp.eye(k - 1),
+                         jnp.eye(s_dim))
+        j_jump_d = (own + nxt).reshape((k - 1) * s_dim, nd)
+        r = jnp.concatenate([r_data.reshape(-1), r_jump.reshape(-1)])
+        jac = jnp.concatenate([
+            jnp.concatenate([j_data_a, j_data_d], axis=1),
+            jnp.concatenate([j_jump_a.reshape((k - 1) * s_dim, p), j_jump_d], axis=1),
+        ])
+        return r, jac
+
+
 def segment_bounds(n: int, n_segments: int) -> np.ndarray:
     """Sample indices `b_0 = 0 < b_1 < ... < b_K = n` of `K` near-equal segments.
 
