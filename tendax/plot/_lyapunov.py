@@ -20,21 +20,21 @@ def plot_lyapunov_sweep(rows, params, path=None):
 
     **Returns:** the matplotlib `Figure`.
     """
-    import matplotlib.pyplot as plt
     import numpy as np
+
+    from ._layout import caption, save, subplots
 
     f = rows["freqs"]
     lam = rows["exponents"]
     spread = rows["spread"]
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 6.5), sharex=True)
+    fig, (ax1, ax2) = subplots(2, 1, figsize=(7.5, 7), sharex=True)
     for j, (label, marker) in enumerate((("λ1", "o"), ("λ2", "s"), ("λ3", "^"))):
         ax1.errorbar(f, lam[:, j], yerr=spread[:, j], fmt=marker + "-", ms=4, capsize=2,
                      label=label)
     ax1.axhline(0.0, color="k", lw=0.6)
-    ax1.set_ylabel("exponent (1/s)")
-    ax1.set_title(f"[P14] string model: slow Lyapunov exponents (λ4 ≈ -β = "
-                  f"{-float(params.beta):.3e} 1/s)", fontsize=9)
-    ax1.legend(fontsize=8)
+    ax1.set_ylabel("Lyapunov exponent (1/s)")
+    ax1.set_title("slow exponents with their convergence bands", fontsize="medium")
+    ax1.legend(fontsize="small")
     fn = float(np.sqrt(params.omega_n2) / (2 * np.pi))
     fine = np.linspace(f.min(), f.max(), 600)
     ax2.plot(fine, np.mod(fn / fine, 1.0), ":", color="0.5", lw=0.8,
@@ -45,8 +45,9 @@ def plot_lyapunov_sweep(rows, params, path=None):
     ax2.set_xlabel("forcing frequency f (Hz)")
     ax2.set_ylabel("rotation number ρ of X2 section")
     ax2.set_ylim(0, 1)
-    ax2.legend(fontsize=8)
-    fig.tight_layout()
-    if path is not None:
-        fig.savefig(path, dpi=120)
-    return fig
+    ax2.set_title("rotation number of the (X2, X2') Poincaré section", fontsize="medium")
+    ax2.legend(fontsize="small", loc="upper right")
+    caption(fig, f"String model [P14]: Lyapunov exponents and X2 frequency locking against "
+                 f"the forcing frequency (the fourth exponent λ4 ≈ -β = "
+                 f"{-float(params.beta):.3g} 1/s is off the scale)")
+    return save(fig, path)

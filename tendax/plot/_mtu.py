@@ -9,16 +9,15 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._layout import caption, save, subplots
+
 
 def _finish(fig, axes, path):
-    """Grid and legend on `axes`, tight layout, save to `path` unless None."""
+    """Grid and legend on `axes`; save to `path` unless None."""
     for ax in axes:
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-    fig.tight_layout()
-    if path is not None:
-        fig.savefig(path, dpi=120)
-    return fig
+        ax.legend(fontsize="small")
+    return save(fig, path)
 
 
 def plot_fec(results: dict, path=None, *, title: str = ""):
@@ -32,9 +31,7 @@ def plot_fec(results: dict, path=None, *, title: str = ""):
 
     **Returns:** the matplotlib `Figure`.
     """
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(2, 2, figsize=(10, 7), sharex=True)
+    fig, axes = subplots(2, 2, figsize=(10, 7), sharex=True)
     ax_f, ax_l, ax_v, ax_a = axes.ravel()
     for k, (label, res) in enumerate(results.items()):
         ts = np.asarray(res.ts)
@@ -51,7 +48,7 @@ def plot_fec(results: dict, path=None, *, title: str = ""):
     ax_a.set_ylabel("activation (-)")
     for ax in (ax_v, ax_a):
         ax.set_xlabel("time t (s)")
-    fig.suptitle(title or "Fixed-end contraction, tetanus h(t) - h(t - 0.5) [M12 §3.3]")
+    caption(fig, title or "Fixed-end contraction, tetanus h(t) - h(t - 0.5) [M12 §3.3]")
     return _finish(fig, axes.ravel(), path)
 
 
@@ -62,19 +59,17 @@ def plot_muscle_curves(muscle, path=None):
 
     **Returns:** the matplotlib `Figure`.
     """
-    import matplotlib.pyplot as plt
-
     from ..muscle import force_length, force_velocity, passive_force
 
     v_m, l_opt = float(muscle.v_m), float(muscle.l_opt)
     v = np.linspace(1.3 * v_m, -2.0 * v_m, 801)
     l = np.linspace(0.5 * l_opt, 1.6 * l_opt, 801)
-    fig, (ax_v, ax_l) = plt.subplots(1, 2, figsize=(10, 4))
+    fig, (ax_v, ax_l) = subplots(1, 2, figsize=(10, 4.4))
     ax_v.plot(v, np.asarray(force_velocity(muscle, v)))
     ax_v.axhline(float(muscle.C_m), ls="--", color="gray", lw=1, label="$C_m$")
     ax_v.axvline(v_m, ls=":", color="gray", lw=1, label="$v_m$")
     ax_v.set_xlabel("muscle velocity v (m/s)")
-    ax_v.set_ylabel("$f_v$ (-)")
+    ax_v.set_ylabel("force-velocity factor $f_v$ (-)")
     ax_v.set_title("force-velocity [M12, eq. 18]")
     ax_l.plot(l / l_opt, np.asarray(force_length(muscle, l)), label="$f_l$ (eq. 17)")
     ax_l.plot(l / l_opt, np.asarray(passive_force(muscle, l)) / float(muscle.F_max),
@@ -82,7 +77,8 @@ def plot_muscle_curves(muscle, path=None):
     ax_l.set_ylim(0, 1.5)
     ax_l.set_xlabel("$l / l_{opt}$ (-)")
     ax_l.set_ylabel("normalised force (-)")
-    ax_l.set_title("force-length")
+    ax_l.set_title("force-length [M12, eqs. 16-17]")
+    caption(fig, "Hill muscle curves (v < 0: shortening, down to v_m) [M12 §3]")
     return _finish(fig, (ax_v, ax_l), path)
 
 
@@ -93,16 +89,14 @@ def plot_tendon_tables(tables: dict, x_o: float, path=None):
 
     **Returns:** the matplotlib `Figure`.
     """
-    import matplotlib.pyplot as plt
-
     eps = np.linspace(0.0, 0.12, 601)
-    fig, ax = plt.subplots(figsize=(5, 4))
+    fig, ax = subplots(figsize=(5.5, 4.4))
     for label, table in tables.items():
         F = table.A_t * table.stress(eps)
         ax.plot(1e3 * x_o * eps, np.asarray(F), label=label)
     ax.set_xlim(0, 1e3 * x_o * eps[-1])
     ax.set_ylim(0, 40)
     ax.set_xlabel("tendon elongation x - x_o (mm)")
-    ax.set_ylabel("$F_{kt}$ (N)")
-    ax.set_title("tendon force [M12, eqs. 10-11]")
+    ax.set_ylabel("tendon force $F_{kt}$ (N)")
+    caption(fig, "Tendon force against elongation [M12, eqs. 10-11]")
     return _finish(fig, (ax,), path)

@@ -278,17 +278,20 @@ def plot_poincare(data, path=None, component="X1", *, min_span=0.1):
     j = 0 if component == "X1" else 1
     key_v = f"{component}_dot"
     k = _kept(data)
-    spreads = []
+    spreads, ratios = [], []
 
     def draw(ax, i):
         pts = data["poincare"][i][:, [j, j + 2]] * MM
         ax.plot(pts[:, 0], pts[:, 1], "o", ms=3)
+        spread = float(np.nanmax(pts[:, 0]) - np.nanmin(pts[:, 0])) \
+            if np.isfinite(pts).any() else float("nan")
         if np.isfinite(pts).any():
             orbit = (data[component][i][k] * MM, data[key_v][i][k] * MM) \
                 if key_v in data else (pts[:, 0], pts[:, 1])
             ax.set_xlim(*_limits(pts[:, 0], orbit[0], min_span))
             ax.set_ylim(*_limits(pts[:, 1], orbit[1], min_span))
-        spread = float(np.nanmax(pts[:, 0]) - np.nanmin(pts[:, 0]))
+            ratios.append(spread / max(float(np.nanmax(orbit[0]) - np.nanmin(orbit[0])),
+                                       1e-300))
         spreads.append(spread)
         ax.set_xlabel(f"{component} (mm)", fontsize="small")
         ax.set_ylabel(f"{component}' (mm/s)", fontsize="small")
@@ -297,10 +300,14 @@ def plot_poincare(data, path=None, component="X1", *, min_span=0.1):
 
     fig_no = 9 if component == "X1" else 10
     fig = _per_frequency(data, "", draw)
-    worst = max(spreads)
-    reading = (f"every section is one point at this scale (spread ≤ {worst:.2g} mm, "
-               f"sub-millimetre: [P14] reads such scatter as integration error)"
-               if worst < 1.0 else f"spreads up to {worst:.2g} mm")
+    worst = float(np.nanmax(spreads)) if np.isfinite(spreads).any() else float("nan")
+    if ratios and max(ratios) < min_span:
+        reading = (f"every section is a single point at this scale (spread ≤ {worst:.2g} "
+                   f"mm, ≤ {max(ratios):.1g} of the orbit's range)")
+        if component == "X1" and worst < 1.0:
+            reading += "; [P14] reads such sub-millimetre scatter as integration error"
+    else:
+        reading = f"spread (peak-to-peak in {component}) up to {worst:.2g} mm"
     caption(fig, f"Poincaré sections of {NAMES[component]}: one point per forcing period "
                  f"after the transient; each axis spans ≥ {min_span:.0%} of the orbit's "
                  f"range; {reading} [P14 Fig. {fig_no}]")
