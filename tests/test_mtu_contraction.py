@@ -179,3 +179,29 @@ def test_bad_inputs():
     with pytest.raises(ValueError, match="eta_m"):
         simulate_contraction(MuscleTendonUnit(MuscleParams(eta_m=0.0),
                                               CollagenTendon(TendonParams(eta_t=0.0))))
+
+
+@pytest.mark.parametrize("muscle,c", [(DeGrooteParams(), 0.0), (DeGrooteParams(), 300.0),
+                                      (MuscleParams(), 12.0)])
+def test_fiber_velocity_root_and_derivatives(muscle, c):
+    """Root of `A f_v(v) + G + c v` (closed form for c = 0, bracketed Newton otherwise), and
+    its implicit-function derivatives against central differences."""
+    import jax
+    import jax.numpy as jnp
+
+    from tendax.mtu import fiber_velocity_root
+    from tendax.mtu._models import force_velocity
+
+    scale = 800.0 if isinstance(muscle, DeGrooteParams) else 30.0
+    A = scale * jnp.array([0.7, 0.5, 0.9])
+    G = scale * jnp.array([-0.9, -0.2, -1.3])
+    root = jax.jit(jax.vmap(lambda a, g: fiber_velocity_root(a, g, c, muscle)))
+    grads = jax.jit(jax.vmap(jax.grad(lambda a, g: fiber_velocity_root(a, g, c, muscle),
+                                      argnums=(0, 1))))
+    v = root(A, G)
+    resid = A * force_velocity(muscle, v) + G + c * v
+    assert np.max(np.abs(resid)) < 1e-10 * scale
+    dA, dG = grads(A, G)
+    h = 1e-6 * scale
+    np.testing.assert_allclose(dA, (root(A + h, G) - root(A - h, G)) / (2 * h), rtol=1e-5)
+    np.testing.assert_allclose(dG, (root(A, G + h) - root(A, G - h)) / (2 * h), rtol=1e-5)
