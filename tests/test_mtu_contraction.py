@@ -205,3 +205,40 @@ def test_fiber_velocity_root_and_derivatives(muscle, c):
     h = 1e-6 * scale
     np.testing.assert_allclose(dA, (root(A + h, G) - root(A - h, G)) / (2 * h), rtol=1e-5)
     np.testing.assert_allclose(dG, (root(A, G + h) - root(A, G - h)) / (2 * h), rtol=1e-5)
+
+
+@pytest.mark.parametrize("unit", [
+    MuscleTendonUnit(DeGrooteParams(alpha_opt=0.2, beta=0.01),
+                     CollagenTendon(TendonParams.human_patellar(x_o=0.2), "linear")),
+    MuscleTendonUnit(MuscleParams(), DeGrooteTendon(l_s=0.055, eps0=0.04)),
+], ids=["degroote+collagen", "m12+degroote-tendon"])
+def test_any_muscle_with_any_tendon_balances(unit):
+    """The state the vector field computes satisfies the series force balance
+    `F_M(a, l, l') cos(alpha) = F_T(l_T) + eta_t l_T'` for crossed model pairs."""
+    import jax
+    import jax.numpy as jnp
+
+    from tendax.mtu import Sinusoid
+    from tendax.mtu._contraction import _state_of
+    from tendax.mtu._models import activation_of, force_parts, force_velocity
+
+    table = unit.tendon.prepare()
+    l_opt = float(unit.muscle.l_opt)
+    l_MT = 0.98 * l_opt + float(unit.slack_length()) * 1.01
+    path = Sinusoid(length=l_MT, amplitude=0.002, frequency=3.0)
+    z = jnp.array([0.3]) if isinstance(unit.muscle, DeGrooteParams) else jnp.array([0.5, 0.4])
+
+    @jax.jit
+    def balance(t, ln):
+        y = jnp.concatenate([jnp.reshape(ln, (1,)), z])
+        v, cos, l_T, _, F_T, a = _state_of(unit, table, path, t, y)
+        A, P, c = force_parts(unit.muscle, activation_of(unit.muscle, z), ln * l_opt)
+        F_M = A * force_velocity(unit.muscle, v) + P + c * v
+        v_T = path.velocity(t) - v / cos
+        return F_M * cos - (table.elastic_force(l_T, unit.muscle.F_max)
+                            + table.damping() * v_T), F_T
+
+    for t, ln in [(0.01, 0.97), (0.05, 0.99), (0.1, 1.0)]:
+        r, F_T = balance(t, ln)
+        assert float(F_T) > 0
+        assert abs(float(r)) < 1e-9 * float(unit.muscle.F_max), (t, ln, float(r))
