@@ -500,13 +500,13 @@ def run_traj_workload(wname, members, ts, t1, ref, ref_idx, args, rtols, kw):
     return rows
 
 
-def run_grad_workload(ts, t1, window, ref, args, rtols, kw):
-    J_ref, g_ref = ref
+def run_grad_workload(ts, t1, window, get_ref, args, rtols, kw):
+    """Every method at every rtol; the errors are filled in from `get_ref()` at the end
+    (the reference is the slowest part: it may still be on its way into the cache)."""
     rows = []
     ts_win = ts[(ts >= window[0]) & (ts <= window[1])]
 
     def record(method, rtol, cold, warm, J, g, extra=None):
-        err = grad_error(J, g, J_ref, g_ref)
         rows.append(
             dict(
                 workload="grad",
@@ -515,7 +515,7 @@ def run_grad_workload(ts, t1, window, ref, args, rtols, kw):
                 atol=rtol * args.atol_scale,
                 time_s=warm,
                 cold_s=cold,
-                error=err,
+                error=None,
                 J=float(J),
                 grad=np.asarray(g, float).tolist(),
                 **(extra or {}),
@@ -523,7 +523,7 @@ def run_grad_workload(ts, t1, window, ref, args, rtols, kw):
         )
         print(
             f"  grad  {method:32s} rtol {rtol:7.0e}  {warm:8.3f} s  "
-            f"(first call {cold:7.2f} s)  error {err:8.1e}",
+            f"(first call {cold:7.2f} s)  J {float(J):.9e} grad {np.asarray(g, float)}",
             flush=True,
         )
 
@@ -574,6 +574,10 @@ def run_grad_workload(ts, t1, window, ref, args, rtols, kw):
             else:
                 cold, warm, (v, g) = timed(run, args.reps)
             record(label, rtol, cold, warm, v, g, dict(setup_s=setup))
+    J_ref, g_ref = get_ref()
+    for r in rows:
+        r["error"] = grad_error(r["J"], r["grad"], J_ref, g_ref)
+        print(f"  grad  {r['method']:32s} rtol {r['rtol']:7.0e}  error {r['error']:8.1e}")
     return rows
 
 
@@ -924,35 +928,46 @@ def main(argv=None):
             "batch", members, wl["ts_batch"], wl["t_batch"], ref, idx, args, wl["rtols"], kw
         )
     if "grad" in wanted:
-        t0 = time.perf_counter()
-        J_ref, g_ref, hit = pref.gradient(
-            f"{cache}/peers_reference_grad{tag}.npz",
-            GRAD_FREQ,
-            wl["ts_w1"],
-            wl["window"],
-            args.ref_rtol,
-            args.ref_atol,
-        )
-        results["reference_grad"] = dict(
-            cached=hit,
-            seconds=time.perf_counter() - t0,
-            J=J_ref,
-            grad=g_ref.tolist(),
-            rtol=args.ref_rtol,
-            atol=args.ref_atol,
-        )
-        print(
-            f"gradient reference {'cached' if hit else 'computed'}: J = {J_ref:.6e}, "
-            f"dJ/dE = {g_ref[0]:.6e}, dJ/deta = {g_ref[1]:.6e}",
-            flush=True,
-        )
         rows += run_grad_workload(
-            wl["ts_w1"], wl["t_w1"], wl["window"], (J_ref, g_ref), args, wl["rtols"], kw
+            wl["ts_w1"],
+            wl["t_w1"],
+            wl["window"],
+            lambda: grad_reference(results, cache, tag, wl, args),
+            args,
+            wl["rtols"],
+            kw,
         )
 
     results["rows"] = rows
     results["load_average_end"] = load_average()
     finish(results, args.out or f"peers{tag}", args.target)
+
+
+def grad_reference(results, cache, tag, wl, args):
+    """The cached (or computed) Radau reference of the gradient workload."""
+    t0 = time.perf_counter()
+    J_ref, g_ref, hit = pref.gradient(
+        f"{cache}/peers_reference_grad{tag}.npz",
+        GRAD_FREQ,
+        wl["ts_w1"],
+        wl["window"],
+        args.ref_rtol,
+        args.ref_atol,
+    )
+    results["reference_grad"] = dict(
+        cached=hit,
+        seconds=time.perf_counter() - t0,
+        J=J_ref,
+        grad=g_ref.tolist(),
+        rtol=args.ref_rtol,
+        atol=args.ref_atol,
+    )
+    print(
+        f"gradient reference {'cached' if hit else 'computed'}: J = {J_ref:.6e}, "
+        f"dJ/dE = {g_ref[0]:.6e}, dJ/deta = {g_ref[1]:.6e}",
+        flush=True,
+    )
+    return J_ref, g_ref
 
 
 def merge(paths, name, target):
