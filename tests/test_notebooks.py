@@ -11,9 +11,9 @@ import pytest
 from helpers import ROOT, run_notebook
 
 NOTEBOOKS = sorted(p.name for p in (ROOT / "notebooks").glob("*.ipynb"))
-# Stored without outputs on purpose, until the lead merges their new contents (another
-# branch edits them) and stores their outputs: then empty this set.
-NOT_YET_STORED = {"04_calibration.ipynb", "05_sensitivity.ipynb"}
+# Stored without outputs for now: another branch edits this notebook; once merged, store
+# its outputs (python notebooks/store_outputs.py) and empty this set.
+NOT_YET_STORED = {"04_calibration.ipynb"}
 
 
 def _shape(nb):

@@ -1,8 +1,9 @@
 """The dissipative string model of a tendon pulling a mass [P14].
 
 Public namespace: `tendax.string.simulate`, `tendax.string.sweep`, the vector field
-and the result types, `save_sweep` / `load_sweep` (`sweep.npz`) and the Lyapunov /
-frequency-locking sweep `lyapunov_sweep`. See `docs/string.md`.
+and the result types, `steady_state` (mean, amplitude and phase after the transient),
+`save_sweep` / `load_sweep` (`sweep.npz`) and the Lyapunov / frequency-locking sweep
+`lyapunov_sweep`. See `docs/string.md`.
 """
 
 from .._internal import _x64 as _x64  # float64 before any array is made
