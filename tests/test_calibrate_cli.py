@@ -25,6 +25,8 @@ def test_cli_tendon_fit_writes_params_and_figures(tmp_path, capsys):
     assert rc == 0
     report = json.loads((out / "params.json").read_text())
     assert report["converged"] and report["free"] == ["r_a", "r_f", "E_hat"]
+    assert report["fit_ok"] and report["verdict"]["noise_known"]
+    assert np.isclose(report["verdict"]["chi2"], 2 * report["loss"], rtol=1e-9)
     values = np.array(report["values"])
     stderr = np.array(report["uncertainty"]["stderr"])
     truth = np.array([true.r_a, true.r_f, true.E_hat])
@@ -33,6 +35,28 @@ def test_cli_tendon_fit_writes_params_and_figures(tmp_path, capsys):
     assert report["params"]["r_a"] == values[0]
     assert (out / "fit.png").stat().st_size > 1000 and (out / "loss.png").stat().st_size > 1000
     assert "E_hat" in capsys.readouterr().out
+
+
+def test_cli_bad_fit_exits_nonzero_and_says_why(tmp_path, capsys):
+    """A curve the law cannot follow (a 5 % ripple on the stress) with its true noise
+    level: the fit converges but its residuals are systematic, so the command fails."""
+    true = tendax.TendonParams.cat_soleus()
+    eps = np.linspace(0.002, 0.06, 30)
+    clean = np.asarray(tendax.tendon.stress_strain(true, eps).sigma_t)
+    sigma = 0.002 * np.sqrt(np.mean(clean**2))
+    stress = clean * (1 + 0.05 * np.sin(eps / 0.004))
+    path = tmp_path / "ripple.csv"
+    save_curve(path, {"strain": eps, "stress": stress / 1e6},
+               units={"strain": "-", "stress": "MPa"})
+    out = tmp_path / "out"
+    rc = main(["calibrate", "tendon", "--data", str(path), "--noise", str(sigma),
+               "--out", str(out), "--no-progress", "--no-figures"])
+    cap = capsys.readouterr()
+    assert rc == 1
+    assert "fit_ok: False" in cap.out and "converged:" in cap.out
+    assert "error: the fit is bad" in cap.err and "--starts" in cap.err
+    report = json.loads((out / "params.json").read_text())
+    assert report["fit_ok"] is False and report["verdict"]["reduced_chi2"] > 10
 
 
 def test_cli_bad_file_names_the_line(tmp_path, capsys):
@@ -45,3 +69,7 @@ def test_cli_bad_file_names_the_line(tmp_path, capsys):
 
 def test_notebook_04_runs():
     run_notebook("04_calibration.ipynb")
+
+
+def test_notebook_05_runs():
+    run_notebook("05_string_fit.ipynb")
