@@ -199,7 +199,7 @@ def test_cli_lyapunov_table_and_files(tmp_path):
     args = parser.parse_args([
         "string", "lyapunov", "--freqs", "1.5,2", "--window", "10", "--transient", "3",
         "--intervals", str(N_STRING), "--saves", "16", "--max-steps", "100000",
-        "--out", str(tmp_path),
+        "--batch", "2", "--out", str(tmp_path),
     ])
     assert args.func(args) == 0
     data = json.loads((tmp_path / "lyapunov.json").read_text())
@@ -213,5 +213,8 @@ def test_cli_lyapunov_table_and_files(tmp_path):
         # interpolated to a fraction of a bin: 0.05 in f_free/f is ~1 bin).
         spectral = np.load(tmp_path / "lyapunov.npz")["free_peak_ratio"]
         assert np.all(np.abs(spectral - [x["free_ratio"] for x in data["results"]]) < 0.05)
-    assert (tmp_path / "lyapunov.md").read_text().count("\n") == 4
+    from tendax.cli._lyapunov import LEGEND
+
+    # header, rule, two rows; a blank line and the legend of the columns
+    assert (tmp_path / "lyapunov.md").read_text().count("\n") == 5 + len(LEGEND)
     assert (tmp_path / "lyapunov.png").stat().st_size > 10_000

@@ -40,8 +40,10 @@ def test_sweep_command_writes_npz_and_figures(tmp_path, capsys):
 
 
 def test_sweep_command_bad_range_is_an_error(tmp_path, capsys):
-    assert main(["string", "sweep", "--freqs", "2:1:0.5", "--out", str(tmp_path)]) == 2
-    assert "stop >= start" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:  # argparse: the option is named
+        main(["string", "sweep", "--freqs", "2:1:0.5", "--out", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and "argument --freqs" in err and "stop >= start" in err
 
 
 def test_notebook_01_runs():

@@ -26,10 +26,70 @@ def parse_freqs(text: str):
     from ._string import parse_range
 
     parts = [p.strip() for p in text.split(",") if p.strip()]
-    values = [parse_range(p) if ":" in p else np.array([float(p)]) for p in parts]
+    values = [parse_range(p) for p in parts]
     if not values:
         raise ValueError("--freqs is empty; pass e.g. 0.25:3:0.25 or 1.5,1.75.")
     return np.unique(np.concatenate(values))
+
+
+def frequencies(text: str):
+    """argparse `type` of `--freqs`: `parse_freqs`, every value finite and > 0.
+
+    Raised as `argparse.ArgumentTypeError`, so argparse names the option.
+    """
+    import numpy as np
+
+    try:
+        freqs = parse_freqs(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(f"{err} (e.g. 0.25:3:0.25,1.625 or 1.5,1.75)") \
+            from None
+    if not np.all(np.isfinite(freqs) & (freqs > 0)):
+        raise argparse.ArgumentTypeError(f"frequencies must be finite and > 0 Hz, got {text!r}")
+    return freqs
+
+
+LEGEND = [
+    "Columns: λ1, λ2, λ3 the three slow Lyapunov exponents (1/s), averaged over the window;",
+    "±conv. the convergence band of λ1: its largest change over the window's second half;",
+    "λ4 + β the stiff exponent plus the damping rate β: ≈ 0 checks λ4 ≈ -β (from the "
+    "Jacobian trace);",
+    "λ1/f the largest exponent per forcing period; f ln‖μ‖ the contraction rate of the "
+    "(X2, X2') section",
+    "from an affine fit x_(k+1) = A x_k + b (μ the eigenvalues of A), an estimate of the X2 "
+    "pair's exponents",
+    "independent of the tangent integration; ρ the rotation number of that section about "
+    "its fixed point;",
+    "locked q the period q <= 20 of frequency locking (ρ = p/q), or no; f_free/f the free X2 "
+    "oscillation",
+    "over the forcing frequency; f_X2,peak/f the largest spectral peak of X2 over f; verdict "
+    "'chaotic'",
+    "only if λ1 > 3 (±conv.) + 2 / window.",
+]
+"""The legend printed under the table and written to `lyapunov.md`."""
+
+
+def window_cost(freqs, window: float, transient: float, intervals: int, saves: int) -> dict:
+    """What a `tendax string lyapunov` run integrates, before running it.
+
+    **Arguments:** `freqs` (Hz); `window`, `transient` (s); `intervals` QR intervals;
+    `saves` samples per interval.
+
+    **Returns:** a dict: `periods` (list, forcing periods averaged per frequency, as
+    `tendax.string.window_periods`), `model_time` (s, transient + window summed over
+    the frequencies), `forcing_periods` (the same in forcing periods), `samples`
+    (trajectory samples kept per frequency).
+    """
+    import numpy as np
+
+    from ..string._lyapunov import window_periods
+
+    periods = np.array(window_periods(freqs, window, intervals * saves))
+    windows = periods / np.asarray(freqs)
+    work = periods + transient * np.asarray(freqs)
+    return dict(periods=periods.tolist(), model_time=float(np.sum(windows + transient)),
+                work=work.tolist(), forcing_periods=float(np.sum(work)),
+                samples=intervals * saves)
 
 
 def table(rows, beta) -> list[str]:
@@ -63,27 +123,110 @@ def table(rows, beta) -> list[str]:
     return lines
 
 
+LYAPUNOV_DESCRIPTION = """\
+Lyapunov spectrum of the [P14] string model and the rotation number of the X2
+Poincaré section, for every frequency of --freqs (tendax.string.lyapunov_sweep).
+
+The cost grows linearly with the number of frequencies and with --transient + --window:
+each frequency integrates the 4-D state and its tangent frame (20 ODEs) through
+--intervals QR re-orthonormalisations. The command prints what it will integrate before
+starting, runs --batch frequencies per solve with a progress bar, and estimates the
+remaining time after the first solve (which also compiles). Prints a table with a legend
+of its columns; writes lyapunov.md, lyapunov.json, lyapunov.npz and lyapunov.png."""
+
+
 def add_lyapunov_parser(actions: argparse._SubParsersAction) -> None:
     """Register `tendax string lyapunov` under the `tendax string` subparsers."""
+    from ._help import RawHelpFormatter
+    from ._string import TOLERANCE_HELP
+
     ly = actions.add_parser(
-        "lyapunov", help="Lyapunov spectrum and X2 rotation number across a sweep [P14]"
+        "lyapunov", help="Lyapunov spectrum and X2 rotation number across a sweep [P14]",
+        description=LYAPUNOV_DESCRIPTION, formatter_class=RawHelpFormatter,
     )
-    ly.add_argument("--freqs", default=DEFAULT_FREQS,
+    ly.add_argument("--freqs", type=frequencies, default=DEFAULT_FREQS,
                     help="comma list of frequencies or start:stop:step ranges (Hz)")
     ly.add_argument("--window", type=float, default=400.0,
                     help="averaging time per frequency (s), rounded to whole periods")
-    ly.add_argument("--transient", type=float, default=40.0, help="discarded time (s)")
-    ly.add_argument("--intervals", type=int, default=400, help="QR intervals per window")
-    ly.add_argument("--saves", type=int, default=64, help="samples per QR interval")
-    ly.add_argument("--forcing", default="additive", help="additive|parametric")
-    ly.add_argument("--solver", default=None, help="kvaerno3|kvaerno5|trbdf2 (default: "
-                    "Kvaerno5 with full Newton)")
-    ly.add_argument("--rtol", type=float, default=1e-8)
-    ly.add_argument("--atol", type=float, default=1e-10)
-    ly.add_argument("--max-steps", type=int, default=200_000, help="steps per interval")
+    ly.add_argument("--transient", type=float, default=40.0,
+                    help="time simulated first and discarded (s)")
+    ly.add_argument("--intervals", type=int, default=400,
+                    help="QR re-orthonormalisations per window")
+    ly.add_argument("--saves", type=int, default=64,
+                    help="trajectory samples per QR interval (for the section and spectrum)")
+    ly.add_argument("--forcing", default="additive", choices=("additive", "parametric"),
+                    help="how the muscle command enters the model")
+    ly.add_argument("--solver", default=None,
+                    help="kvaerno3, kvaerno5 or trbdf2 (default: Kvaerno5 with full Newton)")
+    ly.add_argument("--rtol", type=float, default=1e-8, help=TOLERANCE_HELP["rtol"])
+    ly.add_argument("--atol", type=float, default=1e-10, help=TOLERANCE_HELP["atol"])
+    ly.add_argument("--max-steps", type=int, default=200_000,
+                    help="solver step budget per QR interval")
+    ly.add_argument("--batch", type=int, default=1,
+                    help="frequencies per vmapped solve: 1 is fastest on a CPU (no lock-step "
+                         "waiting for the slowest member); more on a GPU")
     ly.add_argument("--out", default="tendax-out/string-lyapunov", help="output directory")
     ly.add_argument("--no-figures", action="store_true", help="skip the PNG figure")
+    ly.add_argument("--no-progress", action="store_true",
+                    help="no progress bar (it refreshes every 30 s when stderr is not a "
+                         "terminal)")
     ly.set_defaults(func=run_lyapunov)
+
+
+def _concat(parts: list[dict]) -> dict:
+    """Join the row dicts of several `lyapunov_sweep` calls along the frequency axis.
+
+    `sections` (F, K, 2) is NaN-padded to the longest K, as `lyapunov_sweep` does.
+    """
+    import numpy as np
+
+    out = {}
+    for key in parts[0]:
+        arrays = [np.asarray(p[key]) for p in parts]
+        if key == "sections":
+            k = max(a.shape[1] for a in arrays)
+            arrays = [np.concatenate([a, np.full((a.shape[0], k - a.shape[1], 2), np.nan)],
+                                     axis=1) for a in arrays]
+        out[key] = np.concatenate(arrays, axis=0)
+    return out
+
+
+def _solve_in_batches(params, freqs, args, work) -> dict:
+    """`lyapunov_sweep` over `freqs` in batches of `args.batch`, with a progress bar.
+
+    `work` is the forcing periods each frequency integrates: after the first batch
+    the remaining time is estimated as that batch's time scaled by the work left
+    (an overestimate by the compile time, which only the first batch pays).
+    """
+    import numpy as np
+    from tqdm import tqdm
+
+    from .._internal._progress import bar_options
+    from ..string import lyapunov_sweep
+
+    batch = int(args.batch)
+    starts = range(0, len(freqs), batch)
+    parts = []
+    with tqdm(total=len(freqs), unit="freq", desc="lyapunov",
+              **bar_options(not args.no_progress)) as bar:
+        for i in starts:
+            chunk = freqs[i : i + batch]
+            start = time.perf_counter()
+            parts.append(lyapunov_sweep(
+                params, chunk, window=args.window, transient=args.transient,
+                n_qr=args.intervals, saves=args.saves, forcing=args.forcing,
+                solver=args.solver, rtol=args.rtol, atol=args.atol,
+                max_steps=args.max_steps,
+            ))
+            took = time.perf_counter() - start
+            bar.update(len(chunk))
+            bar.set_postfix(f=f"{chunk[-1]:g} Hz", last=f"{took:.0f} s")
+            if i == 0 and len(chunk) < len(freqs):
+                done, left = np.sum(work[: len(chunk)]), np.sum(work[len(chunk) :])
+                bar.write(f"first solve ({len(chunk)} of {len(freqs)} frequencies) took "
+                          f"{took:.0f} s, compiling included: the rest should take about "
+                          f"{took * left / done:.0f} s or less (scaled by forcing periods)")
+    return _concat(parts)
 
 
 def run_lyapunov(args: argparse.Namespace) -> int:
@@ -95,36 +238,36 @@ def run_lyapunov(args: argparse.Namespace) -> int:
     import numpy as np
 
     # The models (and jax) load only here, after the arguments parsed.
-    from .._internal._validate import check_choice, check_positive
-    from ..string import FORCINGS, StringParams, lyapunov_sweep, lyapunov_verdict
+    from .._internal._validate import check_positive
+    from ..string import StringParams, lyapunov_verdict
 
-    check_choice("forcing", args.forcing, FORCINGS)
-    freqs = parse_freqs(args.freqs)
-    check_positive("--freqs", freqs, unit="Hz")
+    freqs = args.freqs
     check_positive("--window", args.window, unit="s")
-    if args.transient < 0 or args.intervals < 1 or args.saves < 1:
-        raise ValueError("need --transient >= 0, --intervals >= 1 and --saves >= 1.")
+    if args.transient < 0 or args.intervals < 1 or args.saves < 1 or args.batch < 1:
+        raise ValueError("need --transient >= 0 and --intervals, --saves, --batch >= 1.")
     params = StringParams()
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    print(f"tendax string lyapunov: {len(freqs)} frequencies, window ~{args.window:g} s, "
-          f"one vmapped solve (compiling, then integrating) ...", flush=True)
+    cost = window_cost(freqs, args.window, args.transient, args.intervals, args.saves)
+    print(f"tendax string lyapunov: {len(freqs)} frequencies {freqs.min():g}-{freqs.max():g} "
+          f"Hz; each integrates {args.transient:g} s of transient + a ~{args.window:g} s "
+          f"window (state + tangent frame, {args.intervals} QR intervals): "
+          f"{cost['model_time']:.0f} s of model time, {cost['forcing_periods']:.0f} forcing "
+          f"periods in all; {args.batch} frequency per solve", flush=True)
     start = time.perf_counter()
-    rows = lyapunov_sweep(
-        params, freqs, window=args.window, transient=args.transient,
-        n_qr=args.intervals, saves=args.saves, forcing=args.forcing, solver=args.solver,
-        rtol=args.rtol, atol=args.atol, max_steps=args.max_steps,
-    )
+    rows = _solve_in_batches(params, freqs, args, np.asarray(cost["work"]))
     wall = time.perf_counter() - start
     beta = float(params.beta)
     lines = table(rows, beta)
     print("\n".join(lines))
+    print("\n".join(LEGEND))
     print(f"beta = {beta:.6e} 1/s; wall time {wall:.1f} s; solver steps "
           f"{int(rows['num_steps'].max())} (largest member)")
     np.savez(out / "lyapunov.npz", **rows)
     settings = dict(window=args.window, transient=args.transient, intervals=args.intervals,
-                    saves=args.saves, forcing=args.forcing, solver=args.solver or
-                    "kvaerno5+newton", rtol=args.rtol, atol=args.atol, wall_s=wall)
+                    saves=args.saves, forcing=args.forcing, batch=args.batch,
+                    solver=args.solver or "kvaerno5+newton", rtol=args.rtol, atol=args.atol,
+                    wall_s=wall)
     records = [
         dict(freq=float(f), window_s=float(rows["window"][i]),
              periods=int(rows["periods"][i]),
@@ -141,7 +284,7 @@ def run_lyapunov(args: argparse.Namespace) -> int:
     ]
     (out / "lyapunov.json").write_text(json.dumps(
         dict(settings=settings, beta=beta, results=records), indent=2))
-    (out / "lyapunov.md").write_text("\n".join(lines) + "\n")
+    (out / "lyapunov.md").write_text("\n".join(lines) + "\n\n" + "\n".join(LEGEND) + "\n")
     if not args.no_figures:
         from ._figures import close, use_file_backend
 

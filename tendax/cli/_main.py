@@ -12,6 +12,7 @@ import argparse
 import sys
 
 from . import _calibrate, _mtu, _string, _tendon
+from ._help import Parser
 
 FAMILIES = [_string, _mtu, _tendon, _calibrate]
 
@@ -20,7 +21,7 @@ def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every family's subcommands."""
     from .. import __version__
 
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="tendax", description="Tendon and muscle-tendon simulations (tendax)."
     )
     parser.add_argument("--version", action="version", version=f"tendax {__version__}")

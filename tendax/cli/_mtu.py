@@ -12,18 +12,29 @@ FIELDS = ("ts", "force", "muscle_length", "muscle_velocity", "n_e", "n_a",
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register `tendax mtu fec`."""
-    mtu = sub.add_parser("mtu", help="muscle-tendon unit [M12 §3]")
+    from ._string import TOLERANCE_HELP
+
+    mtu = sub.add_parser("mtu", help="muscle-tendon unit [M12 §3]",
+                         description="The Hill muscle-tendon unit of [M12 §3].")
     actions = mtu.add_subparsers(dest="action", required=True)
     fec = actions.add_parser(
-        "fec", help="fixed-end contraction of the cat soleus: tendons, training, curves"
+        "fec", help="fixed-end contraction of the cat soleus: tendons, training, curves",
+        description="Fixed-end contraction of the cat soleus under a 0.5 s tetanus "
+                    "[M12 §4]: linear against multiscale tendon, untrained against trained "
+                    "tendon; writes fec.npz, fec_summary.json and the figures.",
     )
     fec.add_argument("--tendon", default="both", choices=("multiscale", "linear", "both"),
-                     help="tendon model(s) to compare (default both)")
-    fec.add_argument("--t1", type=float, default=1.0, help="final time (s)")
-    fec.add_argument("--samples", type=int, default=1001, help="save points")
-    fec.add_argument("--rtol", type=float, default=1e-8)
-    fec.add_argument("--atol", type=float, default=1e-10)
-    fec.add_argument("--out", default="tendax-out/mtu", help="output directory")
+                     help="tendon law(s) to compare; the trained tendon uses the last")
+    fec.add_argument("--t1", type=float, default=1.0,
+                     help="final time (s); the tetanus lasts 0.5 s")
+    fec.add_argument("--samples", type=int, default=1001,
+                     help="saved time points, evenly spaced over [0, t1]")
+    fec.add_argument("--rtol", type=float, default=1e-8, help=TOLERANCE_HELP["rtol"])
+    fec.add_argument("--atol", type=float, default=1e-10,
+                     help="absolute tolerance of the step-size controller; the state "
+                          "(tendon strain, activations) is dimensionless")
+    fec.add_argument("--out", default="tendax-out/mtu",
+                     help="output directory (fec.npz, fec_summary.json, PNGs)")
     fec.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     fec.set_defaults(func=run_fec)
 

@@ -11,6 +11,8 @@ import argparse
 import pathlib
 import time
 
+from ._help import RawHelpFormatter
+
 EXTRA_FREQS = (1.625, 1.875)
 """Frequencies (Hz) of the [P14] figures beyond the 0.25:3:0.25 grid: the 0.125
 Hz-resolution look at 1.5-2 Hz (Fig. 5)."""
@@ -24,36 +26,90 @@ LOW_PERIODS = 4
 def parse_range(text: str):
     """Parse `start:stop:step` (inclusive stop) or a comma list into frequencies (Hz).
 
-    **Raises:** `ValueError` for a malformed range or a non-positive step.
+    **Raises:** `ValueError` for a malformed range, a non-positive step or an item
+    that is not a number.
     """
     import numpy as np
+
+    def number(item: str) -> float:
+        try:
+            return float(item)
+        except ValueError:
+            raise ValueError(f"{item.strip()!r} is not a number") from None
 
     if ":" in text:
         parts = text.split(":")
         if len(parts) != 3:
             raise ValueError(f"range must be start:stop:step, got {text!r}.")
-        start, stop, step = (float(p) for p in parts)
+        start, stop, step = (number(p) for p in parts)
         if step <= 0 or stop < start:
             raise ValueError(f"range {text!r} needs step > 0 and stop >= start.")
         n = int(round((stop - start) / step)) + 1
         return start + step * np.arange(n)
-    return np.array([float(p) for p in text.split(",") if p.strip()])
+    return np.array([number(p) for p in text.split(",") if p.strip()])
+
+
+def frequencies(text: str):
+    """argparse `type` of `--freqs`: `parse_range`, then every value finite and > 0.
+
+    Raised as `argparse.ArgumentTypeError`, so argparse names the option:
+    `argument --freqs: 'abc' is not a number (...)`.
+    """
+    import numpy as np
+
+    try:
+        freqs = parse_range(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(f"{err} (e.g. 0.25:3:0.25 or 1.5,1.75)") from None
+    if freqs.size == 0 or not np.all(np.isfinite(freqs) & (freqs > 0)):
+        raise argparse.ArgumentTypeError(f"frequencies must be finite and > 0 Hz, got {text!r}")
+    return freqs
+
+
+TOLERANCE_HELP = {
+    "rtol": "relative tolerance of the adaptive step-size (PID) controller: the local "
+            "error per step is kept below atol + rtol |y|",
+    "atol": "absolute tolerance of the step-size controller, in the state's SI units "
+            "(m, m/s)",
+}
+
+SWEEP_DESCRIPTION = f"""\
+Frequency sweep of the [P14] string model: one batched solve over the frequencies,
+saved as sweep.npz, and the figures of [P14] Figs 2-10 as PNGs.
+
+Besides --freqs the command always runs {EXTRA_FREQS[0]} and {EXTRA_FREQS[1]} Hz (with
+1.5, 1.75 and 2 Hz they make the 0.125 Hz steps of the beating figure, Fig. 5) and a
+separate, short {LOW_FREQ} Hz run ({LOW_PERIODS} periods, Fig. 2); the output lists them.
+A figure the frequencies cannot draw (Fig. 6 needs 1.75 Hz) is skipped with a message."""
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register `tendax string sweep`."""
-    string = sub.add_parser("string", help="dissipative string model [P14]")
+    string = sub.add_parser("string", help="dissipative string model [P14]",
+                            description="The dissipative string model of [P14].")
     actions = string.add_subparsers(dest="action", required=True)
-    sw = actions.add_parser("sweep", help="frequency sweep with Poincaré maps and figures")
-    sw.add_argument("--freqs", default="0.25:3.0:0.25", help="start:stop:step or a,b,c (Hz)")
-    sw.add_argument("--periods", type=int, default=30, help="periods in the Poincaré section")
-    sw.add_argument("--transient", type=int, default=5, help="periods discarded first")
-    sw.add_argument("--samples", type=int, default=64, help="samples per forcing period")
-    sw.add_argument("--solver", default="kvaerno5", help="kvaerno3|kvaerno5|trbdf2")
-    sw.add_argument("--rtol", type=float, default=1e-8)
-    sw.add_argument("--atol", type=float, default=1e-10)
-    sw.add_argument("--out", default="tendax-out/string", help="output directory")
+    sw = actions.add_parser(
+        "sweep", help="frequency sweep with Poincaré maps and the [P14] figures",
+        description=SWEEP_DESCRIPTION, formatter_class=RawHelpFormatter,
+    )
+    sw.add_argument("--freqs", type=frequencies, default="0.25:3.0:0.25",
+                    help="forcing frequencies (Hz): start:stop:step (stop included) or "
+                         f"a,b,c; {EXTRA_FREQS[0]} and {EXTRA_FREQS[1]} Hz are added")
+    sw.add_argument("--periods", type=int, default=30,
+                    help="forcing periods after the transient: points per Poincaré section")
+    sw.add_argument("--transient", type=int, default=5,
+                    help="forcing periods simulated first and discarded")
+    sw.add_argument("--samples", type=int, default=64, help="saved samples per forcing period")
+    sw.add_argument("--solver", default="kvaerno5",
+                    help="implicit Runge-Kutta solver: kvaerno3, kvaerno5 or trbdf2")
+    sw.add_argument("--rtol", type=float, default=1e-8, help=TOLERANCE_HELP["rtol"])
+    sw.add_argument("--atol", type=float, default=1e-10, help=TOLERANCE_HELP["atol"])
+    sw.add_argument("--out", default="tendax-out/string",
+                    help="output directory (sweep.npz and the PNGs)")
     sw.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    sw.add_argument("--no-progress", action="store_true",
+                    help="no progress bar (it refreshes every 30 s when stderr is not a "
+                         "terminal)")
     sw.set_defaults(func=run_sweep)
     from ._grid import add_grid_parser
     from ._lyapunov import add_lyapunov_parser
@@ -65,9 +121,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def run_sweep(args: argparse.Namespace) -> int:
     """Run the sweep, save `sweep.npz` and the figures."""
     sweep_job(
-        freqs=parse_range(args.freqs), n_periods=args.periods, n_transient=args.transient,
+        freqs=args.freqs, n_periods=args.periods, n_transient=args.transient,
         samples_per_period=args.samples, solver=args.solver, rtol=args.rtol,
         atol=args.atol, out=args.out, figures=not args.no_figures,
+        progress=not args.no_progress,
     )
     return 0
 
@@ -103,10 +160,14 @@ def sweep_job(*, freqs, n_periods: int = 30, n_transient: int = 5,
     out = pathlib.Path(out)
     requested = np.asarray(freqs, dtype=float)
     all_freqs = np.unique(np.round(np.concatenate([requested, EXTRA_FREQS]), 12))
+    added = [f for f in EXTRA_FREQS if not np.any(np.abs(requested - f) < 1e-9)]
+    extra = (f"; added {' and '.join(f'{f:g}' for f in added)} Hz for Fig. 5" if added
+             else "")
     print(
         f"tendax string sweep: {all_freqs.size} frequencies {all_freqs.min():g}-"
-        f"{all_freqs.max():g} Hz, {n_transient}+{n_periods} periods, rtol={rtol:g}, "
-        f"solver={solver} (one batched solve)",
+        f"{all_freqs.max():g} Hz{extra}, {n_transient}+{n_periods} periods, "
+        f"rtol={rtol:g}, solver={solver} (one batched solve), then a {LOW_FREQ:g} Hz run "
+        f"for Fig. 2",
         flush=True,
     )
     start = time.perf_counter()
@@ -118,8 +179,12 @@ def sweep_job(*, freqs, n_periods: int = 30, n_transient: int = 5,
     result.ys.block_until_ready()
     print(f"solved in {time.perf_counter() - start:.1f} s "
           f"(max {int(np.max(result.num_steps))} steps)", flush=True)
+    start = time.perf_counter()
     low = sweep(params, [LOW_FREQ], n_periods=LOW_PERIODS, n_transient=0,
                 samples_per_period=256, solver=solver, rtol=rtol, atol=atol)
+    low.ys.block_until_ready()
+    print(f"solved the {LOW_FREQ:g} Hz run ({LOW_PERIODS} periods) in "
+          f"{time.perf_counter() - start:.1f} s", flush=True)
     path = save_sweep(out / "sweep.npz", result, params, low=low, solver=solver,
                       rtol=rtol, atol=atol, forcing="additive")
     print(f"wrote {path}", flush=True)
@@ -129,6 +194,5 @@ def sweep_job(*, freqs, n_periods: int = 30, n_transient: int = 5,
         use_file_backend()
         from ..plot import write_sweep_figures
 
-        for fig_path in write_sweep_figures(load_sweep(path), out):
-            print(f"wrote {fig_path}", flush=True)
+        write_sweep_figures(load_sweep(path), out, report=lambda line: print(line, flush=True))
     return out

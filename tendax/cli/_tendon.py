@@ -7,16 +7,22 @@ import argparse
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register `tendax tendon curves`."""
-    tendon = sub.add_parser("tendon", help="multiscale collagen-fiber tendon law [M12]")
+    tendon = sub.add_parser("tendon", help="multiscale collagen-fiber tendon law [M12]",
+                            description="The multiscale collagen-fibre tendon law of [M12 §2].")
     actions = tendon.add_subparsers(dest="action", required=True)
     cv = actions.add_parser(
         "curves",
         help="stress-strain, force-stiffness [M12 Fig. 2], hysteresis [Fig. 3], slides",
+        description="Curves of the multiscale tendon law: stress-strain with its toe, "
+                    "heel and linear regions, force-stiffness [M12 Fig. 2], the "
+                    "Kelvin-Voigt hysteresis [M12 Fig. 3], the slides' microstructure "
+                    "comparisons and training; writes curves.npz, summary.json and PNGs.",
     )
     cv.add_argument("--preset", default="cat_soleus",
                     choices=("cat_soleus", "human_patellar", "slides_tendon"),
                     help="reference tendon (TendonParams preset)")
-    cv.add_argument("--out", default="tendax-out/tendon", help="output directory")
+    cv.add_argument("--out", default="tendax-out/tendon",
+                    help="output directory (curves.npz, summary.json, PNGs)")
     cv.add_argument("--no-figures", action="store_true", help="only write curves.npz")
     cv.set_defaults(func=run_curves)
 

@@ -1,0 +1,133 @@
+"""The `tendax` command line without solves: every option described with its default,
+option errors that name the option, the sweep's added frequencies in its help, the
+Lyapunov legend and cost, and progress bars that stay small in a log file."""
+
+import argparse
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from helpers import ROOT
+
+from tendax.cli import build_parser, main
+
+
+def _commands(parser, path=()):
+    """`(command path, parser)` of every subcommand, recursively."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for name, sub in action.choices.items():
+                yield (*path, name), sub
+                yield from _commands(sub, (*path, name))
+
+
+COMMANDS = dict(_commands(build_parser()))
+# `tendax string grid` (tendax/cli/_grid.py) is described by its own module's tests.
+DESCRIBED = sorted(p for p in COMMANDS if p != ("string", "grid"))
+
+
+@pytest.mark.parametrize("path", DESCRIBED, ids=" ".join)
+def test_every_option_is_described_with_its_default(path):
+    sub = COMMANDS[path]
+    text = sub.format_help()
+    for action in sub._actions:
+        if isinstance(action, (argparse._HelpAction, argparse._SubParsersAction)):
+            continue
+        assert action.help and len(action.help) > 8, (path, action.dest)
+        if action.default not in (None, False) and action.option_strings:
+            # ArgumentDefaultsHelpFormatter (textwrap may break inside the value).
+            assert "(default:" in sub._get_formatter()._get_help_string(action), action.dest
+    assert "(default:" in text or not any(a.option_strings for a in sub._actions[1:])
+
+
+@pytest.mark.parametrize("command", [("string", "sweep"), ("string", "lyapunov")])
+@pytest.mark.parametrize("bad, why", [("abc", "'abc' is not a number"),
+                                      ("2:1:0.5", "stop >= start"),
+                                      ("0,1", "> 0 Hz")])
+def test_bad_freqs_names_the_option(command, bad, why, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main([*command, "--freqs", bad])
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and "argument --freqs:" in err and why in err, err
+
+
+def test_freqs_parse_to_arrays():
+    args = build_parser().parse_args(["string", "sweep", "--freqs", "1:2:0.5"])
+    np.testing.assert_allclose(args.freqs, [1.0, 1.5, 2.0])
+    args = build_parser().parse_args(["string", "lyapunov", "--freqs", "1:2:0.5,1.25"])
+    np.testing.assert_allclose(args.freqs, [1.0, 1.25, 1.5, 2.0])
+    # The defaults go through the same conversion.
+    np.testing.assert_allclose(build_parser().parse_args(["string", "sweep"]).freqs,
+                               0.25 * np.arange(1, 13), rtol=1e-14)
+
+
+def test_sweep_help_states_the_added_runs():
+    text = COMMANDS[("string", "sweep")].format_help()
+    for value in ("1.625", "1.875", "0.125 Hz"):
+        assert value in text
+
+
+def test_help_is_jax_free_from_a_subprocess():
+    out = subprocess.run([sys.executable, "-m", "tendax.cli", "string", "lyapunov", "--help"],
+                         capture_output=True, text=True, cwd=ROOT, timeout=120,
+                         env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert out.returncode == 0, out.stderr
+    for words in ("--batch", "(default: 400.0)", "progress", "cost"):
+        assert words in out.stdout, words
+
+
+def test_lyapunov_legend_explains_every_column():
+    from tendax.cli._lyapunov import LEGEND, table
+
+    rows = dict(freqs=np.array([1.0]), exponents=np.array([[0.01, -0.1, -0.2, -3.0]]),
+                spread=np.full((1, 4), 0.02), window=np.array([400.0]),
+                section_rate=np.array([-0.1]), rho=np.array([0.25]),
+                locked_period=np.array([4]), free_ratio=np.array([1.25]),
+                dominant_ratio=np.array([1.0]))
+    head, rule, row = table(rows, beta=3.0)
+    legend = " ".join(LEGEND)
+    for column in [c.strip() for c in head.strip("|").split("|")][1:]:
+        name = column.split(" (")[0].split(" = ")[0]
+        assert name in legend, name
+    assert "4 (1/4)" in row and "non-chaotic" in row
+
+
+def test_lyapunov_cost_estimate():
+    from tendax.cli._lyapunov import window_cost
+
+    cost = window_cost(np.array([1.0, 2.0]), window=400.0, transient=40.0, intervals=400,
+                       saves=64)
+    # Periods are divisors of the 25600 samples nearest f * window: 400 and 800.
+    assert cost["periods"] == [400, 800]
+    assert cost["model_time"] == pytest.approx(2 * 440.0)
+    assert cost["forcing_periods"] == pytest.approx(400 + 40 + 800 + 80)
+
+
+# Redirected solves with a progress bar: diffrax's own bar (redrawn every 20 steps)
+# against tendax's (redrawn at most every 30 s off a terminal), each to its own file.
+PROGRESS = """
+import sys
+import diffrax, jax, jax.numpy as jnp
+jax.config.update("jax_enable_x64", True)
+from tendax._internal._progress import progress_meter
+for name, meter in (("diffrax", diffrax.TqdmProgressMeter()), ("tendax", progress_meter(True))):
+    sys.stderr = open(sys.argv[1] + "/" + name + ".log", "w")
+    sol = diffrax.diffeqsolve(diffrax.ODETerm(lambda t, y, a: -y), diffrax.Euler(), 0.0, 1.0,
+                              5e-4, jnp.ones(1), max_steps=10_000, progress_meter=meter)
+    sys.stderr.close()
+    print(int(sol.stats["num_steps"]))
+"""
+
+
+def test_redirected_progress_is_small(tmp_path):
+    out = subprocess.run([sys.executable, "-c", PROGRESS, str(tmp_path)], capture_output=True,
+                         text=True, cwd=ROOT, timeout=300,
+                         env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.split() == ["2000", "2000"]
+    sizes = {name: (tmp_path / f"{name}.log").stat().st_size for name in ("diffrax", "tendax")}
+    # 2000 steps: diffrax redraws 100 times; tendax's bar is drawn when it starts and
+    # ends (and at most every 30 s between).
+    assert sizes["diffrax"] > 3_000 and sizes["tendax"] < 400, sizes
