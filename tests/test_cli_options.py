@@ -105,29 +105,25 @@ def test_lyapunov_cost_estimate():
     assert cost["forcing_periods"] == pytest.approx(400 + 40 + 800 + 80)
 
 
-# Redirected solves with a progress bar: diffrax's own bar (redrawn every 20 steps)
-# against tendax's (redrawn at most every 30 s off a terminal), each to its own file.
-PROGRESS = """
-import sys
-import diffrax, jax, jax.numpy as jnp
-jax.config.update("jax_enable_x64", True)
-from tendax._internal._progress import progress_meter
-for name, meter in (("diffrax", diffrax.TqdmProgressMeter()), ("tendax", progress_meter(True))):
-    sys.stderr = open(sys.argv[1] + "/" + name + ".log", "w")
-    sol = diffrax.diffeqsolve(diffrax.ODETerm(lambda t, y, a: -y), diffrax.Euler(), 0.0, 1.0,
-                              5e-4, jnp.ones(1), max_steps=10_000, progress_meter=meter)
-    sys.stderr.close()
-    print(int(sol.stats["num_steps"]))
-"""
+def test_redirected_progress_is_small(tmp_path, monkeypatch):
+    """Redirected solves with a bar: diffrax's own (redrawn every 20 steps) against
+    tendax's (redrawn at most every 30 s off a terminal), each into its own file."""
+    import diffrax
+    import jax.numpy as jnp
 
+    from tendax._internal._progress import progress_meter
 
-def test_redirected_progress_is_small(tmp_path):
-    out = subprocess.run([sys.executable, "-c", PROGRESS, str(tmp_path)], capture_output=True,
-                         text=True, cwd=ROOT, timeout=300,
-                         env={**os.environ, "PYTHONPATH": str(ROOT)})
-    assert out.returncode == 0, out.stderr[-2000:]
-    assert out.stdout.split() == ["2000", "2000"]
-    sizes = {name: (tmp_path / f"{name}.log").stat().st_size for name in ("diffrax", "tendax")}
+    sizes = {}
+    for name, meter in (("diffrax", diffrax.TqdmProgressMeter()),
+                        ("tendax", progress_meter(True))):
+        with open(tmp_path / f"{name}.log", "w") as log:
+            monkeypatch.setattr(sys, "stderr", log)  # where tqdm writes by default
+            sol = diffrax.diffeqsolve(
+                diffrax.ODETerm(lambda t, y, a: -y), diffrax.Euler(), 0.0, 1.0, 5e-4,
+                jnp.ones(1), max_steps=10_000, progress_meter=meter)
+            monkeypatch.undo()
+        assert int(sol.stats["num_steps"]) == 2000
+        sizes[name] = (tmp_path / f"{name}.log").stat().st_size
     # 2000 steps: diffrax redraws 100 times; tendax's bar is drawn when it starts and
     # ends (and at most every 30 s between).
     assert sizes["diffrax"] > 3_000 and sizes["tendax"] < 400, sizes
