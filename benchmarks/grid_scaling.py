@@ -24,17 +24,25 @@ from __future__ import annotations
 
 import argparse
 import os
-import resource
-import shutil
-import subprocess
 import tempfile
-import threading
-import time
 
-import numpy as np
-from _common import current_rss_mb, markdown_table, write_results
+# One persistent compilation cache for the driver and the workers (they inherit the
+# environment): a worker loads the chunk solve the first process compiled instead of
+# compiling it again (warm-up time only; the timed runs are warm in every case).
+os.environ.setdefault("JAX_COMPILATION_CACHE_DIR",
+                      os.path.join(tempfile.gettempdir(), "tendax-grid-scaling-jax-cache"))
+os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "0")
+os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_ENTRY_SIZE_BYTES", "-1")
+import resource  # noqa: E402
+import shutil  # noqa: E402
+import subprocess  # noqa: E402
+import threading  # noqa: E402
+import time  # noqa: E402
 
-from tendax import grid
+import numpy as np  # noqa: E402
+from _common import current_rss_mb, markdown_table, write_results  # noqa: E402
+
+from tendax import grid  # noqa: E402
 
 STRING = dict(n_transient=1, n_periods=1, samples_per_period=4, rtol=1e-6, atol=1e-9)
 SHAPES = {1000: (10, 10, 10), 10_000: (25, 20, 20), 100_000: (50, 50, 40)}
@@ -132,6 +140,13 @@ def run_one(name, model, axes, chunk, client, workers, tmp, max_chunks=None):
     return row
 
 
+def _table(rows, cols):
+    def cell(v):
+        return [round(x) for x in v] if isinstance(v, list) else v
+
+    return markdown_table(cols, [[cell(r.get(c)) for c in cols] for r in rows])
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="10^3 string, 10^2 MTU members")
@@ -174,12 +189,12 @@ def main():
         "noisy. Warm runs (every process compiled first); zarr store written chunk by "
         "chunk. Efficiency = rate / (workers x 1-worker rate).\n",
         "## Executors\n",
-        markdown_table(rows, ["workload", "executor", "workers", "members", "chunk",
+        _table(rows, ["workload", "executor", "workers", "members", "chunk",
                               "wall_s", "members_per_s", "vs_1_worker", "efficiency",
                               "driver_peak_extra_mb", "worker_maxrss_mb", "store_mb"]),
         "\n## Driver memory against grid size (in-process, stopped after "
         f"{args.max_chunks} chunks)\n",
-        markdown_table(mem, ["grid", "members", "chunk", "driver_peak_extra_mb",
+        _table(mem, ["grid", "members", "chunk", "driver_peak_extra_mb",
                              "store_mb", "members_per_s"]),
         f"\nWhole benchmark: {time.perf_counter() - start:.0f} s.\n",
     ]
