@@ -82,6 +82,10 @@ def test_errors_say_what_to_change():
                              result=None)
     with pytest.raises(ValueError, match="period boundary"):
         steady_state(shifted, F, transient_periods=1)
+    repeated = StringSolution(ts=sol.ts.at[1].set(0.0), ys=sol.ys, num_steps=sol.num_steps,
+                              result=None)
+    with pytest.raises(ValueError, match="uniformly"):
+        steady_state(repeated, F, transient_periods=1)
     with pytest.raises(TypeError, match="SweepResult or StringSolution"):
         steady_state(np.zeros(3), F, transient_periods=1)
 

@@ -108,9 +108,10 @@ def _window(ts, freq, k0, n_periods, where):
             "save grid over at least one whole forcing period."
         )
     dt = np.diff(ts)
-    spp = period / dt[0]
+    spp = period / dt[0] if dt[0] > 0 else 0.0  # repeated save times: refused below
     if not (
-        np.all(np.abs(dt - dt[0]) <= _GRID_TOL * dt[0])
+        dt[0] > 0
+        and np.all(np.abs(dt - dt[0]) <= _GRID_TOL * dt[0])
         and abs(spp - round(spp)) <= _GRID_TOL * spp
         and round(spp) >= 3
     ):
@@ -175,7 +176,7 @@ def steady_state(
 
     **Returns:** a `SteadyState` (SI units: m, rad, s, Hz) with arrays of shape `()`
     for a `StringSolution`, `(F,)` for a `SweepResult`, and the parameters' batch shape
-    in front.
+    in front. A member whose solve failed (`throw=False`: NaN states) gets NaN fields.
 
     **Raises:** `TypeError` for another kind of `solution`; `ValueError` when `freq` is
     missing (or given for a sweep) or not > 0, both or neither transient given for a
