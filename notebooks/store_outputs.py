@@ -11,6 +11,7 @@ are fresh (same cells, same kinds of output). Run this after editing a notebook.
 
 from __future__ import annotations
 
+import os
 import pathlib
 import sys
 
@@ -22,6 +23,8 @@ HERE = pathlib.Path(__file__).resolve().parent
 
 def store_outputs(path: pathlib.Path, timeout: int = 1200) -> None:
     """Execute `path` with the repository root as working directory; write it back."""
+    # The kernel inherits the environment; MPLBACKEND=Agg (as CI sets) would hide the figures.
+    os.environ.pop("MPLBACKEND", None)
     nb = nbformat.read(path, as_version=4)
     client = nbclient.NotebookClient(nb, timeout=timeout, kernel_name="python3",
                                      resources={"metadata": {"path": str(HERE.parent)}})

@@ -48,7 +48,10 @@ def _stored():
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", NOTEBOOKS)
-def test_notebook_runs_and_outputs_are_fresh(name):
+def test_notebook_runs_and_outputs_are_fresh(name, monkeypatch):
+    # The kernel inherits the environment: with conftest's (or CI's) MPLBACKEND=Agg it
+    # would not use the inline backend and would show no figures (store_outputs.py unsets it).
+    monkeypatch.delenv("MPLBACKEND", raising=False)
     stored = _stored()[name]
     executed = run_notebook(name)
     cells = [c for c in executed.cells if c.cell_type == "code"]
