@@ -142,7 +142,8 @@ def sample_posterior(residuals, params, data, *, free, kinds=None, sigma2=1.0,
                      log_prior=None, num_warmup: int = 500, num_samples: int = 1000,
                      num_chains: int = 2, seed: int = 0, init_spread: float = 1.0,
                      target_accept: float = 0.8, max_tree_depth: int = 8,
-                     jac_mode: str | None = None, progress: bool = True) -> Posterior:
+                     chain_method: str = "vectorized", jac_mode: str | None = None,
+                     progress: bool = True) -> Posterior:
     """Sample the posterior of the free fields of `params` by NUTS (module docstring).
 
     **Arguments:**
@@ -156,6 +157,8 @@ def sample_posterior(residuals, params, data, *, free, kinds=None, sigma2=1.0,
       values of the free fields (default None: flat in `z`).
     - `num_warmup`, `num_samples`, `num_chains`: per chain; chains run vectorised.
     - `seed`, `target_accept`, `max_tree_depth`: of the sampler.
+    - `chain_method`: numpyro's `"vectorized"` (chains under `jax.vmap`, one
+      program), `"sequential"` or `"parallel"` (one device per chain).
     - `progress`: numpyro's progress bar.
 
     **Returns:** a `Posterior` (draws in natural and `z` units, `r_hat`, ESS,
@@ -222,7 +225,8 @@ def sample_posterior(residuals, params, data, *, free, kinds=None, sigma2=1.0,
     kernel = NUTS(potential_fn=potential, dense_mass=True, target_accept_prob=target_accept,
                   max_tree_depth=max_tree_depth)
     mcmc = MCMC(kernel, num_warmup=int(num_warmup), num_samples=int(num_samples),
-                num_chains=int(num_chains), chain_method="vectorized", progress_bar=progress)
+                num_chains=int(num_chains), chain_method=chain_method,
+                progress_bar=progress)
     mcmc.run(jax.random.PRNGKey(seed), init_params=jnp.asarray(z_init if num_chains > 1
                                                                 else z_init[0]),
              extra_fields=("diverging", "accept_prob"))
