@@ -170,7 +170,7 @@ def _minimise(problem, z, move, *, iters=100, rtol=1e-13):
 
 def profile(residuals, params, data, *, free, names=None, kinds=None, sigma2=None,
             level: float = 0.95, step: float = 0.5, max_points: int = 24,
-            jac_mode: str | None = None) -> ProfileResult:
+            jac_mode: str | None = None, progress: bool = True) -> ProfileResult:
     """Profile-likelihood intervals of fitted parameters, next to the Gauss--Newton ones.
 
     The optimum is first polished by Levenberg--Marquardt on all free parameters;
@@ -190,6 +190,7 @@ def profile(residuals, params, data, *, free, names=None, kinds=None, sigma2=Non
       estimates `s^2 = RSS_min / (n - p)` and uses the F threshold.
     - `level`: confidence level of the intervals (0.95).
     - `step`, `max_points`: walk step (in standard errors) and its length per side.
+    - `progress`: a progress bar (one tick per re-optimised point).
 
     **Returns:** a `ProfileResult` (one `Profile` per name and a `summary()`).
 
@@ -236,7 +237,11 @@ def profile(residuals, params, data, *, free, names=None, kinds=None, sigma2=Non
     def natural(z):
         return np.asarray(natural_values(jnp.asarray(z), spec, scales))
 
+    from tqdm.auto import tqdm
+
     out = {}
+    bar = tqdm(total=2 * int(max_points) * len(names), desc="profile", disable=not progress,
+               leave=False)
     for name in names:
         i = labels.index(name)
         move = np.arange(p) != i
@@ -250,6 +255,8 @@ def profile(residuals, params, data, *, free, names=None, kinds=None, sigma2=Non
                 z = z.copy()
                 z[i] = z_hat[i] + sign * k * h
                 z, rss = _minimise(problem, z, move)
+                bar.update(1)
+                bar.set_postfix(name=name, D=f"{(rss - rss_min) / s2:.3g}")
                 d = (rss - rss_min) / s2
                 points.append((z[i], d, z.copy()))
                 if d >= crit:
@@ -278,5 +285,6 @@ def profile(residuals, params, data, *, free, names=None, kinds=None, sigma2=Non
             others=nat, threshold=crit, interval=tuple(sorted(lo_hi)),
             gn_interval=tuple(sorted(gn)), min_lower=float(np.min(stat)),
         )
+    bar.close()
     return ProfileResult(profiles=out, level=float(level), sigma2=s2, known_noise=known,
                          dof=n - p)
