@@ -108,12 +108,23 @@ def test_corner_plot(tmp_path):
     import matplotlib
 
     matplotlib.use("Agg")
-    from tendax.plot import plot_corner
+    from tendax.plot import plot_corner, plot_profile
 
     rng = np.random.default_rng(0)
     draws = rng.normal(size=(2, 50, 2))
     post = cal.Posterior(names=["a", "b"], samples=draws, z_samples=draws,
                          r_hat=np.ones(2), ess=np.full(2, 100.0), divergences=0,
                          accept_prob=0.9, known_noise=True)
-    fig = plot_corner(post, truths=[0.0, 0.0], path=tmp_path / "corner.png")
+    grid = np.linspace(-2.0, 2.0, 9)
+    prof = cal.Profile(name="a", value=0.0, grid=grid, statistic=grid**2,
+                       others=np.zeros((9, 2)), threshold=3.84, interval=(-1.96, 1.96),
+                       gn_interval=(-1.96, 1.96), min_lower=0.0)
+    result = cal.ProfileResult(profiles={"a": prof}, level=0.95, sigma2=1.0,
+                               known_noise=True, dof=10)
+    unc = cal.covariance_from_jacobian(np.zeros(5), np.eye(5, 2), np.ones(2), np.zeros(2),
+                                       ["a", "b"], log_scale=[False, False], sigma2=1.0)
+    fig = plot_corner(post, uncertainty=unc, profile=result, truths=[0.0, 0.0],
+                      path=tmp_path / "corner.png")
     assert len(fig.axes) == 4 and (tmp_path / "corner.png").stat().st_size > 0
+    fig = plot_profile(result, path=tmp_path / "profile.png")
+    assert len(fig.axes) == 1 and (tmp_path / "profile.png").stat().st_size > 0
