@@ -136,9 +136,10 @@ def load_curve(path, *, required=(), monotone=None) -> Curve:
     **Returns:** a `Curve` with SI columns.
 
     **Raises:** `ValueError` naming the file and line for a missing file or header,
-    a header entry without a unit, an unknown unit, a missing required column, a row
-    with the wrong number of fields, a non-numeric value, a NaN or infinite value,
-    a non-increasing monotone column, or fewer than two data rows.
+    a file that is not UTF-8, a header entry without a unit, an unknown unit, a
+    missing required column, a row with the wrong number of fields, a value that is
+    not a plain decimal number (`1_5`, `1,5`), a NaN or infinite value, a
+    non-increasing monotone column, or fewer than two data rows.
     """
     path = os.fspath(path)
     if not os.path.isfile(path):
