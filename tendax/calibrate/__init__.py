@@ -15,6 +15,9 @@ from ._data import UNITS as UNITS
 from ._data import Curve as Curve
 from ._data import load_curve as load_curve
 from ._data import save_curve as save_curve
+
+# Goodness of fit, start designs, multiple shooting (issue 11a).
+from ._fit import STOP_REASONS as STOP_REASONS
 from ._fit import FitResult as FitResult
 from ._fit import default_optimizer as default_optimizer
 from ._fit import fit as fit
@@ -30,15 +33,12 @@ from ._models import fit_tendon as fit_tendon
 from ._models import mtu_data as mtu_data
 from ._models import string_data as string_data
 from ._models import tendon_data as tendon_data
+from ._multistart import start_design as start_design
+from ._multistart import unit_design as unit_design
 from ._transforms import KIND_OF_DOMAIN as KIND_OF_DOMAIN
 from ._transforms import field_kind as field_kind
 from ._transforms import to_natural as to_natural
 from ._transforms import to_unconstrained as to_unconstrained
-
-# Goodness of fit, start designs, multiple shooting (issue 11a).
-from ._fit import STOP_REASONS as STOP_REASONS
-from ._multistart import start_design as start_design
-from ._multistart import unit_design as unit_design
 from ._verdict import Verdict as Verdict
 from ._verdict import fit_verdict as fit_verdict
 from ._verdict import runs_test as runs_test

@@ -24,7 +24,6 @@ import numpy as np
 import optax
 
 from ._covariance import Uncertainty, covariance, evaluator
-from ._verdict import Verdict, fit_verdict
 from ._transforms import (
     get_field,
     make_spec,
@@ -33,6 +32,7 @@ from ._transforms import (
     real_scales,
     unpack,
 )
+from ._verdict import Verdict, fit_verdict
 
 
 @functools.lru_cache(maxsize=1)

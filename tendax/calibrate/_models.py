@@ -325,6 +325,17 @@ class MTUResiduals:
         """The scaled observations in the layout of the residuals."""
         return data["force"] / data["scale"]
 
+    def record(self, data):
+        """Times, observations `(N, 1)`, scale (the record interface of continuation)."""
+        return {"ts": data["ts"], "obs": data["force"][:, None],
+                "scale": jnp.reshape(data["scale"], (1,)), "t1": data["t1"]}
+
+    def window(self, data, n):
+        """The data of the first `n` samples (end time the `n`-th sample)."""
+        out = dict(data, ts=data["ts"][:n], force=data["force"][:n])
+        out["t1"] = jnp.asarray(float(np.asarray(data["ts"])[n - 1]))
+        return out
+
     def predict(self, params, data):
         """Model MTU force `F = F_kt(x) + eta_t x'` (N) at `data["ts"]` [M12, eq. 20]."""
         import diffrax
@@ -358,7 +369,7 @@ def mtu_data(data, *, t1=None, noise=None) -> dict:
 
 
 def fit_mtu(data, params0=None, *, free=MTU_FREE, tendon_model="multiscale", t1=None,
-            noise=None, rtol=1e-7, atol=1e-9, n_starts=1, **kwargs):
+            noise=None, rtol=1e-7, atol=1e-9, n_starts=1, method="single", **kwargs):
     """Fit muscle and tendon fields (default `F_max`, `eta_t`) to a fixed-end force trace.
 
     The trace is the reaction `F(t)` of a fixed-end tetanic contraction
@@ -368,7 +379,9 @@ def fit_mtu(data, params0=None, *, free=MTU_FREE, tendon_model="multiscale", t1=
     **Arguments:** `data` a `Curve`/mapping with `t` (s), `force` (N); `params0` an
     `MTUParams` (default `MTUParams.cat_soleus()`); `free` dotted names;
     `tendon_model` `"multiscale"`/`"linear"`; `t1`, `noise`; `rtol`, `atol` of the
-    FEC solve; `n_starts`, `kwargs` as `fit_string`.
+    FEC solve; `n_starts`, `kwargs` as `fit_string`; `method` `"single"` or
+    `"continuation"` (`tendax.calibrate.fit_shooting`; the fixed-end trace is a
+    transient without the phase ambiguity of an oscillation, so single is the default).
 
     **Returns:** a `FitResult` whose `params` is an `MTUParams`.
     """
@@ -377,4 +390,8 @@ def fit_mtu(data, params0=None, *, free=MTU_FREE, tendon_model="multiscale", t1=
         raise ValueError(f"params0 must be an MTUParams, got {type(params0).__name__}.")
     d = mtu_data(data, t1=t1, noise=noise)
     residuals = MTUResiduals(tendon_model=tendon_model, rtol=rtol, atol=atol)
+    if method != "single":
+        kwargs.setdefault("noise_known", noise is not None)
+        return fit_shooting(residuals, params0, d, free=free, method=method,
+                            n_starts=n_starts, **kwargs)
     return _run(residuals, params0, d, free, n_starts, noise, kwargs)

@@ -41,6 +41,13 @@ from ._fit import FitResult, fit, multistart
 
 METHODS = ("single", "shooting", "continuation")
 
+STAGE_SE_TOL = 0.1
+"""Convergence of a shooting/continuation stage: Gauss--Newton step below 0.1 se."""
+STAGE_XTOL = 1e-4
+"""... or below 1e-4 in the unconstrained coordinates (0.01 % of a log-scaled field)."""
+STAGE_STEPS = 100
+"""... or at most this many iterations."""
+
 
 class ShootingParams(eqx.Module):
     """The unknowns of a multiple-shooting fit: the model's params and the segment
@@ -58,7 +65,7 @@ class ShootingResiduals:
     `(end of segment k - s_{k+1}) / (continuity_tol * state scale)`."""
 
     base: object
-    continuity_tol: float = 1e-3
+    continuity_tol: float = 1e-2
 
     @property
     def jac_mode(self):
@@ -187,14 +194,20 @@ def shooting_data(residuals, params0, data, n_segments: int) -> dict:
 
 
 def _stage_kwargs(kwargs):
-    """Settings of an inner stage: no covariance, no verdict-dependent extras."""
+    """Settings of an inner stage: no covariance, and looser convergence tests, since a
+    stage only has to reach the basin of the optimum; the final plain fit polishes it
+    to the full tolerances (measured on the 8 s string record: at the full tolerances the
+    shooting stage ran its 200 steps for the last 1e-5 of `E`)."""
     out = dict(kwargs)
     out["uncertainty"] = False
+    out["se_tol"] = max(out.get("se_tol", 1e-3), STAGE_SE_TOL)
+    out["xtol"] = max(out.get("xtol", 1e-6), STAGE_XTOL)
+    out["steps"] = min(out.get("steps", 200), STAGE_STEPS)
     return out
 
 
 def fit_shooting(residuals, params0, data, *, free, method: str = "shooting",
-                 n_segments: int = 8, continuity_tol: float = 1e-3, window: float = 0.125,
+                 n_segments: int = 8, continuity_tol: float = 1e-2, window: float = 0.125,
                  n_starts: int = 1, **kwargs) -> FitResult:
     """Fit a time record by multiple shooting or continuation, then polish by a plain fit.
 
@@ -206,7 +219,8 @@ def fit_shooting(residuals, params0, data, *, free, method: str = "shooting",
       or `"single"` (a plain `fit`/`multistart`).
     - `n_segments`: shooting segments (each needs 2 samples or more).
     - `continuity_tol`: the state jump between segments, relative to each state's
-      scale, that costs as much as a one-noise-level misfit of a sample.
+      RMS, that costs as much as a one-noise-level misfit of a sample (default 1 %: the
+      noise of a 1 %-noise record; the final plain fit makes the trajectory continuous).
     - `window`: continuation: the first window as a fraction of the record.
     - `n_starts`: starts of the first stage (`multistart` when > 1).
     - `kwargs`: as `fit` (`steps`, `noise_known`, `progress`, ...).
