@@ -236,3 +236,17 @@ def test_user_style_is_kept_and_rcparams_untouched(sweep):
     plt.close(big)
     plt.close(small)
     assert dict(matplotlib.rcParams) == before
+
+
+def test_sweep_data_from_a_sweep_result(sweep):
+    """A notebook's `tendax.string.sweep` result plots without saving first."""
+    from tendax.string import StringParams
+
+    ys = np.stack([sweep[k] for k in ("X1", "X2", "X1_dot", "X2_dot")], axis=-1)
+    result = types.SimpleNamespace(freqs=sweep["freqs"], ts=sweep["ts"], ys=ys,
+                                   poincare=sweep["poincare"], n_transient=2, n_periods=8,
+                                   samples_per_period=16)
+    data = tp.sweep_data(result, StringParams())
+    np.testing.assert_allclose(data["z0"], sweep["z0"], rtol=1e-12, atol=1e-15)
+    assert float(data["params_Z"]) == 0.01 and data["X2_dot"].shape == sweep["X2"].shape
+    assert_readable(tp.plot_poincare(data, component="X2"))

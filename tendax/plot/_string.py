@@ -1,7 +1,8 @@
 """Figures of the string-model sweep, after [P14] Figs 2-10.
 
 Every `plot_*` function takes the dict of arrays that `tendax.string.load_sweep`
-returns (names in the docstring of `tendax/string/_io.py`), returns one matplotlib
+returns (names in the docstring of `tendax/string/_io.py`; `sweep_data` builds it
+from a `tendax.string.sweep` result), returns one matplotlib
 `Figure` and saves it when given a path; `write_sweep_figures` writes all of them.
 matplotlib is imported inside the functions, so `import tendax` stays light, and
 the backend is left to the caller. Lengths are plotted in millimetres.
@@ -21,6 +22,46 @@ BEATING_FREQS = (1.5, 1.625, 1.75, 1.875, 2.0)
 QUADRATURE_FREQ = 1.75
 """Frequency (Hz) of [P14] Fig. 6."""
 NAMES = {"X1": "X1, tendon transverse mode", "X2": "X2, mass position"}
+
+
+def sweep_data(result, params, low=None) -> dict:
+    """The dict the `plot_*` functions take, from a `tendax.string.sweep` result.
+
+    The same arrays as `tendax.string.load_sweep` of the file `save_sweep` would
+    write (so a notebook need not save first).
+
+    **Arguments:**
+
+    - `result`: an unbatched `SweepResult` (`ys` of shape `(F, T, 4)`).
+    - `params`: the `StringParams` it was run with.
+    - `low`: optional one-frequency `SweepResult` for `plot_low_frequency`.
+
+    **Returns:** a dict of NumPy arrays (names: `tendax/string/_io.py`).
+
+    **Raises:** `ValueError` for a batched result.
+    """
+    import dataclasses
+
+    from ..string._model import muscle_command
+
+    ys = np.asarray(result.ys)
+    if ys.ndim != 3:
+        raise ValueError("sweep_data takes an unbatched SweepResult (ys of shape (F, T, 4)).")
+    freqs, ts = np.asarray(result.freqs), np.asarray(result.ts)
+    data = dict(freqs=freqs, ts=ts, X1=ys[..., 0], X2=ys[..., 1], X1_dot=ys[..., 2],
+                X2_dot=ys[..., 3], poincare=np.asarray(result.poincare),
+                z0=np.asarray(muscle_command(params, freqs[:, None], ts)),
+                n_transient=np.asarray(result.n_transient),
+                n_periods=np.asarray(result.n_periods),
+                samples_per_period=np.asarray(result.samples_per_period))
+    for field in dataclasses.fields(params):
+        data[f"params_{field.name}"] = np.asarray(getattr(params, field.name), dtype=float)
+    if low is not None:
+        f_low, t_low, y_low = (np.asarray(low.freqs)[0], np.asarray(low.ts)[0],
+                               np.asarray(low.ys)[0])
+        data.update(low_freq=f_low, low_ts=t_low, low_X1=y_low[:, 0], low_X2=y_low[:, 1],
+                    low_z0=np.asarray(muscle_command(params, f_low, t_low)))
+    return data
 
 
 def _index(data, freq) -> int:
