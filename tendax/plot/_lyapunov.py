@@ -46,7 +46,7 @@ def plot_lyapunov_sweep(rows, params, path=None):
     ax2.set_ylabel("rotation number ρ of X2 section")
     ax2.set_ylim(0, 1)
     ax2.set_title("rotation number of the (X2, X2') Poincaré section", fontsize="medium")
-    ax2.legend(fontsize="small", loc="upper right")
+    ax2.legend(fontsize="small", loc="best")
     caption(fig, f"String model [P14]: Lyapunov exponents and X2 frequency locking against "
                  f"the forcing frequency (the fourth exponent λ4 ≈ -β = "
                  f"{-float(params.beta):.3g} 1/s is off the scale)")
