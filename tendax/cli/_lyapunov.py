@@ -128,7 +128,7 @@ Lyapunov spectrum of the [P14] string model and the rotation number of the X2
 Poincaré section, for every frequency of --freqs (tendax.string.lyapunov_sweep).
 
 The cost grows linearly with the number of frequencies and with --transient + --window:
-each frequency integrates the 4-D state and its tangent frame (20 ODEs) through
+each frequency integrates the 4-D state and a tangent frame (Q' = J Q) through
 --intervals QR re-orthonormalisations. The command prints what it will integrate before
 starting, runs --batch frequencies per solve with a progress bar, and estimates the
 remaining time after the first solve (which also compiles). Prints a table with a legend
