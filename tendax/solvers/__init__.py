@@ -34,6 +34,7 @@ from ._presets import EXPLICIT_SOLVERS as EXPLICIT_SOLVERS
 from ._presets import FIT_KAPPA as FIT_KAPPA
 from ._presets import NEWTON_KAPPA as NEWTON_KAPPA
 from ._presets import PRESETS as PRESETS
+from ._presets import ROSENBROCK_SOLVERS as ROSENBROCK_SOLVERS
 from ._presets import SOLVERS as SOLVERS
 from ._presets import Preset as Preset
 from ._presets import default_root_finder as default_root_finder
@@ -41,4 +42,8 @@ from ._presets import get_preset as get_preset
 from ._presets import lyapunov_root_finder as lyapunov_root_finder
 from ._presets import make_solver as make_solver
 from ._presets import newton_root_finder as newton_root_finder
+from ._rosenbrock import AbstractRosenbrock as AbstractRosenbrock
+from ._rosenbrock import Rodas4 as Rodas4
+from ._rosenbrock import Rodas5P as Rodas5P
+from ._rosenbrock import RosenbrockInterpolation as RosenbrockInterpolation
 from ._trbdf2 import TRBDF2 as TRBDF2

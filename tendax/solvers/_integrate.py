@@ -67,6 +67,63 @@ def _is_diagonally_implicit(solver) -> bool:
             and tableau.a_diagonal is not None and float(np.max(tableau.a_diagonal)) > 0)
 
 
+def _solve(inputs, *, adjoint, max_steps, throw, progress):
+    vector_field, y0, t0, t1, ts, args, dt0, solver, controller = inputs
+    sol = diffrax.diffeqsolve(
+        diffrax.ODETerm(vector_field), solver, t0=t0, t1=t1, dt0=dt0, y0=y0, args=args,
+        saveat=diffrax.SaveAt(ts=ts), stepsize_controller=controller,
+        max_steps=max_steps, throw=throw, adjoint=adjoint,
+        progress_meter=(
+            diffrax.TqdmProgressMeter() if progress else diffrax.NoProgressMeter()
+        ),
+    )
+    return sol.ys, sol.stats["num_steps"], sol.result
+
+
+# The default adjoint: the value from diffrax's plain (non-checkpointed) forward loop,
+# a reverse-mode gradient from its checkpointed loop. `ForwardMode`'s `lax.while_loop`
+# costs 1.4-1.7x less per step than `RecursiveCheckpointAdjoint`'s checkpointed loop
+# (measured on the 12-frequency string sweep, `benchmarks/levers.py`) but cannot be
+# reverse-differentiated; under `jax.grad`/`jax.vjp` the forward rule below runs the
+# checkpointed solve instead and keeps its VJP, so a gradient costs what it did with
+# `RecursiveCheckpointAdjoint` and a plain solve gets the fast loop. (Forward-mode
+# `jax.jvp` needs `adjoint=diffrax.ForwardMode()`, as with the checkpointed default.)
+@eqx.filter_custom_vjp
+def _solve_auto(inputs, **settings):
+    return _solve(inputs, adjoint=diffrax.ForwardMode(), **settings)
+
+
+@_solve_auto.def_fwd
+def _solve_auto_fwd(perturbed, inputs, **settings):
+    # Differentiate exactly the perturbed leaves (as arrays: eagerly, a perturbed
+    # Python float closed over by the vector field arrives here as a float).
+    diff, rest = eqx.partition(inputs, perturbed)
+    diff = jax.tree_util.tree_map(jnp.asarray, diff)
+    out, vjp = eqx.filter_vjp(
+        lambda d: _solve(eqx.combine(d, rest), adjoint=diffrax.RecursiveCheckpointAdjoint(),
+                         **settings),
+        diff,
+    )
+    return out, (vjp, out)
+
+
+@_solve_auto.def_bwd
+def _solve_auto_bwd(residuals, grad_out, perturbed, inputs, **settings):
+    del perturbed, inputs, settings
+    vjp, (ys, num_steps, result) = residuals
+    # Only the states carry a cotangent (the step count and result code are integers);
+    # a state nobody differentiated gets a zero one.
+    ys_bar = grad_out[0]
+    if ys_bar is None:
+        ys_bar = jax.tree_util.tree_map(jnp.zeros_like, ys)
+    else:
+        ys_bar = jax.tree_util.tree_map(
+            lambda g, y: jnp.zeros_like(y) if g is None else g, ys_bar, ys,
+            is_leaf=lambda x: x is None)
+    no_cotangent = jax.tree_util.tree_map(lambda _: None, (num_steps, result))
+    return vjp((ys_bar, *no_cotangent))[0]
+
+
 def integrate(
     vector_field,
     y0,
@@ -147,27 +204,29 @@ def integrate(
     solver = _with_newton_floors(solver, rtol, atol, norm or optx.rms_norm)
     if filter_error and _is_diagonally_implicit(solver):
         solver = StiffErrorFilter(solver)
-    sol = diffrax.diffeqsolve(
-        diffrax.ODETerm(vector_field),
-        solver,
-        t0=t0,
-        t1=t1,
-        dt0=dt0,
-        y0=y0,
-        args=args,
-        saveat=diffrax.SaveAt(ts=ts),
-        stepsize_controller=controller,
-        max_steps=max_steps,
-        throw=throw,
-        **({} if adjoint is None else {"adjoint": adjoint}),
-        progress_meter=(
-            diffrax.TqdmProgressMeter() if progress else diffrax.NoProgressMeter()
-        ),
-    )
+    inputs = (vector_field, y0, t0, t1, ts, args, dt0, solver, controller)
+    settings = dict(max_steps=max_steps, throw=throw, progress=progress)
+    if adjoint is None:
+        # The custom VJP may not close over arrays being differentiated: hoist the ones
+        # the vector field closes over into its arguments (`jax.closure_convert`).
+        # diffrax calls the field with a float64 time, as here.
+        dyn_args, static_args = eqx.partition(args, eqx.is_array)
+
+        def plain(t, y, dyn):
+            return vector_field(t, y, eqx.combine(dyn, static_args))
+
+        t_example = jnp.asarray(t0, dtype=jnp.result_type(float))
+        converted, consts = jax.closure_convert(plain, t_example, y0, dyn_args)
+
+        def field(t, y, a):
+            return converted(t, y, a[0], *a[1])
+
+        inputs = (field, y0, t0, t1, ts, (dyn_args, consts), dt0, solver, controller)
+        ys, num_steps, result = _solve_auto(inputs, **settings)
+    else:
+        ys, num_steps, result = _solve(inputs, adjoint=adjoint, **settings)
     # A failed solve leaves inf at the save times it did not reach; NaN says "no value"
     # (and a finite value saved before the failure stays).
-    ok = sol.result == diffrax.RESULTS.successful
-    ys = jax.tree_util.tree_map(
-        lambda y: jnp.where(ok | jnp.isfinite(y), y, jnp.nan), sol.ys
-    )
-    return ys, sol.stats["num_steps"], sol.result
+    ok = result == diffrax.RESULTS.successful
+    ys = jax.tree_util.tree_map(lambda y: jnp.where(ok | jnp.isfinite(y), y, jnp.nan), ys)
+    return ys, num_steps, result

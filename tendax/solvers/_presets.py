@@ -28,6 +28,7 @@ import diffrax
 import optimistix as optx
 
 from ._lu import SmallDenseSolver
+from ._rosenbrock import AbstractRosenbrock, Rodas4, Rodas5P
 from ._trbdf2 import TRBDF2
 
 #: Newton stopping constant of `default_root_finder` (diffrax's default is 0.01).
@@ -119,6 +120,14 @@ SOLVERS: dict[str, Callable[..., diffrax.AbstractSolver]] = {
     "trbdf2": TRBDF2,
 }
 
+#: Linearly implicit (Rosenbrock) methods by name: no root finder, so every preset
+#: accepts them (the preset's recipe only concerns the Newton iterations they do not
+#: make). One Jacobian and one LU per step; see `tendax.solvers.Rodas5P`.
+ROSENBROCK_SOLVERS: dict[str, Callable[..., diffrax.AbstractSolver]] = {
+    "rodas4": Rodas4,
+    "rodas5p": Rodas5P,
+}
+
 #: Explicit methods by name, accepted only by a preset with `explicit=True`. Tsit5 for
 #: the non-stiff models: the tendon strain ODE is non-stiff in `ln H`, and the
 #: Kelvin--Voigt cycle is mildly stiff only (600 Tsit5 steps for the cat soleus cycle
@@ -151,8 +160,9 @@ def make_solver(solver=None, preset: str = "chord") -> diffrax.AbstractSolver:
     **Arguments:**
 
     - `solver`: None (`DEFAULT_SOLVER`, Kvaerno5: 5th-order, L-stable ESDIRK), a name
-      in `SOLVERS` (or in `EXPLICIT_SOLVERS` for an `explicit` preset), or a diffrax
-      solver instance, returned as it is.
+      in `SOLVERS` or `ROSENBROCK_SOLVERS` (or in `EXPLICIT_SOLVERS` for an `explicit`
+      preset), or a diffrax implicit solver or a `Rodas4`/`Rodas5P` instance,
+      returned as it is.
     - `preset`: a name in `PRESETS`: the root finder of a solver made from a name (or
       None), e.g. `make_solver(None, preset="newton")`.
 
@@ -168,14 +178,19 @@ def make_solver(solver=None, preset: str = "chord") -> diffrax.AbstractSolver:
         key = _normalise(solver)
         if key in SOLVERS:
             return SOLVERS[key](root_finder=spec.root_finder())
+        if key in ROSENBROCK_SOLVERS:
+            return ROSENBROCK_SOLVERS[key]()
         if spec.explicit and key in EXPLICIT_SOLVERS:
             return EXPLICIT_SOLVERS[key]()
-        names = sorted(SOLVERS) + (sorted(EXPLICIT_SOLVERS) if spec.explicit else [])
+        names = sorted(SOLVERS) + sorted(ROSENBROCK_SOLVERS)
+        names += sorted(EXPLICIT_SOLVERS) if spec.explicit else []
         raise ValueError(
             f"unknown solver {solver!r}; choose one of {names} or pass a diffrax "
             "implicit solver instance."
         )
     if spec.explicit and isinstance(solver, diffrax.AbstractSolver):
+        return solver
+    if isinstance(solver, AbstractRosenbrock):
         return solver
     if not isinstance(solver, diffrax.AbstractImplicitSolver):
         raise ValueError(
