@@ -98,6 +98,7 @@ def main(argv=None) -> int:
     import opensim as osim
 
     osim.Logger.setLevelString("Warn")
+    osim.Logger.removeFileSink()
 
     S, F, A = grid(args.n)
     size = S.size

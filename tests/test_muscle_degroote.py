@@ -36,6 +36,7 @@ def _rel(actual, expected):
 @pytest.fixture(scope="module")
 def osim_muscle():
     osim = pytest.importorskip("opensim")
+    osim.Logger.removeFileSink()  # no opensim.log in the working directory
     m = osim.DeGrooteFregly2016Muscle()
     m.set_active_force_width_scale(1.4)
     m.set_passive_fiber_strain_at_one_norm_force(0.45)
@@ -76,6 +77,7 @@ def test_activation_rate_matches_opensim():
     caches the time constants in function statics: the first muscle evaluated in a
     process fixes them for every later one, so every check here uses the defaults)."""
     osim = pytest.importorskip("opensim")
+    osim.Logger.removeFileSink()  # no opensim.log in the working directory
     model = osim.Model()
     body = osim.Body("b", 1.0, osim.Vec3(0), osim.Inertia(1))
     model.addBody(body)

@@ -72,6 +72,7 @@ def test_errors(osim_file, tmp_path):
 def test_file_written_by_opensim(tmp_path):
     """A model printed by OpenSim itself (only non-default properties are written)."""
     osim = pytest.importorskip("opensim")
+    osim.Logger.removeFileSink()  # no opensim.log in the working directory
     model = osim.Model()
     body = osim.Body("b", 1.0, osim.Vec3(0), osim.Inertia(1))
     model.addBody(body)

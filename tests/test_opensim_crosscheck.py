@@ -18,6 +18,7 @@ import pytest
 
 osim = pytest.importorskip("opensim")
 osim.Logger.setLevelString("Warn")  # not one info block per integrate() call
+osim.Logger.removeFileSink()  # no opensim.log in the working directory
 
 from tendax.mtu import Isokinetic, simulate_contraction  # noqa: E402
 from tendax.muscle import from_osim  # noqa: E402
