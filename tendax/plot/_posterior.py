@@ -8,7 +8,7 @@ from __future__ import annotations
 
 
 def plot_corner(posterior, *, uncertainty=None, profile=None, truths=None, bins: int = 30,
-                path=None):
+                log=None, path=None):
     """Corner plot of a `tendax.calibrate.Posterior`: histograms on the diagonal, draws
     below it.
 
@@ -23,6 +23,8 @@ def plot_corner(posterior, *, uncertainty=None, profile=None, truths=None, bins:
     - `profile`: a `ProfileResult` (None: no overlay).
     - `truths`: true values `(p,)` (None: none drawn).
     - `bins`: histogram bins.
+    - `log`: names drawn on log axes (default: positive draws spanning over a decade,
+      e.g. a stiffness with a long tail under a prior flat in its log).
     - `path`: where to save the PNG (None: don't save).
 
     **Returns:** the matplotlib `Figure`.
@@ -34,6 +36,12 @@ def plot_corner(posterior, *, uncertainty=None, profile=None, truths=None, bins:
     names = list(posterior.names)
     p = len(names)
     fig, axes = plt.subplots(p, p, figsize=(2.3 * p + 0.6, 2.3 * p + 0.4), squeeze=False)
+    if log is None:
+        log = [n for k, n in enumerate(names)
+               if x[:, k].min() > 0 and x[:, k].max() > 10 * x[:, k].min()]
+    logs = [n in log for n in names]
+    edges = [np.geomspace(x[:, k].min(), x[:, k].max(), bins + 1) if logs[k] else bins
+             for k in range(p)]
     gn = None
     if uncertainty is not None:
         index = [list(uncertainty.names).index(n) for n in names]
@@ -46,11 +54,12 @@ def plot_corner(posterior, *, uncertainty=None, profile=None, truths=None, bins:
                 ax.axis("off")
                 continue
             if i == j:
-                ax.hist(x[:, i], bins=bins, density=True, color="C0", alpha=0.6,
+                ax.hist(x[:, i], bins=edges[i], density=True, color="C0", alpha=0.6,
                         label="NUTS")
                 if gn is not None and np.isfinite(gn[1][i, i]) and gn[1][i, i] > 0:
                     m, s = gn[0][i], np.sqrt(gn[1][i, i])
-                    g = np.linspace(x[:, i].min(), x[:, i].max(), 200)
+                    g = (np.geomspace if logs[i] else np.linspace)(x[:, i].min(),
+                                                                   x[:, i].max(), 400)
                     ax.plot(g, np.exp(-0.5 * ((g - m) / s) ** 2) / (s * np.sqrt(2 * np.pi)),
                             color="C1", label="Gauss-Newton")
                 if profile is not None and names[i] in profile.profiles:
@@ -64,6 +73,10 @@ def plot_corner(posterior, *, uncertainty=None, profile=None, truths=None, bins:
                 ax.plot(x[:, j], x[:, i], ".", ms=1.5, alpha=0.3, color="C0")
                 if gn is not None:
                     _ellipses(ax, gn[0][[j, i]], gn[1][np.ix_([j, i], [j, i])])
+            if logs[j]:
+                ax.set_xscale("log")
+            if logs[i] and i != j:
+                ax.set_yscale("log")
             if truths is not None:
                 ax.axvline(truths[j], color="k", lw=0.8)
                 if i != j:
