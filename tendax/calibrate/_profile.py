@@ -195,8 +195,9 @@ def profile(residuals, params, data, *, free, names=None, kinds=None, sigma2=Non
     **Returns:** a `ProfileResult` (one `Profile` per name and a `summary()`).
 
     **Raises:** `ValueError` for a scalar loss, fewer residuals than parameters, an
-    unknown name, `level` outside (0, 1), bad `step`/`max_points`, `sigma2 <= 0`, or
-    a model that fails at the optimum.
+    unknown name, `level` outside (0, 1), bad `step`/`max_points`, `sigma2 <= 0`,
+    `sigma2=None` with residuals that vanish at the optimum, or a model that fails
+    at the optimum.
     """
     if not 0 < level < 1:
         raise ValueError(f"level must be in (0, 1), got {level!r}.")
@@ -229,6 +230,9 @@ def profile(residuals, params, data, *, free, names=None, kinds=None, sigma2=Non
     r, jac = problem(z_hat)
     known = sigma2 is not None
     s2 = float(sigma2) if known else rss_min / (n - p)
+    if not s2 > 0:
+        raise ValueError("the residuals vanish at the optimum, so the noise level cannot be "
+                         "estimated from them; pass sigma2= (1 for residuals in noise units).")
     crit = _threshold(level, n - p, known)
     # Gauss--Newton standard errors of z at the polished optimum.
     cov_z = s2 * np.linalg.pinv(jac.T @ jac)
