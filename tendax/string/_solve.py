@@ -8,10 +8,13 @@ vmapped diffrax solve and extracts the stroboscopic Poincaré sections
 
 from __future__ import annotations
 
+import warnings
+
 import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array
 
 from .._internal._batching import as_arrays, batch_shape, map_over_batch, require
@@ -26,6 +29,37 @@ from .._internal._validate import (
 )
 from ..solvers import integrate, make_solver
 from ._model import FORCINGS, StringParams, vector_field
+
+#: The method of the string model's solves when `solver=None`: Rodas5P (Steinebach
+#: 2023), linearly implicit, one Jacobian and one LU per step. Measured on workload W1
+#: of `benchmarks/levers.py` (12 frequencies, 5 s, rtol 1e-8): 14x less time than
+#: Kvaerno5, 3.6x fewer lock-step steps and 10x smaller error (6e-8 vs 6e-7 of the
+#: amplitude); see `docs/performance.md`.
+STRING_SOLVER = "rodas5p"
+
+#: `simulate`/`sweep` warn (`ToleranceWarning`) when the largest |X1|, |X2| of a
+#: trajectory stays below this many `atol`: the absolute tolerance then controls the
+#: error, not `rtol` (measured: eta = 1e12, E = 1e4, a 4e-10 m response with the
+#: default atol 1e-10 m was 40 % off a tight reference).
+ATOL_MARGIN = 1e3
+
+
+class ToleranceWarning(UserWarning):
+    """The solution stays so small that `atol`, not `rtol`, sets its accuracy."""
+
+
+def _warn_if_below_atol(ys, atol: float, what: str) -> None:
+    """Warn when a trajectory's largest |X1|, |X2| is below `ATOL_MARGIN * atol`."""
+    amp = np.nanmax(np.abs(np.asarray(ys)[..., :2]), axis=(-2, -1))
+    small = np.isfinite(amp) & (amp < ATOL_MARGIN * atol)
+    if np.any(small):
+        warnings.warn(
+            f"{what}: the response stays below {np.min(amp[small]):.3g} m, less than "
+            f"{ATOL_MARGIN:g} x atol = {ATOL_MARGIN * atol:.3g} m, so atol rather than rtol "
+            f"sets its accuracy (it may be far off); pass atol <= {np.min(amp[small]) * 1e-6:.1g}"
+            " (1e-6 of the response).",
+            ToleranceWarning, stacklevel=3,
+        )
 
 
 class StringSolution(eqx.Module):
@@ -118,11 +152,15 @@ def solve(
     if y0 is None:
         y0 = default_y0(forcing)
     ys, num_steps, result = integrate(
-        vector_field, y0, t1, ts, (params, freq, forcing), solver=make_solver(solver),
+        vector_field, y0, t1, ts, (params, freq, forcing), solver=_string_solver(solver),
         rtol=rtol, atol=atol, max_steps=max_steps, dt0=1e-4 / freq, throw=throw,
         progress=progress, adjoint=adjoint,
     )
     return StringSolution(ts=ts, ys=ys, num_steps=num_steps, result=result)
+
+
+def _string_solver(solver):
+    return make_solver(STRING_SOLVER if solver is None else solver)
 
 
 def _simulate_batch(params, freq, t1, ts, y0, **settings):
@@ -167,16 +205,18 @@ def simulate(
     - `y0`: initial state `(X1, X2, X1', X2')`; default zeros (additive forcing) or
       `X1 = 1 mm` (parametric forcing, whose origin is invariant).
     - `forcing`: `"additive"` (eqs. 15/17, default) or `"parametric"` (eq. 14).
-    - `solver`: None (Kvaerno5), a name (`"kvaerno3"`, `"kvaerno5"`, `"trbdf2"`, ...)
-      or a diffrax implicit solver instance.
-    - `rtol`, `atol`: tolerances of the PID controller.
+    - `solver`: None (`STRING_SOLVER`, Rodas5P), a name (`"rodas5p"`, `"rodas4"`,
+      `"kvaerno5"`, `"trbdf2"`, ...) or a diffrax implicit solver instance.
+    - `rtol`, `atol`: tolerances of the PID controller; `atol` is absolute (m, m/s):
+      a response that stays below `ATOL_MARGIN * atol` warns (`ToleranceWarning`).
     - `max_steps`: step budget.
     - `throw`: raise `SolverError` when the solve fails (out of steps); otherwise the
       failure is reported in `.result` and the states it did not reach are NaN. Under
       a `jax.jit` of the caller (any traced input) the error is diffrax's runtime
       error instead.
-    - `adjoint`: a diffrax adjoint; None = `RecursiveCheckpointAdjoint` (reverse
-      mode, `jax.grad`); pass `diffrax.ForwardMode()` for `jax.jvp`/`jacfwd`.
+    - `adjoint`: a diffrax adjoint; None: the value from diffrax's plain forward loop
+      and, under `jax.grad`, the gradient of `RecursiveCheckpointAdjoint` (see
+      `tendax.solvers.integrate`); pass `diffrax.ForwardMode()` for `jax.jvp`/`jacfwd`.
 
     **Returns:** a `StringSolution` with `.ts` `(N,)` and `.ys` `(N, 4)` (`S + (N, 4)`
     for batched `params`).
@@ -194,7 +234,7 @@ def simulate(
     check_positive("freq", freq, unit="Hz")
     check_positive("t1", t1, unit="s")
     check_ts(ts, t1)
-    solver = make_solver(solver)
+    solver = _string_solver(solver)
     ts = jnp.asarray(ts, dtype=float)
     if y0 is None:
         y0 = default_y0(forcing)
@@ -214,6 +254,8 @@ def simulate(
     )
     if throw and eager:
         raise_if_failed(sol.result, what="tendax.string.simulate", max_steps=max_steps)
+    if eager:
+        _warn_if_below_atol(sol.ys, atol, "tendax.string.simulate")
     return sol
 
 
@@ -272,8 +314,8 @@ def sweep(
     - `samples_per_period`: save points per forcing period.
     - `y0`, `forcing`, `solver`, `rtol`, `atol`, `max_steps`, `throw`: as `simulate`.
     - `progress`: show a progress bar of the batched solve.
-    - `adjoint`: a diffrax adjoint; None = `RecursiveCheckpointAdjoint` (reverse
-      mode, `jax.grad`); pass `diffrax.ForwardMode()` for `jax.jvp`/`jacfwd`.
+    - `adjoint`: as `simulate` (None: forward loop for values, checkpointed reverse
+      mode under `jax.grad`).
 
     **Returns:** a `SweepResult` with `.freqs` `(F,)`, `.ts` `(F, T)`, `.ys`
     `(F, T, 4)`, `.poincare` `(F, n_periods, 4)`, `.result` `(F,)`, each with `S` in
@@ -294,7 +336,7 @@ def sweep(
     n_transient = check_count("n_transient", n_transient, 0)
     samples_per_period = check_count("samples_per_period", samples_per_period, 1)
     batch = batch_shape(params)
-    solver = make_solver(solver)
+    solver = _string_solver(solver)
     if y0 is None:
         y0 = default_y0(forcing)
     y0 = jnp.asarray(y0, dtype=float)
@@ -314,6 +356,8 @@ def sweep(
     )
     if throw and eager:
         raise_if_failed(result, what="tendax.string.sweep", max_steps=max_steps)
+    if eager:
+        _warn_if_below_atol(ys, atol, "tendax.string.sweep")
     start, spp = int(n_transient) * int(samples_per_period), int(samples_per_period)
     poincare = ys[..., start : start + int(n_periods) * spp : spp, :]
     out_freqs = jnp.broadcast_to(freqs, batch + freqs.shape)
