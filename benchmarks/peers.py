@@ -19,19 +19,27 @@ scipy `solve_ivp(method="Radau")` with the analytic Jacobian. The peers' right-h
 
 Each method runs at several rtols (atol = `--atol-scale` x rtol, the same for all), so
 the comparison is a work-precision one: the error of every row is measured against a
-tight scipy Radau reference (rtol 1e-12, computed once, cached as `.npz`): for W1 and the
+tight scipy Radau reference (`--ref-rtol`, default 1e-12; computed once, cached as `.npz`):
+for W1 and the
 batch the largest |dX1|, |dX2| over members and save times, each divided by that
 member's amplitude (max_t |X_i| of the reference); for the gradient the largest relative
 error of J, dJ/dE, dJ/deta. For the batch the reference covers a subset of members
-(`BATCH_REF_MEMBERS`: 0.25 Hz and 3 Hz, the hardest, at the smallest and largest E), since Radau at
-rtol 1e-12 costs minutes per trajectory. Times are warm (best of `--reps`; compilation
-excluded and tendax's reported separately). The summary gives, per method, the cheapest
-time reaching error <= `--target` (1e-6) and its ratio to tendax's.
+(`BATCH_REF_MEMBERS`: 0.25 Hz at the smallest E, 3 Hz -- the hardest -- at the smallest
+and largest), since Radau at rtol 1e-12 costs minutes per trajectory. Times are warm
+(best of `--reps`; compilation excluded and tendax's reported separately). The summary
+gives, per method, the cheapest time reaching error <= `--target` (1e-6) and its ratio to
+tendax's.
 
 Usage::
 
     python benchmarks/peers.py [--quick] [--skip scipy] [--reps N]
         [--tendax-solver NAME ...] [--tendax-kw KEY=VALUE ...]
+
+With the committed references (Radau rtol 1e-11, atol 1e-13: the string-sweep benchmark's
+W1 reference every 0.1 s, and `peers_reference_batch.npz`) only the gradient's is computed::
+
+    python benchmarks/peers.py --w1-reference benchmarks/results/string_sweep_reference.npz \
+        --ref-rtol 1e-11 --ref-atol 1e-13 --skip scipy:batch
 
 Writes `benchmarks/results/peers.{json,md,png}` (`--quick`: `peers_quick.*`). Needs the
 `bench` extra (`pip install -e ".[bench]"`); numbalsoda ships no wheel and is compiled
