@@ -434,7 +434,7 @@ def lyapunov_model(params=None, *, n_periods: int = 100, transient: float = 40.0
                     y0=tuple(float(v) for v in np.asarray(default_y0(forcing))))
     outputs = (
         Output("exponents", (4,), unit="1/s", dims=("exponent",),
-               description="Lyapunov exponents, largest first"),
+               description="Lyapunov exponents (finite-time, QR order; the last from the trace)"),
         Output("mean_trace", unit="1/s", description="time-averaged Jacobian trace"),
         *_status_outputs(),
     )
