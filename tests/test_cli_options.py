@@ -127,3 +127,28 @@ def test_redirected_progress_is_small(tmp_path, monkeypatch):
     # 2000 steps: diffrax redraws 100 times; tendax's bar is drawn when it starts and
     # ends (and at most every 30 s between).
     assert sizes["diffrax"] > 3_000 and sizes["tendax"] < 400, sizes
+
+
+def test_lyapunov_batches_are_padded_and_joined(monkeypatch):
+    """5 frequencies in batches of 2: three solves of 2 (one compilation), rows in order."""
+    import tendax.string
+    from tendax.cli._lyapunov import _solve_in_batches
+
+    sizes = []
+
+    def fake_sweep(params, freqs, **kw):
+        sizes.append(len(freqs))
+        k = int(10 * freqs[0])  # sections of different lengths per call
+        return dict(freqs=np.asarray(freqs), periods=np.round(40 * freqs),
+                    sections=np.ones((len(freqs), k, 2)))
+
+    monkeypatch.setattr(tendax.string, "lyapunov_sweep", fake_sweep)
+    args = argparse.Namespace(batch=2, no_progress=True, window=40.0, transient=0.0,
+                              intervals=1, saves=1, forcing="additive", solver=None,
+                              rtol=1e-8, atol=1e-10, max_steps=10)
+    freqs = np.array([1.0, 1.5, 2.0, 2.5, 3.0])
+    rows = _solve_in_batches(None, freqs, args, np.round(40 * freqs))
+    assert sizes == [2, 2, 2]
+    np.testing.assert_array_equal(rows["freqs"], freqs)
+    assert rows["sections"].shape == (5, 30, 2)
+    assert np.isnan(rows["sections"][0, 10:]).all() and not np.isnan(rows["sections"][4]).any()
