@@ -102,13 +102,13 @@ def plot_low_frequency(data, path=None):
     freq = float(data["low_freq"])
     t = data["low_ts"]
     L = float(data["params_L"]) * MM
-    fig, ax = subplots(figsize=(8, 4.4))
+    fig, ax = subplots(figsize=(8.5, 4.6))
     ax.plot(t, data["low_z0"] * MM, "k:", label="z0, muscle command")
     ax.plot(t, data["low_X1"] * MM, label=NAMES["X1"])
     ax.plot(t, data["low_X2"] * MM, label=NAMES["X2"])
     ax.axhline(-L, color="C3", lw=0.8, ls="--", label="-L, tendon length")
     ax.set(xlabel="time t (s)", ylabel="displacement (mm)")
-    ax.legend(fontsize="small", loc="lower left", ncols=2)
+    fig.legend(fontsize="small", loc="outside lower center", ncols=4)
     x2 = float(np.max(np.abs(data["low_X2"]))) * MM
     caption(fig, f"Response at f = {freq:g} Hz: |X2| reaches {x2:.0f} mm, {x2 / L:.0%} of "
                  f"the tendon length L [P14 Fig. 2]")
