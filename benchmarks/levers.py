@@ -57,14 +57,19 @@ def levers():
         rows.append((f"Kvaerno5 checkpointed rtol {rtol:g} (old default)", "kvaerno5",
                      REVERSE, rtol, 1e-10, 1))
     rows.append(("Kvaerno5 ForwardMode rtol 1e-10", "kvaerno5", FORWARD, 1e-10, 1e-10, 1))
+    # atol = 1e-2 m x rtol (the response is ~1e-2 m): with the absolute 1e-10 m, rtol
+    # below 1e-8 changes nothing (the error norm is atol-dominated).
     for rtol in (1e-6, 1e-7, 1e-8, 1e-9, 1e-10):
-        rows.append((f"Rodas5P ForwardMode rtol {rtol:g}", "rodas5p", FORWARD, rtol,
-                     1e-10, 1))
+        rows.append((f"Rodas5P ForwardMode rtol {rtol:g} atol {rtol * 1e-2:g}", "rodas5p",
+                     FORWARD, rtol, rtol * 1e-2, 1))
+    rows.append(("Rodas5P ForwardMode rtol 1e-8 atol 1e-10 (new default)", "rodas5p",
+                 FORWARD, 1e-8, 1e-10, 1))
     rows.append(("Rodas4 ForwardMode rtol 1e-8", "rodas4", FORWARD, 1e-8, 1e-10, 1))
-    rows.append(("Rodas5P checkpointed rtol 1e-8", "rodas5p", REVERSE, 1e-8, 1e-10, 1))
+    rows.append(("Rodas5P checkpointed rtol 1e-8 atol 1e-10", "rodas5p", REVERSE, 1e-8, 1e-10,
+                 1))
     for groups in (2,):
-        rows.append((f"Rodas5P ForwardMode rtol 1e-8, {groups} packed groups", "rodas5p",
-                     FORWARD, 1e-8, 1e-10, groups))
+        rows.append((f"Rodas5P ForwardMode rtol 1e-8 atol 1e-10, {groups} packed groups",
+                     "rodas5p", FORWARD, 1e-8, 1e-10, groups))
     return rows
 
 
