@@ -311,14 +311,18 @@ def numbalsoda_traj(members, ts, rtol, atol):
     return run, {}
 
 
-def casadi_integrator(plugin, ts, rtol, atol):
+def casadi_integrator(plugin, ts, rtol, atol, n_fwd=0):
     import casadi as ca
 
     opts = dict(reltol=rtol, abstol=atol, max_num_steps=100_000_000)
     if plugin == "idas":
-        # IDAS needs X'(0): a guess (Table-1 E) that its consistent-IC search corrects.
+        # IDAS needs X'(0): a guess (Table-1 E) that its consistent-IC search corrects;
+        # the forward-sensitivity integrator has `n_fwd` more copies of the state.
         c = pm.coefficients(1.0)
-        opts.update(calc_ic=True, init_xdot=[0.0, 0.0, -c[0] * c[4], 0.0])
+        xdot0 = [0.0, 0.0, -c[0] * c[4], 0.0]
+        opts.update(calc_ic=True, init_xdot=xdot0)
+        if n_fwd:
+            opts["augmented_options"] = dict(init_xdot=xdot0 + [0.0] * (4 * n_fwd))
     grid = ts[1:] if ts[0] == 0.0 else ts
     return ca.integrator("F", plugin, pm.casadi_dae(), 0.0, grid, opts), ts[0] == 0.0
 
@@ -382,7 +386,7 @@ def casadi_grad(plugin, ts, window, rtol, atol):
     import casadi as ca
 
     win = ts[(ts >= window[0]) & (ts <= window[1])]
-    F, _ = casadi_integrator(plugin, win, rtol, atol)
+    F, _ = casadi_integrator(plugin, win, rtol, atol, n_fwd=2)
     P = ca.MX.sym("P", 2)
     xf = F(x0=ca.DM.zeros(4), p=ca.vertcat(P, GRAD_FREQ))["xf"]
     J = ca.sum2(xf[1, :]) / win.size
