@@ -375,3 +375,21 @@ def test_definition_is_json_and_checked(store):
     shutil.rmtree(store / "order")  # a store missing an array
     with pytest.raises(ValueError, match="not a readable tendax grid store"):
         grid.GridResult.load(store)
+
+
+def test_tendon_grid_cli_runs_and_resumes(tmp_path, capsys):
+    from tendax.cli._main import main
+
+    out = tmp_path / "cli.zarr"
+    argv = ["tendon", "grid", "--axis", "E_hat=0.8e9,1.2e9", "--axis", "V_f=0.3:0.7:0.2",
+            "--strains=-0.01,0.02,0.05", "--law", "linear", "--chunk", "2",
+            "--out", str(out), "--no-progress"]
+    assert main(argv + ["--max-chunks", "1"]) == 0
+    assert "2/6 done" in capsys.readouterr().out
+    assert main(argv) == 0  # resumes
+    assert "grid 2x3 (E_hat, V_f): 6/6 done, 0 failed" in capsys.readouterr().out
+    ds = grid.open(out)
+    p = MODEL.params
+    k = p.A_t / p.x_o * (ds.V_f * ds.E_hat + (1 - ds.V_f) * p.E_m)
+    got = ds.stiffness.sel(strain=0.02)
+    np.testing.assert_allclose(got.values, k.transpose(*got.dims).values, rtol=1e-14)
