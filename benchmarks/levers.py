@@ -54,7 +54,8 @@ def levers():
     (sorted by frequency, the cost proxy) into that many lock-step batches."""
     rows = []
     for rtol in (1e-8, 1e-10):
-        rows.append((f"Kvaerno5 checkpointed rtol {rtol:g} (old default)", "kvaerno5",
+        label = " (old default)" if rtol == 1e-8 else ""
+        rows.append((f"Kvaerno5 checkpointed rtol {rtol:g}{label}", "kvaerno5",
                      REVERSE, rtol, 1e-10, 1))
     rows.append(("Kvaerno5 ForwardMode rtol 1e-10", "kvaerno5", FORWARD, 1e-10, 1e-10, 1))
     # atol = 1e-2 m x rtol (the response is ~1e-2 m): with the absolute 1e-10 m, rtol
