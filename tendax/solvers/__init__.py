@@ -3,7 +3,9 @@
 The string model is stiff (`beta ~ 1.3e7 1/s` against forcing at a few Hz), so
 every model is integrated with an L-stable implicit method: Kvaerno's ESDIRK
 family from diffrax, or TR-BDF2 (`TRBDF2`), the method of MATLAB's `ode23tb` that
-[P14] used, written here as a diffrax ESDIRK tableau. Every model integrates through
+[P14] used, written here as a diffrax ESDIRK tableau; or a linearly implicit
+Rosenbrock method (`Rodas4`, `Rodas5P`: one Jacobian and one LU per step, no Newton
+iterations), the string model's default. Every model integrates through
 `integrate`, and picks its solver with `make_solver(solver, preset=...)`: a method
 name from `SOLVERS` and a root-finder recipe from `PRESETS`.
 
