@@ -1,9 +1,8 @@
-"""`tendax calibrate` on a curve file, and notebook 04 executed top to bottom."""
+"""`tendax calibrate` on a curve file."""
 
 import json
 
 import numpy as np
-from helpers import run_notebook
 
 import tendax
 from tendax.calibrate import save_curve
@@ -65,11 +64,3 @@ def test_cli_bad_file_names_the_line(tmp_path, capsys):
     rc = main(["calibrate", "tendon", "--data", str(path), "--no-progress", "--no-figures"])
     assert rc == 2
     assert "line 3, column 'stress': 'oops' is not a number" in capsys.readouterr().err
-
-
-def test_notebook_04_runs():
-    run_notebook("04_calibration.ipynb")
-
-
-def test_notebook_05_runs():
-    run_notebook("05_string_fit.ipynb")

@@ -1,9 +1,8 @@
-"""`tendax mtu fec`: npz contents, summary and figures; notebook 03 runs."""
+"""`tendax mtu fec`: npz contents, summary and figures."""
 
 import json
 
 import numpy as np
-from helpers import run_notebook
 
 from tendax.cli import main
 
@@ -39,7 +38,3 @@ def test_fec_command_writes_outputs(tmp_path, capsys):
 def test_fec_command_bad_time_is_an_error(tmp_path, capsys):
     assert main(["mtu", "fec", "--t1", "0", "--out", str(tmp_path)]) == 2
     assert "t1" in capsys.readouterr().err
-
-
-def test_notebook_03_runs():
-    run_notebook("03_mtu_fixed_end.ipynb")

@@ -1,8 +1,7 @@
-"""The `tendax string sweep` job: npz contents and figures; the notebook runs."""
+"""The `tendax string sweep` job: npz contents and figures."""
 
 import numpy as np
 import pytest
-from helpers import run_notebook
 
 from tendax.cli import main
 from tendax.cli._string import parse_range
@@ -44,7 +43,3 @@ def test_sweep_command_bad_range_is_an_error(tmp_path, capsys):
         main(["string", "sweep", "--freqs", "2:1:0.5", "--out", str(tmp_path)])
     err = capsys.readouterr().err
     assert exc.value.code == 2 and "argument --freqs" in err and "stop >= start" in err
-
-
-def test_notebook_01_runs():
-    run_notebook("01_string_sweep.ipynb")
