@@ -19,6 +19,7 @@ nav:
       - Multiscale tendon [M12]: tendon.md
       - Hill muscle [M12]: muscle.md
       - Muscle-tendon unit [M12]: mtu.md
+  - Parameter grids: grid.md
   - API reference:
       - Overview: api/index.md
       - tendax.string: api/string.md
