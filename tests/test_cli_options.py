@@ -24,8 +24,7 @@ def _commands(parser, path=()):
 
 
 COMMANDS = dict(_commands(build_parser()))
-# `tendax string grid` (tendax/cli/_grid.py) is described by its own module's tests.
-DESCRIBED = sorted(p for p in COMMANDS if p != ("string", "grid"))
+DESCRIBED = sorted(COMMANDS)
 
 
 @pytest.mark.parametrize("path", DESCRIBED, ids=" ".join)

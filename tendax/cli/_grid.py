@@ -95,9 +95,12 @@ def add_grid_parser(actions: argparse._SubParsersAction) -> None:
     g.add_argument("--transient", type=int, default=10, help="periods discarded first")
     g.add_argument("--samples", type=int, default=8, help="samples per period (stats)")
     g.add_argument("--solver", default="kvaerno5", help="kvaerno3|kvaerno5|trbdf2")
-    g.add_argument("--rtol", type=float, default=1e-6)
-    g.add_argument("--atol", type=float, default=1e-9)
-    g.add_argument("--max-steps", type=int, default=200_000)
+    g.add_argument("--rtol", type=float, default=1e-6,
+                   help="relative tolerance of the adaptive step-size controller")
+    g.add_argument("--atol", type=float, default=1e-9,
+                   help="absolute tolerance of the step-size controller (m, m/s)")
+    g.add_argument("--max-steps", type=int, default=200_000,
+                   help="step budget per trajectory; a member that runs out is marked failed")
     add_run_options(g, chunk=1024, out="grid.zarr")
     g.set_defaults(func=run_grid)
 

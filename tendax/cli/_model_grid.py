@@ -22,7 +22,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     t.add_argument("--axis", action="append", default=[], metavar="NAME=VALUES",
                    required=True, help="a TendonParams field and its values")
     t.add_argument("--strains", default="0.01,0.02,0.04", help="tissue strains (-)")
-    t.add_argument("--law", default="multiscale", choices=("multiscale", "linear"))
+    t.add_argument("--law", default="multiscale", choices=("multiscale", "linear"),
+                   help="the [M12] multiscale law or its linear bound")
     add_run_options(t, chunk=256, out="tendon-grid.zarr")
     t.set_defaults(func=run_tendon_grid)
 
@@ -36,10 +37,14 @@ def register(sub: argparse._SubParsersAction) -> None:
                    required=True, help="a dotted MTUParams field and its values")
     m.add_argument("--t1", type=float, default=1.0, help="final time (s)")
     m.add_argument("--saves", type=int, default=1001, help="save times in [0, t1]")
-    m.add_argument("--tendon-model", default="multiscale", choices=("multiscale", "linear"))
-    m.add_argument("--rtol", type=float, default=1e-8)
-    m.add_argument("--atol", type=float, default=1e-10)
-    m.add_argument("--max-steps", type=int, default=100_000)
+    m.add_argument("--tendon-model", default="multiscale", choices=("multiscale", "linear"),
+                   help="tendon law: the [M12] multiscale collagen tendon or a linear one")
+    m.add_argument("--rtol", type=float, default=1e-8,
+                   help="relative tolerance of the adaptive step-size controller")
+    m.add_argument("--atol", type=float, default=1e-10,
+                   help="absolute tolerance of the step-size controller")
+    m.add_argument("--max-steps", type=int, default=100_000,
+                   help="step budget per member; a member that runs out is marked failed")
     add_run_options(m, chunk=64, out="mtu-grid.zarr")
     m.set_defaults(func=run_mtu_grid)
 

@@ -47,6 +47,8 @@ TENDONS = ("degroote", "multiscale", "linear")
 
 
 def _add_contract(actions) -> None:
+    from ._string import TOLERANCE_HELP
+
     c = actions.add_parser(
         "contract", help="general MTU: any muscle model, any tendon, a prescribed length")
     c.add_argument("--muscle", default="degroote", choices=MUSCLES,
@@ -70,8 +72,9 @@ def _add_contract(actions) -> None:
                    help="CSV with columns t, u in [0, 1] (default: constant excitation 1)")
     c.add_argument("--t1", type=float, default=0.5, help="final time (s)")
     c.add_argument("--samples", type=int, default=501, help="save points")
-    c.add_argument("--rtol", type=float, default=1e-8)
-    c.add_argument("--atol", type=float, default=1e-10)
+    c.add_argument("--rtol", type=float, default=1e-8, help=TOLERANCE_HELP["rtol"])
+    c.add_argument("--atol", type=float, default=1e-10,
+                   help="absolute tolerance of the step-size controller (m for the fiber length)")
     c.add_argument("--out", default="tendax-out/contract", help="output directory")
     c.set_defaults(func=run_contract)
 
