@@ -22,8 +22,10 @@ def test_string_solve_vmapped_equals_batched_simulate():
                                       1.75, 0.3, TS).ys))(E)
     checked = tendax.string.simulate(batch, 1.75, 0.3, ts=TS).ys
     # Two XLA programs (vmap by hand vs the entry point's batching): round-off differs,
-    # so agreement is to well inside the solver's rtol 1e-8, not bitwise.
-    np.testing.assert_allclose(by_hand, checked, rtol=1e-8, atol=1e-12)
+    # and with Rodas5P (the default) it can flip a step acceptance, after which the two
+    # agree to the solver's tolerance (rtol 1e-8), not to round-off: 1e-6 of the amplitude.
+    amp = np.max(np.abs(np.asarray(checked)), axis=(0, 1))
+    assert np.all(np.abs(np.asarray(by_hand) - np.asarray(checked)) <= 1e-6 * amp)
 
 
 def test_mtu_solve_vmapped_equals_batched_fixed_end_contraction():
