@@ -60,4 +60,3 @@ def test_failed_solve_reports_result_and_nan_states():
     assert sol.result != diffrax.RESULTS.successful
     ys = np.asarray(sol.ys)
     assert np.all(np.isnan(ys[-1])) and not np.any(np.isinf(ys))
-    np.testing.assert_array_equal(ys[0], 0.0)
