@@ -11,9 +11,7 @@ import pytest
 from helpers import ROOT, run_notebook
 
 NOTEBOOKS = sorted(p.name for p in (ROOT / "notebooks").glob("*.ipynb"))
-# Stored without outputs for now: another branch edits this notebook; once merged, store
-# its outputs (python notebooks/store_outputs.py) and empty this set.
-NOT_YET_STORED = {"04_calibration.ipynb"}
+NOT_YET_STORED: set[str] = set()  # names stored without outputs (freshness not checked)
 
 
 def _shape(nb):

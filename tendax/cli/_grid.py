@@ -94,7 +94,9 @@ def add_grid_parser(actions: argparse._SubParsersAction) -> None:
     g.add_argument("--periods", type=int, default=8, help="Poincaré points per trajectory")
     g.add_argument("--transient", type=int, default=10, help="periods discarded first")
     g.add_argument("--samples", type=int, default=8, help="samples per period (stats)")
-    g.add_argument("--solver", default="kvaerno5", help="kvaerno3|kvaerno5|trbdf2")
+    g.add_argument("--solver", default="rodas5p",
+                   help="solver by name: rodas5p (Rosenbrock, one LU per step), rodas4, "
+                        "kvaerno5, kvaerno3 or trbdf2")
     g.add_argument("--rtol", type=float, default=1e-6,
                    help="relative tolerance of the adaptive step-size controller")
     g.add_argument("--atol", type=float, default=1e-9,

@@ -216,7 +216,7 @@ def string_cost(params, values: dict, n: int, settings) -> np.ndarray:
 
 def string_model(params=None, *, n_periods: int = 8, n_transient: int = 10,
                  samples_per_period: int = 8, forcing: str = "additive", y0=None,
-                 solver: str = "kvaerno5", rtol: float = 1e-6, atol: float = 1e-9,
+                 solver: str = "rodas5p", rtol: float = 1e-6, atol: float = 1e-9,
                  max_steps: int = 200_000) -> GridModel:
     """The string model [P14, eq. 17] as a `GridModel` (axes: `"freq"` and any
     `StringParams` field); per member the Poincaré points at `t_k = (n_transient +

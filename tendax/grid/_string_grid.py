@@ -39,7 +39,7 @@ def sweep_grid(
     max_chunks: int | None = None,
     y0=None,
     forcing: str = "additive",
-    solver: str = "kvaerno5",
+    solver: str = "rodas5p",
     rtol: float = 1e-6,
     atol: float = 1e-9,
     max_steps: int = 200_000,
