@@ -40,6 +40,7 @@ _NAMES = {
     "StringParams": "string._params",
     "TRBDF2": "solvers",
     "TendonParams": "tendon._params",
+    "ToleranceWarning": "string._solve",
     "UnitWarning": "_internal._params",
     "sweep_grid": "grid",
 }
@@ -83,4 +84,5 @@ if TYPE_CHECKING:  # the same names, eagerly, for type checkers and IDEs
     from .muscle._params import MuscleParams as MuscleParams
     from .solvers import TRBDF2 as TRBDF2
     from .string._params import StringParams as StringParams
+    from .string._solve import ToleranceWarning as ToleranceWarning
     from .tendon._params import TendonParams as TendonParams

@@ -100,8 +100,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     sw.add_argument("--transient", type=int, default=5,
                     help="forcing periods simulated first and discarded")
     sw.add_argument("--samples", type=int, default=64, help="saved samples per forcing period")
-    sw.add_argument("--solver", default="kvaerno5",
-                    help="implicit Runge-Kutta solver: kvaerno3, kvaerno5 or trbdf2")
+    sw.add_argument("--solver", default="rodas5p",
+                    help="stiff solver by name: rodas5p (Rosenbrock, the library default), "
+                         "rodas4, kvaerno5, kvaerno3 or trbdf2")
     sw.add_argument("--rtol", type=float, default=1e-8, help=TOLERANCE_HELP["rtol"])
     sw.add_argument("--atol", type=float, default=1e-10, help=TOLERANCE_HELP["atol"])
     sw.add_argument("--out", default="tendax-out/string",
@@ -130,7 +131,7 @@ def run_sweep(args: argparse.Namespace) -> int:
 
 
 def sweep_job(*, freqs, n_periods: int = 30, n_transient: int = 5,
-              samples_per_period: int = 64, solver: str = "kvaerno5", rtol: float = 1e-8,
+              samples_per_period: int = 64, solver: str = "rodas5p", rtol: float = 1e-8,
               atol: float = 1e-10, out="tendax-out/string", figures: bool = True,
               params=None, progress: bool = True) -> pathlib.Path:
     """The `tendax string sweep` job: one batched sweep, `sweep.npz`, the figures.

@@ -15,8 +15,10 @@ from ._model import FORCINGS as FORCINGS
 from ._model import muscle_command as muscle_command
 from ._model import vector_field as vector_field
 from ._params import StringParams as StringParams
+from ._solve import STRING_SOLVER as STRING_SOLVER
 from ._solve import StringSolution as StringSolution
 from ._solve import SweepResult as SweepResult
+from ._solve import ToleranceWarning as ToleranceWarning
 from ._solve import default_y0 as default_y0
 from ._solve import simulate as simulate
 from ._solve import solve as solve
