@@ -145,6 +145,7 @@ def integrate(
     norm=None,
     filter_error: bool = True,
     adjoint=None,
+    stepsize_controller=None,
 ):
     """Integrate `y' = vector_field(t, y, args)` from `t0` to `t1`, saving at `ts`.
 
@@ -173,13 +174,18 @@ def integrate(
     - `adjoint`: a diffrax adjoint; None = `RecursiveCheckpointAdjoint` (reverse
       mode); pass `diffrax.ForwardMode()` for `jax.jvp`/`jacfwd` (cheap forward-mode
       Jacobians, e.g. for calibration).
+    - `stepsize_controller`: a diffrax step-size controller used instead of tendax's
+      PID controller (whose `rtol`, `atol`, `pcoeff`, ... are then not used for the
+      step size; `rtol`, `atol` still set the Newton tolerances of implicit stages).
+      Pass `jump_ts` to your controller, not here.
 
     **Returns:** `(ys, num_steps, result)`: the states at `ts` (NaN at the save times
     a failed solve did not reach), the number of steps, the diffrax result.
 
     **Raises:** `ValueError` (at trace time) for a tolerance that is not finite and
     > 0, a `max_steps` that is not a positive integer, or an `adjoint` that is not a
-    diffrax adjoint.
+    diffrax adjoint, or a `stepsize_controller` that is not a diffrax step-size
+    controller (or comes with `jump_ts`).
     """
     check_tolerances(rtol, atol)
     max_steps = check_count("max_steps", max_steps, 1)
@@ -188,6 +194,15 @@ def integrate(
             f"adjoint must be None or a diffrax adjoint (e.g. diffrax.ForwardMode()), got "
             f"{adjoint!r}."
         )
+    if stepsize_controller is not None and not isinstance(
+            stepsize_controller, diffrax.AbstractStepSizeController):
+        raise ValueError(
+            "stepsize_controller must be None or a diffrax step-size controller (e.g. "
+            f"diffrax.PIDController(rtol=1e-8, atol=1e-10)), got {stepsize_controller!r}."
+        )
+    if stepsize_controller is not None and jump_ts is not None:
+        raise ValueError("with a stepsize_controller, give the jump times to it "
+                         "(e.g. diffrax.PIDController(..., jump_ts=...)).")
     # Under the caller's jax.jit the inputs it closes over are constants, which XLA
     # folds into the vector field: other round-off, which the adaptive steps carry up
     # to the tolerance (measured: 1e-7 relative on the string model at rtol 1e-8 with a
@@ -197,10 +212,13 @@ def integrate(
     y0, t0, t1, ts, args, dt0, jump_ts = eqx.combine(
         jax.lax.optimization_barrier(arrays), rest
     )
-    controller = diffrax.PIDController(
-        rtol=rtol, atol=atol, jump_ts=jump_ts, pcoeff=pcoeff, icoeff=icoeff,
-        dcoeff=dcoeff, **({} if norm is None else {"norm": norm}),
-    )
+    if stepsize_controller is None:
+        controller = diffrax.PIDController(
+            rtol=rtol, atol=atol, jump_ts=jump_ts, pcoeff=pcoeff, icoeff=icoeff,
+            dcoeff=dcoeff, **({} if norm is None else {"norm": norm}),
+        )
+    else:
+        controller = stepsize_controller
     solver = _with_newton_floors(solver, rtol, atol, norm or optx.rms_norm)
     if filter_error and _is_diagonally_implicit(solver):
         solver = StiffErrorFilter(solver)

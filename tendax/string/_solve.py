@@ -132,6 +132,7 @@ def solve(
     throw: bool = False,
     adjoint=None,
     progress: bool = False,
+    stepsize_controller=None,
 ) -> StringSolution:
     """The core solve of the string model [P14, eq. 17]: one trajectory, 0 to `t1`.
 
@@ -146,7 +147,8 @@ def solve(
     - `params`: an unbatched `StringParams`; `freq`: forcing frequency (Hz);
       `t1`: final time (s); `ts`: save times (s) in `[0, t1]`.
     - `y0`: initial state; None: `default_y0(forcing)`.
-    - `forcing`, `solver`, `rtol`, `atol`, `max_steps`, `adjoint`: as `simulate`.
+    - `forcing`, `solver`, `rtol`, `atol`, `max_steps`, `adjoint`,
+      `stepsize_controller`: as `simulate`.
     - `throw`: raise inside jit (diffrax's runtime error) when the solve fails.
     - `progress`: a tqdm progress bar of the solve.
 
@@ -158,9 +160,35 @@ def solve(
     ys, num_steps, result = integrate(
         vector_field, y0, t1, ts, (params, freq, forcing), solver=_string_solver(solver),
         rtol=rtol, atol=atol, max_steps=max_steps, dt0=1e-4 / freq, throw=throw,
-        progress=progress, adjoint=adjoint,
+        progress=progress, adjoint=adjoint, stepsize_controller=stepsize_controller,
     )
     return StringSolution(ts=ts, ys=ys, num_steps=num_steps, result=result)
+
+
+def _save_times(ts, saveat, t1):
+    """The save times of `simulate`: `ts`, or those of a `diffrax.SaveAt`."""
+    if (ts is None) == (saveat is None):
+        raise ValueError("simulate needs the save times: pass ts=... (s) or "
+                         "saveat=diffrax.SaveAt(ts=...), not both.")
+    if saveat is None:
+        return ts
+    sub = getattr(saveat, "subs", None)
+    if (not isinstance(saveat, diffrax.SaveAt) or not isinstance(sub, diffrax.SubSaveAt)
+            or saveat.dense or sub.steps or sub.fn is not _DEFAULT_SAVE_FN):
+        raise ValueError(
+            "saveat must be a diffrax.SaveAt of save times (ts=..., t0=True, t1=True); "
+            "dense output, steps=True, a custom fn or nested SubSaveAts are not "
+            f"supported by tendax.string.simulate, got {saveat!r}.")
+    # jnp, not np: ts and t1 may be traced (the caller's jit).
+    parts = ([jnp.zeros(1)] if sub.t0 else []) + (
+        [jnp.ravel(jnp.asarray(sub.ts, dtype=float))] if sub.ts is not None else []) + (
+        [jnp.reshape(jnp.asarray(t1, dtype=float), (1,))] if sub.t1 else [])
+    if not parts:
+        raise ValueError("saveat saves nothing: give it ts=..., t0=True or t1=True.")
+    return jnp.concatenate(parts)
+
+
+_DEFAULT_SAVE_FN = diffrax.SaveAt(t1=True).subs.fn
 
 
 def _string_solver(solver):
@@ -182,7 +210,7 @@ def simulate(
     freq,
     t1,
     *,
-    ts,
+    ts=None,
     y0=None,
     forcing: str = "additive",
     solver=None,
@@ -191,6 +219,8 @@ def simulate(
     max_steps: int = 1_000_000,
     throw: bool = True,
     adjoint=None,
+    saveat=None,
+    stepsize_controller=None,
 ) -> StringSolution:
     """Integrate the string model [P14, eq. 17] for one forcing frequency.
 
@@ -221,6 +251,12 @@ def simulate(
     - `adjoint`: a diffrax adjoint; None: the value from diffrax's plain forward loop
       and, under `jax.grad`, the gradient of `RecursiveCheckpointAdjoint` (see
       `tendax.solvers.integrate`); pass `diffrax.ForwardMode()` for `jax.jvp`/`jacfwd`.
+    - `saveat`: instead of `ts`, a `diffrax.SaveAt` of save times
+      (`SaveAt(ts=...)`, optionally with `t0=True`/`t1=True`, or `SaveAt(t1=True)`);
+      dense output, `steps=True` and a custom `fn` are not supported (a `ValueError`).
+    - `stepsize_controller`: a diffrax step-size controller instead of tendax's PI
+      controller (then `rtol`, `atol` set only the Newton tolerances and the atol
+      warning; the step size follows the controller's own tolerances).
 
     **Returns:** a `StringSolution` with `.ts` `(N,)` and `.ys` `(N, 4)` (`S + (N, 4)`
     for batched `params`).
@@ -237,6 +273,7 @@ def simulate(
     batch_shape(params)  # a clear error for fields of incompatible batch shapes
     check_positive("freq", freq, unit="Hz")
     check_positive("t1", t1, unit="s")
+    ts = _save_times(ts, saveat, t1)
     check_ts(ts, t1)
     solver = _string_solver(solver)
     ts = jnp.asarray(ts, dtype=float)
@@ -247,14 +284,14 @@ def simulate(
         raise ValueError(f"y0 must have shape (4,), got {y0.shape}.")
     y0 = check_finite("y0", y0)
     # Every input: a traced ts or y0 alone (the caller's jit) makes the result traced.
-    inputs = (params, freq, t1, ts, y0, solver, adjoint)
+    inputs = (params, freq, t1, ts, y0, solver, adjoint, stepsize_controller)
     eager = all(is_concrete(x) for x in jax.tree_util.tree_leaves(inputs))
     sol = _simulate_jit(
         as_arrays(params), jnp.asarray(freq, dtype=float), jnp.asarray(t1, dtype=float),
         ts, y0, forcing=forcing, solver=solver, rtol=rtol, atol=atol, max_steps=max_steps,
         # Eagerly we check the result code ourselves to raise a readable error; under
         # a user's jit diffrax's own runtime error (eqx.error_if) does the job.
-        throw=throw and not eager, adjoint=adjoint,
+        throw=throw and not eager, adjoint=adjoint, stepsize_controller=stepsize_controller,
     )
     if throw and eager:
         raise_if_failed(sol.result, what="tendax.string.simulate", max_steps=max_steps)
@@ -298,6 +335,7 @@ def sweep(
     progress: bool = False,
     throw: bool = True,
     adjoint=None,
+    stepsize_controller=None,
 ) -> SweepResult:
     """Sweep the string model [P14, eq. 17] over forcing frequencies in one batched solve.
 
@@ -320,6 +358,7 @@ def sweep(
     - `progress`: show a progress bar of the batched solve.
     - `adjoint`: as `simulate` (None: forward loop for values, checkpointed reverse
       mode under `jax.grad`).
+    - `stepsize_controller`: as `simulate`.
 
     **Returns:** a `SweepResult` with `.freqs` `(F,)`, `.ts` `(F, T)`, `.ys`
     `(F, T, 4)`, `.poincare` `(F, n_periods, 4)`, `.result` `(F,)`, each with `S` in
@@ -348,13 +387,13 @@ def sweep(
         raise ValueError(f"y0 must have shape (4,), got {y0.shape}.")
     y0 = check_finite("y0", y0)
     params = as_arrays(params)
-    inputs = (params, freqs, y0, solver, adjoint)
+    inputs = (params, freqs, y0, solver, adjoint, stepsize_controller)
     eager = all(is_concrete(x) for x in jax.tree_util.tree_leaves(inputs))
     ts, ys, num_steps, result = _sweep_jit(
         params, freqs, y0, n_transient=int(n_transient), n_periods=int(n_periods),
         spp=int(samples_per_period), forcing=forcing, solver=solver, rtol=rtol,
         atol=atol, max_steps=max_steps,
-        progress=progress, adjoint=adjoint,
+        progress=progress, adjoint=adjoint, stepsize_controller=stepsize_controller,
         # As `simulate`: our readable error eagerly, diffrax's under the caller's jit.
         throw=throw and not eager,
     )
