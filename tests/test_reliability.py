@@ -145,7 +145,9 @@ def test_batched_and_list_fields_follow_the_batching_convention():
     sol = simulate(StringParams(E=[18e6, 22e6]), 1.75, 0.3, ts=TS)
     assert sol.ys.shape == (2, 4, 4)
     one = simulate(StringParams(E=22e6), 1.75, 0.3, ts=TS)
-    np.testing.assert_allclose(sol.ys[1], one.ys, rtol=1e-10, atol=1e-15)
+    # Batched and single runs are different XLA programs: equal to the solver tolerance
+    # (Rodas5P's adaptive steps carry the round-off up to ~rtol), not bitwise.
+    np.testing.assert_allclose(sol.ys[1], one.ys, rtol=0, atol=1e-6 * np.max(np.abs(one.ys)))
     with pytest.raises(ValueError, match="batch shape"):
         simulate(StringParams(E=[18e6, 22e6], eta=[1e8, 2e8, 3e8]), 1.75, 0.3, ts=TS)
 
