@@ -10,6 +10,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from helpers import opensim_one_muscle
 
 from tendax.muscle import (
     DeGrooteParams,
@@ -77,17 +78,7 @@ def test_activation_rate_matches_opensim():
     caches the time constants in function statics: the first muscle evaluated in a
     process fixes them for every later one, so every check here uses the defaults)."""
     osim = pytest.importorskip("opensim")
-    osim.Logger.removeFileSink()  # no opensim.log in the working directory
-    model = osim.Model()
-    body = osim.Body("b", 1.0, osim.Vec3(0), osim.Inertia(1))
-    model.addBody(body)
-    model.addJoint(osim.SliderJoint("j", model.getGround(), body))
-    m = osim.DeGrooteFregly2016Muscle()
-    m.setName("m")
-    m.addNewPathPoint("o", model.getGround(), osim.Vec3(0))
-    m.addNewPathPoint("i", body, osim.Vec3(0.3, 0, 0))
-    model.addForce(m)
-    model.finalizeConnections()
+    model, m = opensim_one_muscle(osim, "m")
     s = model.initSystem()
     p = DeGrooteParams()
     for a, e in [(0.02, 1.0), (0.1, 0.9), (0.5, 0.2), (0.9, 0.0), (0.3, 0.3), (0.7, 0.75)]:

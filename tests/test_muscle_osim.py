@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from helpers import opensim_one_muscle
 
 from tendax.mtu import DeGrooteTendon, MuscleTendonUnit
 from tendax.muscle import DeGrooteParams, from_osim
@@ -72,23 +73,15 @@ def test_errors(osim_file, tmp_path):
 def test_file_written_by_opensim(tmp_path):
     """A model printed by OpenSim itself (only non-default properties are written)."""
     osim = pytest.importorskip("opensim")
-    osim.Logger.removeFileSink()  # no opensim.log in the working directory
-    model = osim.Model()
-    body = osim.Body("b", 1.0, osim.Vec3(0), osim.Inertia(1))
-    model.addBody(body)
-    model.addJoint(osim.SliderJoint("j", model.getGround(), body))
-    m = osim.DeGrooteFregly2016Muscle()
-    m.setName("vastus")
-    m.set_max_isometric_force(2500.0)
-    m.set_optimal_fiber_length(0.087)
-    m.set_tendon_slack_length(0.136)
-    m.set_pennation_angle_at_optimal(0.0524)
-    m.set_passive_fiber_strain_at_one_norm_force(0.5)
-    m.set_default_activation(0.05)
-    m.addNewPathPoint("o", model.getGround(), osim.Vec3(0))
-    m.addNewPathPoint("i", body, osim.Vec3(0.3, 0, 0))
-    model.addForce(m)
-    model.finalizeConnections()
+    def setup(m):
+        m.set_max_isometric_force(2500.0)
+        m.set_optimal_fiber_length(0.087)
+        m.set_tendon_slack_length(0.136)
+        m.set_pennation_angle_at_optimal(0.0524)
+        m.set_passive_fiber_strain_at_one_norm_force(0.5)
+        m.set_default_activation(0.05)
+
+    model, m = opensim_one_muscle(osim, "vastus", setup)
     path = tmp_path / "vastus.osim"
     model.printToXML(str(path))
     unit = from_osim(path, "vastus")
