@@ -8,6 +8,17 @@ import contextlib
 import sys
 
 
+def add_solve_options(g: argparse.ArgumentParser, *, rtol: float, atol: float,
+                      max_steps: int) -> None:
+    """`--rtol`, `--atol`, `--max-steps` of a grid command, with its defaults."""
+    g.add_argument("--rtol", type=float, default=rtol,
+                   help="relative tolerance of the adaptive step-size controller")
+    g.add_argument("--atol", type=float, default=atol,
+                   help="absolute tolerance of the step-size controller (state units)")
+    g.add_argument("--max-steps", type=int, default=max_steps,
+                   help="step budget per member; a member that runs out is marked failed")
+
+
 def add_run_options(g: argparse.ArgumentParser, *, chunk: int, out: str) -> None:
     """The options of a grid run: chunks, store, restart, progress, dask executor."""
     g.add_argument("--chunk", type=int, default=chunk, help="members per compiled solve")
@@ -97,12 +108,7 @@ def add_grid_parser(actions: argparse._SubParsersAction) -> None:
     g.add_argument("--solver", default="rodas5p",
                    help="solver by name: rodas5p (Rosenbrock, one LU per step), rodas4, "
                         "kvaerno5, kvaerno3 or trbdf2")
-    g.add_argument("--rtol", type=float, default=1e-6,
-                   help="relative tolerance of the adaptive step-size controller")
-    g.add_argument("--atol", type=float, default=1e-9,
-                   help="absolute tolerance of the step-size controller (m, m/s)")
-    g.add_argument("--max-steps", type=int, default=200_000,
-                   help="step budget per trajectory; a member that runs out is marked failed")
+    add_solve_options(g, rtol=1e-6, atol=1e-9, max_steps=200_000)
     add_run_options(g, chunk=1024, out="grid.zarr")
     g.set_defaults(func=run_grid)
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import argparse
 
-from ._grid import add_run_options, parse_axis_items, run_and_report
+from ._grid import add_run_options, add_solve_options, parse_axis_items, run_and_report
 
 
 def _actions(parser: argparse.ArgumentParser) -> argparse._SubParsersAction:
@@ -39,12 +39,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     m.add_argument("--saves", type=int, default=1001, help="save times in [0, t1]")
     m.add_argument("--tendon-model", default="multiscale", choices=("multiscale", "linear"),
                    help="tendon law: the [M12] multiscale collagen tendon or a linear one")
-    m.add_argument("--rtol", type=float, default=1e-8,
-                   help="relative tolerance of the adaptive step-size controller")
-    m.add_argument("--atol", type=float, default=1e-10,
-                   help="absolute tolerance of the step-size controller")
-    m.add_argument("--max-steps", type=int, default=100_000,
-                   help="step budget per member; a member that runs out is marked failed")
+    add_solve_options(m, rtol=1e-8, atol=1e-10, max_steps=100_000)
     add_run_options(m, chunk=64, out="mtu-grid.zarr")
     m.set_defaults(func=run_mtu_grid)
 
