@@ -176,7 +176,8 @@ def lever_solvers():
          dict(pcoeff=0.3, icoeff=0.3)),
         ("Kvaerno5, small LU, I controller", make_solver("kvaerno5"),
          dict(pcoeff=0.0, icoeff=1.0)),
-        ("Kvaerno5, small LU, PI 0.3/0.3, kappa 0.1 (default)", make_solver("kvaerno5"), {}),
+        ("Kvaerno5, small LU, PI 0.3/0.3, kappa 0.1 (tendax's Kvaerno5 settings)",
+         make_solver("kvaerno5"), {}),
         ("Kvaerno5, small LU, PI 0.4/0.3", make_solver("kvaerno5"),
          dict(pcoeff=0.4, icoeff=0.3)),
         ("Kvaerno5, small LU, PI, Newton kappa 0.01 (diffrax's)",
@@ -231,6 +232,8 @@ def main(argv=None):
     batches = (12, 48) if args.quick else (12, 48, 192, 768)
     ts = np.linspace(0.0, t1, int(round(10 * t1)) + 1)  # every 0.1 s
     params = StringParams.human_tendon()
+    # Kvaerno5 (the generic default of make_solver): this benchmark keeps measuring the
+    # previous string default; benchmarks/levers.py and peers.py measure Rodas5P.
     solver = make_solver(None)
     results = {"workload": dict(freqs=FREQS.tolist(), t1=t1, rtol=RTOL, atol=ATOL,
                                 n_save=int(ts.size), solver=type(solver).__name__,
