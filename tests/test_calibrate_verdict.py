@@ -88,3 +88,10 @@ def test_start_design_fills_the_box_in_log_space():
         cal.start_design(spec, scales, z0, 4, design="grid")
     with pytest.raises(ValueError, match="inside the domain"):
         cal.start_design(spec, scales, z0, 4, bounds={"A": (-1.0, 2.0)})
+
+
+def test_verdict_refuses_empty_or_ragged_residuals():
+    with pytest.raises(ValueError, match="non-empty residual vector"):
+        cal.fit_verdict(np.zeros(0), 1, noise_known=True)
+    with pytest.raises(ValueError, match="multiple of n_channels = 2; got 5"):
+        cal.fit_verdict(np.ones(5), 1, noise_known=True, n_channels=2)

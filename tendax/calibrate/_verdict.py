@@ -135,9 +135,15 @@ def fit_verdict(r, p: int, *, noise_known: bool, observed=None, n_channels: int 
     - `alpha`: significance level of the tests; `rel_rms_exact`: see `REL_RMS_EXACT`.
 
     **Returns:** a `Verdict`.
+
+    **Raises:** `ValueError` when there are no residuals, or their number is not a
+    multiple of `n_channels`.
     """
     r = np.asarray(r, dtype=float).reshape(-1)
     n = r.size
+    if n == 0 or n_channels < 1 or n % n_channels:
+        raise ValueError(f"fit_verdict needs a non-empty residual vector whose length is a "
+                         f"multiple of n_channels = {n_channels}; got {n} residuals.")
     rss = float(r @ r)
     rel_rms = math.sqrt(rss / n) if n else float("nan")
     by_channel = r.reshape(-1, n_channels).T if n_channels > 1 else [r]
