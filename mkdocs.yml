@@ -20,6 +20,7 @@ nav:
       - Hill muscle [M12]: muscle.md
       - Muscle-tendon unit [M12]: mtu.md
   - Parameter grids: grid.md
+  - Calibration: calibration.md
   - API reference:
       - Overview: api/index.md
       - tendax.string: api/string.md

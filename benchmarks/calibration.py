@@ -9,9 +9,10 @@ from a bad start `F_max` 10, `eta_t` 30). For each: wall time of the fit (cold: 
 first fit compiles; warm: the same fit again, compile excluded), steps, relative
 recovery error, `|error| / standard error`, `converged` and `fit_ok`. The string record
 and the MTU record are fitted by plain single shooting and by multiple shooting
-(string also by continuation); the string also by 8-start multistarts (one vmapped
-job, single and multiple shooting) against one start: the time per start and the
-warm ratio 8 starts / 1 start.
+(string also by continuation, and the plain fit from 16 MPa, which stops in a side
+lobe); the string also by 8-start multistarts (one job, single and multiple shooting;
+every start to its end on all cores, on one worker thread, and `until="fit_ok"`)
+against one start: the time per start and the warm ratio 8 starts / 1 start.
 
 Writes `benchmarks/results/calibration.json` and `.md`. The machine may be shared
 (its load average before and after each case is in the JSON): timings are noisy,
@@ -59,6 +60,8 @@ def _row(name, res, truth, cold, warm=None, n_starts=1, load=None):
         "rel_error": float(err), "error_in_se": float(np.max(np.abs(vals - truth) / se)),
         "converged": res.converged, "fit_ok": res.fit_ok,
         "reduced_chi2": None if res.verdict is None else res.verdict.reduced_chi2,
+        "starts_run": None if res.start_reasons is None else int(
+            np.sum(res.start_reasons != "skipped")),
     }
 
 
@@ -112,14 +115,17 @@ def _table(rows, warm):
          r["error_in_se"], r["converged"], r["fit_ok"], r.get("run", "this run")]
         for r in rows])
     ratios = {}
-    for method in ("single", "shooting"):
-        one = [r for r in rows if r["case"] == f"string E ({method})"]
-        multi = [r for r in rows if r["case"] == f"string E ({method}, 8 starts)"]
+    for r in rows:
+        if not r["case"].startswith("string E (") or ", 8 starts" not in r["case"]:
+            continue
+        method = r["case"][len("string E ("):].split(",")[0]
+        one = [q for q in rows if q["case"] == f"string E ({method})"]
         for key in ("warm_s", "cold_s"):
-            if one and multi and one[0].get(key) and multi[0].get(key):
-                ratios[method] = (key[:-2], multi[0][key] / one[0][key])
-                table += (f"\n8 starts / 1 start (string, {method}, {key[:-2]}): "
-                          f"{ratios[method][1]:.2f}x.")
+            if one and r.get(key) and one[0].get(key):
+                ratios[r["case"]] = (key[:-2], r[key] / one[0][key])
+                table += (f"\n{r['case']} / 1 start ({key[:-2]}): "
+                          f"{ratios[r['case']][1]:.2f}x "
+                          f"({r.get('starts_run', 8)} of 8 starts run to the end).")
                 break
     return table, ratios
 
@@ -158,11 +164,20 @@ def main(argv=None):
         for method in methods:
             run(f"string E ({method})",
                 lambda m=method: cal.fit_string(data, start, method=m, **kw), truth.E)
-            if "multistart" in cases:
-                run(f"string E ({method}, 8 starts)",
-                    lambda m=method: cal.fit_string(data, start, method=m, n_starts=8,
-                                                    bounds={"E": (10e6, 40e6)}, **kw),
-                    truth.E, n_starts=8)
+        if "string" in cases:  # a start whose plain fit stops in a side lobe
+            run("string E (single, from 16 MPa)",
+                lambda: cal.fit_string(data, tendax.StringParams(E=16e6), method="single",
+                                       **kw), truth.E)
+        if "multistart" in cases:
+            ms = dict(n_starts=8, bounds={"E": (10e6, 40e6)}, **kw)
+            variants = (("single", "all", None), ("single", "all", 1),
+                        ("single", "fit_ok", None), ("shooting", "all", None))
+            for method, until, workers in variants:
+                label = f"string E ({method}, 8 starts" + (
+                    ", until fit_ok" if until == "fit_ok" else "") + (
+                    f", {workers} worker" if workers else "") + ")"
+                run(label, lambda m=method, u=until, w=workers: cal.fit_string(
+                    data, start, method=m, until=u, workers=w, **ms), truth.E, n_starts=8)
 
     if "mtu" in cases:  # F_max and eta_t from a fixed-end contraction, 1 s
         true, data, sig = mtu_case()

@@ -32,16 +32,24 @@ def record():
 
 
 START = tendax.StringParams(E=20e6)
+# From 20 MPa the plain fit's line search happens to land in the truth's basin; from
+# 16 MPa it stops in the side lobe near 25.9 MPa (measured: also from 21 MPa).
+SIDE_LOBE_START = tendax.StringParams(E=16e6)
 
 
 def test_single_shooting_is_reported_bad(record):
     data, sig = record
-    res = cal.fit_string(data, START, free=("E",), freq=FREQ, noise=sig, method="single",
-                         progress=False)
-    # A stationary point (the side lobe near 26 MPa), reported as such, and a bad fit.
-    assert res.method == "single shooting" and not res.fit_ok
+    res = cal.fit_string(data, SIDE_LOBE_START, free=("E",), freq=FREQ, noise=sig,
+                         method="single", progress=False)
+    # A stationary point (the side lobe), reported as such, and a bad fit.
+    assert res.method == "single shooting" and res.converged and not res.fit_ok
     assert res.verdict.reduced_chi2 > 10 and res.verdict.runs_p < 1e-3
     assert abs(res.values[0] - TRUTH_E) > 10 * res.uncertainty.stderr[0]
+    # Multiple shooting from the same start finds the truth.
+    ms = cal.fit_string(data, SIDE_LOBE_START, free=("E",), freq=FREQ, noise=sig,
+                        progress=False)
+    assert ms.method == "multiple shooting" and ms.converged and ms.fit_ok, ms.summary()
+    assert abs(ms.values[0] - TRUTH_E) <= K_SE * ms.uncertainty.stderr[0], ms.summary()
 
 
 def test_multiple_shooting_finds_the_truth(record):

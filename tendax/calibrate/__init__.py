@@ -19,8 +19,6 @@ from ._fit import STOP_REASONS as STOP_REASONS
 from ._fit import FitResult as FitResult
 from ._fit import default_optimizer as default_optimizer
 from ._fit import fit as fit
-from ._fit import fit_batch as fit_batch
-from ._fit import multistart as multistart
 from ._models import MTUParams as MTUParams
 from ._models import MTUResiduals as MTUResiduals
 from ._models import StringResiduals as StringResiduals
@@ -31,6 +29,9 @@ from ._models import fit_tendon as fit_tendon
 from ._models import mtu_data as mtu_data
 from ._models import string_data as string_data
 from ._models import tendon_data as tendon_data
+from ._multistart import available_cores as available_cores
+from ._multistart import fit_batch as fit_batch
+from ._multistart import multistart as multistart
 from ._multistart import start_design as start_design
 from ._multistart import unit_design as unit_design
 from ._posterior import Posterior as Posterior

@@ -7,15 +7,16 @@ Near a least-squares optimum `r(z) ~ r(z*) + J dz`, so the estimate is Gaussian 
 
 from __future__ import annotations
 
-import collections
 import dataclasses
 import functools
 import logging
+import threading
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ._optimizer import Point
 from ._transforms import make_spec, natural_values, pack, real_scales, unpack
 
 
@@ -126,14 +127,42 @@ def host_arrays(tree):
     return jax.tree.map(np.asarray, tree)
 
 
+class _QuietLog(logging.Filter):
+    """Drops the log records of failed host callbacks while a model evaluation that
+    may fail is running (equinox raises through `jax.pure_callback`, which logs every
+    failure in full; the failure is handled, as an infinite loss)."""
+
+    def __init__(self):
+        super().__init__()
+        self.depth, self.lock = 0, threading.Lock()
+
+    def filter(self, record):
+        return self.depth == 0
+
+
+_QUIET = _QuietLog()
+logging.getLogger("jax._src.callback").addFilter(_QUIET)
+
+
+class _quiet_callback_log:
+    def __enter__(self):
+        with _QUIET.lock:
+            _QUIET.depth += 1
+
+    def __exit__(self, *exc):
+        with _QUIET.lock:
+            _QUIET.depth -= 1
+
+
 class Evaluator:
     """The compiled residuals and Jacobian of one problem, shared by fit and covariance.
 
     `rj(z, ctx, data) -> (r, J)`: residuals `(n,)` and `J = dr/dz` `(n, p)` in one
     trace of the model (`jax.vjp` rows for `"reverse"`, `jax.linearize` columns for
     `"forward"`); for a scalar loss `r` is the loss `()` and `J` its gradient `(p,)`.
-    The optimiser's line search calls it through a host callback, so each model is
-    traced and compiled once per problem however many places need it.
+    The optimiser (`_optimizer.py`) calls it from the host, from several threads in a
+    multistart, so each model is traced and compiled once per problem however many
+    places need it.
     """
 
     def __init__(self, residuals, spec, jac_mode):
@@ -164,18 +193,18 @@ class Evaluator:
 
         self._jits = (jax.jit(rj), jax.jit(jax.vmap(rj)))
         self._compiled = {}
-        self._recent = collections.deque(maxlen=64)
-        self.scalar_loss = None  # known after the first evaluation
+        self._lock = threading.Lock()
 
     def rj(self, z, ctx, data, *, batched=False):
-        """`(r, J)` from the executable compiled for these shapes (ahead of time, so
-        host callbacks, which run on another thread and miss jit's cache, reuse it)."""
+        """`(r, J)` from the executable compiled for these shapes (ahead of time, once
+        per shape, shared by the threads of a multistart)."""
         args = host_arrays((z, ctx, data))
         leaves, treedef = jax.tree.flatten(args)
         key = (batched, treedef, tuple((x.shape, x.dtype) for x in leaves))
-        exe = self._compiled.get(key)
-        if exe is None:
-            exe = self._compiled[key] = self._jits[batched].lower(*args).compile()
+        with self._lock:  # threads of a multistart must not compile it twice
+            exe = self._compiled.get(key)
+            if exe is None:
+                exe = self._compiled[key] = self._jits[batched].lower(*args).compile()
         return exe(*args)
 
     def _safe_rj(self, z, ctx, data):
@@ -184,69 +213,42 @@ class Evaluator:
         search then rejects the point and shrinks the step. A failing batch is redone
         member by member so one bad start does not stall the others."""
         batched = np.ndim(z) == 2
-        # equinox raises through jax.pure_callback, which logs every failure in full.
-        log = logging.getLogger("jax._src.callback")
-        level = log.level
-        log.setLevel(logging.CRITICAL)
         try:
-            return tuple(np.asarray(a) for a in self.rj(z, ctx, data, batched=batched))
+            with _quiet_callback_log():
+                return tuple(np.asarray(a) for a in self.rj(z, ctx, data, batched=batched))
         except Exception:  # noqa: BLE001 - any runtime failure of the model
             if not batched:
                 shape = jax.eval_shape(self._jits[0], *host_arrays((z, ctx, data)))
                 return tuple(np.full(s.shape, np.nan) for s in shape)
-        finally:
-            log.setLevel(level)
         members = [self._safe_rj(*jax.tree.map(lambda x, i=i: x[i], (z, ctx, data)))
                    for i in range(np.shape(z)[0])]
         return tuple(np.stack(a) for a in zip(*members, strict=True))
 
-    def value_and_grad(self, z, ctx, data, active=None):
-        """Host-side `(loss / norm, grad)` for `z` `(p,)` or a batch `(B, p)` (then
-        `ctx` and `data` carry the batch axis too); a non-finite loss gives `(inf, 0)`.
+    def point(self, z, ctx, data):
+        """The `Point` at `z` `(p,)`: loss `0.5 |r|^2 / norm` (`norm = ctx[2]`), its
+        gradient `J^T r / norm`, the residuals and the Gauss--Newton measures; a model
+        that fails or gives non-finite values reads as loss `inf`, gradient 0."""
+        r, jac = self._safe_rj(z, ctx, data)
+        return self._to_point(z, r, jac, np.asarray(ctx[2]))
 
-        `active` `(B,)` (optional): members with `active == 0` (converged, their step is
-        discarded) are not evaluated and get `(0, 0)`, which also ends their line
-        search at its first trial point, so that they neither cost a solve nor hold
-        the batch's lock-step line search. When some members are inactive the others
-        run one by one on the unbatched executable: on CPU a vmapped batch of string
-        solves cost as much as its members one by one (measured 27 s for 8 against
-        21 s, `benchmarks/calibration.py`)."""
-        if active is not None and np.ndim(z) == 2 and not np.all(np.asarray(active) > 0):
-            value, grad = np.zeros(np.shape(z)[0]), np.zeros(np.shape(z))
-            for i in np.flatnonzero(np.asarray(active) > 0):
-                one = jax.tree.map(lambda x, i=i: np.asarray(x)[i], (z, ctx, data))
-                value[i], grad[i] = self.value_and_grad(*one)
-            return value, grad
+    def points(self, z, ctx, data):
+        """`Point`s of a batch `z` `(B, p)` from the vmapped executable (`ctx` and
+        `data` carry the batch axis too)."""
         r, jac = self._safe_rj(z, ctx, data)
         norm = np.asarray(ctx[2])
-        self.scalar_loss = jac.ndim == np.ndim(z)
-        if self.scalar_loss:  # a scalar loss and its gradient
-            value, grad = r, jac
+        return [self._to_point(z[i], r[i], jac[i], norm[i]) for i in range(np.shape(z)[0])]
+
+    def _to_point(self, z, r, jac, norm):
+        z = np.array(z, dtype=float)
+        if jac.ndim == 1 and r.ndim == 0:  # a scalar loss and its gradient
+            value, grad, res, dist, step = float(r), np.asarray(jac), None, np.nan, np.nan
         else:
-            value = 0.5 * np.sum(np.square(r), axis=-1)
-            grad = np.einsum("...np,...n->...p", jac, r)
-            self._recent.append((np.array(z, dtype=float), gauss_newton_distance(r, jac),
-                                 gauss_newton_step(r, jac)))
-        bad = ~np.isfinite(value) | ~np.all(np.isfinite(grad), axis=-1)
-        value = np.where(bad, np.inf, value / norm)
-        grad = np.where(bad[..., None], 0.0, grad / np.expand_dims(norm, -1))
-        return value, grad
-
-
-    def distance_se(self, z, which: int = 1):
-        """`gauss_newton_distance` at `z` `(p,)`/`(B, p)` from the recent evaluations
-        (the line search evaluated every accepted point); NaN where none matches.
-        `which=2`: `gauss_newton_step` instead."""
-        z = np.asarray(z, dtype=float)
-        out = np.full(z.shape[:-1], np.nan)
-        for item in reversed(self._recent):
-            zz, m = item[0], item[which]
-            # A batch member may have been evaluated on its own (value_and_grad).
-            if zz.shape != z.shape and not (zz.ndim == 1 and zz.shape == z.shape[-1:]):
-                continue
-            hit = np.all(np.abs(zz - z) <= 1e-12 * (1 + np.abs(z)), axis=-1) & np.isnan(out)
-            out = np.where(hit, m, out)
-        return out
+            value = 0.5 * float(np.sum(np.square(r)))
+            grad, res = jac.T @ r, np.asarray(r)
+            dist, step = gauss_newton_distance(r, jac), gauss_newton_step(r, jac)
+        if not (np.isfinite(value) and np.all(np.isfinite(grad))):
+            return Point(z, np.inf, np.zeros_like(z), res, np.nan, np.nan)
+        return Point(z, value / float(norm), grad / float(norm), res, dist, step)
 
 
 def gauss_newton_distance(r, jac):

@@ -21,7 +21,8 @@ import numpy as np
 
 from ..mtu._params import MTUParams
 from ._data import Curve, check_lengths, record_column, record_freq
-from ._fit import fit, multistart
+from ._fit import fit
+from ._multistart import multistart
 from ._shooting import fit_shooting
 
 STRING_FREE = ("E", "eta")

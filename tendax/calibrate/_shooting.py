@@ -40,7 +40,8 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array
 
-from ._fit import FitResult, fit, multistart
+from ._fit import FitResult, fit
+from ._multistart import multistart
 
 METHODS = ("single", "shooting", "continuation")
 
@@ -238,7 +239,10 @@ def fit_shooting(residuals, params0, data, *, free, method: str = "shooting",
     tic = time.perf_counter()
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}.")
-    ms = {k: kwargs.pop(k) for k in ("bounds", "design", "seed", "spread") if k in kwargs}
+    ms = {k: kwargs.pop(k) for k in ("bounds", "design", "seed", "spread", "until",
+                                     "parallel", "workers") if k in kwargs}
+    run = {k: ms[k] for k in ("until", "parallel", "workers") if k in ms}
+    design = {k: v for k, v in ms.items() if k not in run}
     if method == "single":
         if n_starts > 1:
             return multistart(residuals, params0, data, free=free, n_starts=n_starts,
@@ -263,8 +267,8 @@ def fit_shooting(residuals, params0, data, *, free, method: str = "shooting",
         skw["noise_known"] = False
         if n_starts > 1:
             first = multistart(sres, sp0, sd, free=sfree, kinds=kinds,
-                               starts=_shooting_starts(params0, free, n_starts, sp0, ms),
-                               **skw)
+                               starts=_shooting_starts(params0, free, n_starts, sp0, design),
+                               **run, **skw)
         else:
             first = fit(sres, sp0, sd, free=sfree, kinds=kinds, **skw)
         stages.append(first)

@@ -27,6 +27,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     cal.add_argument("--out", default=None, help="output directory (tendax-out/calibrate-*)")
     cal.add_argument("--steps", type=int, default=200, help="maximum L-BFGS iterations")
     cal.add_argument("--starts", type=int, default=1, help="multi-start: number of starts")
+    cal.add_argument("--until", default="all", choices=("all", "fit_ok"),
+                     help="multi-start: run every start to its end (all), or stop at the "
+                          "first start whose fit is consistent with the noise (fit_ok; "
+                          "starts run in order of their initial loss)")
+    cal.add_argument("--workers", type=int, default=None,
+                     help="multi-start: threads evaluating the starts (default: the "
+                          "cores this process may use)")
     cal.add_argument("--noise", type=float, default=None,
                      help="noise sd of the data (SI; default: estimated from the fit)")
     cal.add_argument("--freq", type=float, default=None,
@@ -66,6 +73,8 @@ def _to_json(value):
 def run_calibrate(args: argparse.Namespace) -> int:
     """Load the curve, fit, write `params.json`, `fit.png`, `loss.png`; print a table."""
     # The models (and jax) load only here, after the arguments parsed.
+    import numpy as np
+
     from .. import calibrate as models
     from ..calibrate import load_curve
 
@@ -73,6 +82,8 @@ def run_calibrate(args: argparse.Namespace) -> int:
     noise = args.noise
     kw = dict(steps=args.steps, n_starts=args.starts,
               progress=False if args.no_progress else None)
+    if args.starts > 1:
+        kw.update(until=args.until, workers=args.workers)
     if args.free:
         kw["free"] = tuple(f.strip() for f in args.free.split(",") if f.strip())
     if args.model == "tendon":
@@ -99,6 +110,9 @@ def run_calibrate(args: argparse.Namespace) -> int:
         "stop_reason": res.stop_reason, "method": res.method, "fit_ok": res.fit_ok,
         "verdict": None if res.verdict is None else res.verdict.to_dict(),
         "wall_time": res.wall_time, "time_per_start": res.time_per_start,
+        "start_losses": None if res.start_losses is None else [
+            None if not np.isfinite(v) else float(v) for v in res.start_losses],
+        "start_reasons": None if res.start_reasons is None else list(res.start_reasons),
         "loss": res.loss, "loss_history": res.loss_history.tolist(),
         "uncertainty": None if res.uncertainty is None else res.uncertainty.to_dict(),
         "params": _to_json(res.params),
