@@ -87,14 +87,34 @@ def all_starts():
                           bounds={"w": (1.0, 4.0)}, noise_known=True, progress=False)
 
 
-def test_multistart_threads_and_vmap_agree(all_starts):
-    vm = cal.multistart(wave_scaled, Wave(w=1.2), DATA, free=("w",), n_starts=12,
-                        bounds={"w": (1.0, 4.0)}, noise_known=True, parallel="vmap",
-                        progress=False)
-    # Same starts, same optimiser: the same optima up to the batch's round-off.
-    np.testing.assert_allclose(vm.start_losses, all_starts.start_losses, rtol=1e-8)
-    assert vm.best_start == all_starts.best_start
-    assert float(vm.params.w) == pytest.approx(float(all_starts.params.w), rel=1e-10)
+def test_multistart_threads_and_vmap_agree():
+    kw = dict(free=("w",), n_starts=12, bounds={"w": (1.0, 4.0)}, noise_known=True,
+              join=False, progress=False)
+    th = cal.multistart(wave_scaled, Wave(w=1.2), DATA, **kw)
+    vm = cal.multistart(wave_scaled, Wave(w=1.2), DATA, parallel="vmap", **kw)
+    # Same starts, same optimiser, every start to its end: the same optima up to the
+    # batch's round-off.
+    np.testing.assert_allclose(vm.start_losses, th.start_losses, rtol=1e-8)
+    assert vm.best_start == th.best_start and "joined" not in set(th.start_reasons)
+    assert float(vm.params.w) == pytest.approx(float(th.params.w), rel=1e-10)
+
+
+def test_starts_join_an_optimum_already_found(all_starts):
+    reasons = list(all_starts.start_reasons)
+    assert "joined" in reasons  # 12 starts, several in the basin of w = 3
+    assert all_starts.converged and all_starts.start_reasons[all_starts.best_start] != "joined"
+    alone = cal.multistart(wave_scaled, Wave(w=1.2), DATA, free=("w",), n_starts=12,
+                           bounds={"w": (1.0, 4.0)}, noise_known=True, join=False,
+                           progress=False)
+    se = float(alone.uncertainty.stderr[0])
+    assert abs(float(all_starts.params.w) - float(alone.params.w)) <= 2e-3 * se
+    # A joined start stopped within 10 se of an optimum another start converged to
+    # (the best or a side lobe): its loss at most ~0.5 * 10^2 above that one's
+    # (chi^2 = 2 * loss, noise known).
+    joined = all_starts.start_reasons == "joined"
+    found = all_starts.start_losses[~joined]
+    for loss in all_starts.start_losses[joined]:
+        assert np.min(np.abs(loss - found)) <= 60.0, (loss, found)
 
 
 def test_until_fit_ok_stops_at_the_first_good_start(all_starts):
@@ -169,3 +189,37 @@ def test_fit_finishes_in_a_process_pinned_to_one_core():
     out = subprocess.run([sys.executable, "-c", PINNED], capture_output=True, text=True,
                          timeout=180, env={**os.environ, "JAX_PLATFORMS": "cpu"})
     assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr[-2000:]
+
+
+class Amplified(eqx.Module):
+    w: float = 3.0
+    a: float = 1.0  # held fixed: an unbatched field beside the batched starts
+
+
+class Nested(eqx.Module):
+    model: Amplified
+    delta: jnp.ndarray
+
+
+def nested(p, d):
+    r = p.model.a * jnp.sin(p.model.w * d["t"]) / NOISE - d["y"]
+    return jnp.concatenate([r, p.delta])
+
+
+def test_explicit_starts_with_fixed_and_nested_fields(all_starts):
+    # The shape of a multiple-shooting multistart: nested params, a field held fixed,
+    # the free ones batched (start 0 is params0 in the design; here every start given).
+    ws = all_starts.start_values[:, 0]
+    p0 = Nested(model=Amplified(w=1.2), delta=jnp.zeros(2))
+    starts = Nested(model=Amplified(w=jnp.asarray(ws)), delta=jnp.full((ws.size, 2), 0.1))
+    res = cal.multistart(nested, p0, DATA, free=("model.w", "delta"),
+                         kinds={"delta": "real"}, starts=starts, noise_known=True,
+                         progress=False)
+    assert res.start_values.shape == (ws.size, 3)
+    np.testing.assert_allclose(res.start_values[:, 0], ws, rtol=1e-12)
+    se = float(all_starts.uncertainty.stderr[0])
+    assert abs(float(res.params.model.w) - float(all_starts.params.w)) <= 2e-3 * se
+    assert np.max(np.abs(np.asarray(res.params.delta))) < 2e-3  # its se is 1
+    with pytest.raises(ValueError, match="leading batch axis"):
+        cal.multistart(nested, p0, DATA, free=("model.w", "delta"),
+                       kinds={"delta": "real"}, starts=p0, progress=False)

@@ -248,7 +248,8 @@ class Evaluator:
             dist, step = gauss_newton_distance(r, jac), gauss_newton_step(r, jac)
         if not (np.isfinite(value) and np.all(np.isfinite(grad))):
             return Point(z, np.inf, np.zeros_like(z), res, np.nan, np.nan)
-        return Point(z, value / float(norm), grad / float(norm), res, dist, step)
+        target, se = (None, None) if res is None else _gauss_newton_target(z, r, jac)
+        return Point(z, value / float(norm), grad / float(norm), res, dist, step, target, se)
 
 
 def gauss_newton_distance(r, jac):
@@ -272,6 +273,21 @@ def gauss_newton_distance(r, jac):
     dz = np.linalg.lstsq(jac, r, rcond=None)[0]
     pr = jac @ dz
     return float(np.sqrt((n - p) * (pr @ pr) / rr))
+
+
+def _gauss_newton_target(z, r, jac):
+    """The optimum the Gauss--Newton step predicts, `z - (J^+ r)`, and the standard
+    errors in `z` there, `sqrt(diag(s^2 (J^T J)^-1))` with `s^2 = |r|^2 / (n - p)`;
+    `(None, None)` when `J` is rank-deficient or `n <= p`."""
+    n, p = jac.shape
+    if n <= p or not np.all(np.isfinite(jac)):
+        return None, None
+    u, sv, vt = np.linalg.svd(jac, full_matrices=False)
+    if sv[-1] <= 1e-12 * sv[0]:
+        return None, None
+    dz = vt.T @ ((u.T @ r) / sv)
+    s2 = float(r @ r) / (n - p)
+    return z - dz, np.sqrt(s2 * np.sum((vt.T / sv) ** 2, axis=1))
 
 
 def gauss_newton_step(r, jac):

@@ -60,6 +60,7 @@ STOP_REASONS = {
     "nonfinite": "loss not finite",
     "max_steps": "ran out of steps",
     "skipped": "not run to the end: another start was fit_ok first (until='fit_ok')",
+    "joined": "stopped on its way to the optimum of a start that had converged there",
 }
 """Why a fit stopped: the key of `FitResult.stop_reason` and its meaning. The first five
 are stationary points (`converged`)."""

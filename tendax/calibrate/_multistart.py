@@ -17,6 +17,7 @@ import dataclasses
 import os
 import time
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -171,6 +172,7 @@ def multistart(
     seed: int = 0,
     starts=None,
     until: str = "all",
+    join: bool = True,
     parallel: str = "threads",
     workers: int | None = None,
     kinds=None,
@@ -208,6 +210,13 @@ def multistart(
     search for several equally good optima (an unidentified model) wants
     `until="all"`, the default.
 
+    With `join` (default) a start stops as `"joined"` once it is heading to the optimum
+    of a start that has converged: its own optimum within 10 standard errors and the
+    one its Gauss--Newton step predicts within 1 standard error of the other's. It
+    would only re-find that optimum (or one the data cannot tell from it), so its last
+    iterations are saved; it is never the best start. With threads, starts run
+    `workers` at a time in order of their initial loss, so that later ones can join.
+
     **Arguments:** as `fit`, plus
 
     - `n_starts`: number of starts, `params0` included (ignored with `starts`).
@@ -215,7 +224,8 @@ def multistart(
     - `design`, `seed`: the design and its seed; `spread`: the half-width of the box in
       `z` of a field without bounds.
     - `starts`: a params Module whose free fields carry a leading batch axis `(S,)`.
-    - `until`: `"all"` or `"fit_ok"` (above).
+    - `until`: `"all"` or `"fit_ok"` (above); `join`: stop starts heading to an optimum
+      already found (above).
     - `parallel`: `"threads"` or `"vmap"`; `workers`: threads (default: the cores this
       process may use, `available_cores()`).
 
@@ -233,7 +243,7 @@ def multistart(
                                                   optimizer, line_search)
     z0 = pack(params0, spec, scales)
     if starts is not None:
-        zs = jax.vmap(lambda p: pack(p, spec, scales))(_batched_starts(starts, spec))
+        zs = _pack_starts(_batched_starts(starts, spec), params0, spec, scales)
     else:
         zs = jnp.asarray(start_design(spec, scales, z0, n_starts, bounds=bounds,
                                       design=design, spread=spread, seed=seed))
@@ -246,14 +256,16 @@ def multistart(
     evaluate = _evaluate_fn(ev, ctx, data, n, parallel, workers, False)
     try:
         points = evaluate(list(enumerate(zs)))
-        order = list(range(n))
-        if until == "fit_ok":
-            order = sorted(order, key=lambda i: (not np.isfinite(points[i].value),
-                                                 points[i].value))
-        verdicts = {}
+        order = sorted(range(n), key=lambda i: (not np.isfinite(points[i].value),
+                                                points[i].value))
+        verdicts, optima = {}, []
 
         def stop(i, out):
             bar.update(1)
+            # Only an optimum certified by the Gauss--Newton step (not a stop on a small
+            # decrease, which ill-conditioning can cause early) is one to join.
+            if out.reason in ("exact", "step_se", "step") and out.point.stderr is not None:
+                optima.append(out.point)
             if until != "fit_ok" or out.point.r is None or not out.converged:
                 return False
             params = unpack(out.point.z, params0, spec, scales)
@@ -265,9 +277,12 @@ def multistart(
             gens = [member(points[i], opt, line_search_on=search, steps=steps, gtol=gtol,
                            ftol=ftol, se_tol=se_tol, xtol=xtol,
                            on_iteration=lambda v, b=bar: b.set_postfix(
-                               loss=f"{v * float(ctx[2]):.6e}", refresh=False))
+                               loss=f"{v * float(ctx[2]):.6e}", refresh=False),
+                           optima=optima if join else None)
                     for i in order]
-            limit = workers if (until == "fit_ok" and parallel == "threads") else None
+            # `workers` starts at a time keep every core busy, and let later starts
+            # join the optima of earlier ones.
+            limit = workers if parallel == "threads" else None
             ended = drive(gens, evaluate, max_active=limit,
                           stop=lambda k, out: stop(order[k], out))
     finally:
@@ -277,10 +292,12 @@ def multistart(
         outs[i] = ended[k]
     final = np.array([o.history[-1] if o is not None else np.nan for o in outs])
     final = np.where(np.isfinite(final) | np.isnan(final), final, np.inf)
-    if not np.any(np.isfinite(final)):
+    eligible = np.isfinite(final) & np.array([o is not None and o.reason != "joined"
+                                              for o in outs])
+    if not np.any(eligible):
         raise ValueError("every start failed (the loss was not finite at any start's "
                          "end); narrow the bounds or check the model's solver settings.")
-    best = int(np.nanargmin(np.where(np.isfinite(final), final, np.nan)))
+    best = int(np.nanargmin(np.where(eligible, final, np.nan)))
     norm = float(ctx[2])
     start_values = np.asarray(jax.vmap(lambda zz: natural_values(zz, spec, scales))(zs))
     res = _result(ev, spec, params0, scales, data, outs[best], norm, uncertainty,
@@ -289,6 +306,19 @@ def multistart(
                   start_reasons=np.array([o.reason if o is not None else "skipped"
                                           for o in outs], dtype=object))
     return dataclasses.replace(res, time_per_start=res.wall_time / n)
+
+
+def _pack_starts(starts, params0, spec, scales):
+    """`z` `(S, p)` of every start: its free fields from `starts` (leading axis `S`),
+    the other fields (unbatched) from `params0`."""
+    fields = [get_field(starts, name) for name in spec.names]
+
+    def where(p):
+        return [get_field(p, name) for name in spec.names]
+
+    return np.stack([
+        np.asarray(pack(eqx.tree_at(where, params0, [f[k] for f in fields]), spec, scales))
+        for k in range(fields[0].shape[0])])
 
 
 def _batched_starts(starts, spec):

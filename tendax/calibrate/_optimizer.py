@@ -46,6 +46,10 @@ class Point:
     r: np.ndarray | None = None
     gn_distance: float = float("nan")
     gn_step: float = float("nan")
+    gn_target: np.ndarray | None = None
+    """`z` of the optimum the Gauss--Newton step predicts from here."""
+    stderr: np.ndarray | None = None
+    """Gauss--Newton standard errors in `z` at this point."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -64,6 +68,26 @@ class MemberResult:
 
 
 STATIONARY = ("exact", "gradient", "step_se", "step", "ftol")
+JOIN_DISTANCE, JOIN_SE = 10.0, 1.0
+"""A multistart member joins a converged start's optimum when it is within
+`JOIN_DISTANCE` standard errors of it and the optimum its Gauss--Newton step predicts
+lies within `JOIN_SE` standard errors of it (`joins`)."""
+
+
+def joins(p: Point, optima) -> int | None:
+    """Index of the optimum in `optima` (`Point`s where members converged) that `p` is
+    heading to, else None: `p` within `JOIN_DISTANCE` of it and the optimum predicted
+    by `p`'s Gauss--Newton step within `JOIN_SE`, both in that optimum's standard errors
+    (at `p` itself the residuals, hence the standard errors, may be far larger)."""
+    if p.gn_target is None:
+        return None
+    for k, q in enumerate(optima):
+        if q.stderr is None or not np.all(q.stderr > 0):
+            continue
+        near = np.max(np.abs(p.z - q.z) / q.stderr) <= JOIN_DISTANCE
+        if near and np.max(np.abs(p.gn_target - q.z) / q.stderr) <= JOIN_SE:
+            return k
+    return None
 
 
 @functools.lru_cache(maxsize=64)
@@ -156,13 +180,15 @@ def _interpolate(lo, p_lo, hi, p_hi, direction):
 
 
 def member(start: Point, opt, *, line_search_on: bool, steps: int, gtol: float,
-           ftol: float, se_tol: float, xtol: float, on_iteration=None):
+           ftol: float, se_tol: float, xtol: float, on_iteration=None, optima=None):
     """One optimisation from `start` (already evaluated): a generator for `drive`.
 
     Each iteration takes optax's update at the current point as the direction; with
     `line_search_on` a strong-Wolfe search sets the step (a failed search restarts
     the L-BFGS memory once, then ends the member), else the update is the step.
-    After every accepted step the convergence tests of `STOP_REASONS` run, in order.
+    After every accepted step the convergence tests of `STOP_REASONS` run, in order;
+    with `optima` (a list, filled by the caller as other members converge) a member
+    heading to one of them ends as `"joined"` (`joins`).
 
     **Returns** (as the generator's value) a `MemberResult`.
     """
@@ -195,6 +221,8 @@ def member(start: Point, opt, *, line_search_on: bool, steps: int, gtol: float,
         if on_iteration is not None:
             on_iteration(point.value)
         reason = _tests(point, old, gtol, ftol, se_tol, xtol)
+        if reason is None and optima and joins(point, optima) is not None:
+            reason = "joined"
         if reason is not None:
             break
         reason = "max_steps"
