@@ -60,9 +60,16 @@ def _row(name, res, truth, cold, warm=None, n_starts=1, load=None):
         "rel_error": float(err), "error_in_se": float(np.max(np.abs(vals - truth) / se)),
         "converged": res.converged, "fit_ok": res.fit_ok,
         "reduced_chi2": None if res.verdict is None else res.verdict.reduced_chi2,
-        "starts_run": None if res.start_reasons is None else int(
-            np.sum(res.start_reasons != "skipped")),
+        "start_reasons": _start_reasons(res),
     }
+
+
+def _start_reasons(res):
+    """How each start of a multistart ended (a shooting fit: its multistart stage)."""
+    for r in (res, *res.stages):
+        if r.start_reasons is not None:
+            return [str(x) for x in r.start_reasons]
+    return None
 
 
 def _timed(fn, warm):
@@ -123,9 +130,10 @@ def _table(rows, warm):
         for key in ("warm_s", "cold_s"):
             if one and r.get(key) and one[0].get(key):
                 ratios[r["case"]] = (key[:-2], r[key] / one[0][key])
+                ends = r.get("start_reasons") or []
+                tally = ", ".join(f"{ends.count(k)} {k}" for k in sorted(set(ends)))
                 table += (f"\n{r['case']} / 1 start ({key[:-2]}): "
-                          f"{ratios[r['case']][1]:.2f}x "
-                          f"({r.get('starts_run', 8)} of 8 starts run to the end).")
+                          f"{ratios[r['case']][1]:.2f}x (starts: {tally or 'n/a'}).")
                 break
     return table, ratios
 

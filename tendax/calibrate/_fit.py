@@ -56,7 +56,7 @@ STOP_REASONS = {
     "step": "Gauss-Newton step below xtol",
     "ftol": "relative decrease below ftol",
     "exact": "loss reached zero",
-    "stall": "the line search found no decrease (also after an L-BFGS restart)",
+    "stall": "no decrease along L-BFGS, Gauss-Newton or steepest descent",
     "nonfinite": "loss not finite",
     "max_steps": "ran out of steps",
     "skipped": "not run to the end: another start was fit_ok first (until='fit_ok')",

@@ -184,8 +184,9 @@ def member(start: Point, opt, *, line_search_on: bool, steps: int, gtol: float,
     """One optimisation from `start` (already evaluated): a generator for `drive`.
 
     Each iteration takes optax's update at the current point as the direction; with
-    `line_search_on` a strong-Wolfe search sets the step (a failed search restarts
-    the L-BFGS memory once, then ends the member), else the update is the step.
+    `line_search_on` a strong-Wolfe search sets the step (a failed search tries the
+    Gauss--Newton step, then restarts the L-BFGS memory once, then ends the member),
+    else the update is the step.
     After every accepted step the convergence tests of `STOP_REASONS` run, in order;
     with `optima` (a list, filled by the caller as other members converge) a member
     heading to one of them ends as `"joined"` (`joins`).
@@ -206,6 +207,11 @@ def member(start: Point, opt, *, line_search_on: bool, steps: int, gtol: float,
                 updates, new_state = update(point.grad, state, point.z)
                 direction = np.asarray(updates)
             new = yield from line_search(point, direction)
+            if new is None and point.gn_target is not None:
+                # Along a poorly scaled quasi-Newton direction the decrease can drown in
+                # the solver's noise; the Gauss-Newton step is scaled by J itself.
+                new = yield from line_search(point, point.gn_target - point.z)
+                new_state = init(point.z)
             if new is None:
                 history.append(point.value)
                 if stalls == 0 and k > 0:  # retry once from a fresh memory
