@@ -114,6 +114,8 @@ def line_search(point: Point, direction: np.ndarray):
     """
     f0, slope0 = point.value, float(point.grad @ direction)
     evals, best = 0, None
+    if not slope0 < 0:  # not a descent direction (or a zero gradient): nothing to find
+        return None
 
     def trial(alpha):
         return point.z + alpha * direction
@@ -163,10 +165,12 @@ def _interpolate(lo, p_lo, hi, p_hi, direction):
     mid = 0.5 * (lo + hi)
     if not (np.isfinite(p_lo.value) and np.isfinite(p_hi.value)):
         return lo + 0.5 * (hi - lo) if np.isfinite(p_lo.value) else mid
+    if hi == lo:
+        return mid
     d_lo, d_hi = float(p_lo.grad @ direction), float(p_hi.grad @ direction)
     d1 = d_lo + d_hi - 3.0 * (p_lo.value - p_hi.value) / (lo - hi)
     disc = d1 * d1 - d_lo * d_hi
-    if disc < 0 or hi == lo:
+    if disc < 0:
         return mid
     d2 = np.sign(hi - lo) * np.sqrt(disc)
     denom = d_hi - d_lo + 2.0 * d2
