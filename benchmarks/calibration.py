@@ -204,8 +204,8 @@ def main(argv=None):
         # A subset run replaces its own rows and keeps the others (marked with their run).
         old = json.loads(results.read_text())
         mine = {r["case"] for r in rows}
-        kept = [dict(r, run=r.get("run", "earlier run")) for r in old.get("rows", [])
-                if r["case"] not in mine]
+        kept = [dict(r, run="earlier run" if r.get("run", "this run") == "this run"
+                     else r["run"]) for r in old.get("rows", []) if r["case"] not in mine]
         rows = kept + [dict(r, run="this run") for r in rows]
     table, ratios = _table(rows, warm)
     table += (f"\nLoad average {info['load_average']} on {info['cpu_count']} CPUs at the end "
