@@ -141,6 +141,12 @@ def test_optimizer_with_its_own_line_search_is_refused():
     with pytest.raises(ValueError, match="parallel must be"):
         cal.multistart(wave, Wave(), {"t": T, "y": np.sin(3 * T)}, free=("w",),
                        parallel="gpu", progress=False)
+    with pytest.raises(ValueError, match="memory_size must be"):
+        cal.default_optimizer(memory_size=0)
+    # One start, as a vmapped batch: start 0 is params0, evaluated once.
+    one = cal.multistart(wave, Wave(w=2.9), {"t": T, "y": np.sin(3 * T)}, free=("w",),
+                         n_starts=1, parallel="vmap", progress=False)
+    assert abs(float(one.params.w) - 3.0) < 1e-6 and one.start_losses.shape == (1,)
     with pytest.raises(ValueError, match="workers must be"):
         cal.multistart(wave, Wave(), {"t": T, "y": np.sin(3 * T)}, free=("w",),
                        workers=0, progress=False)

@@ -241,66 +241,52 @@ class Evaluator:
     def _to_point(self, z, r, jac, norm):
         z = np.array(z, dtype=float)
         if jac.ndim == 1 and r.ndim == 0:  # a scalar loss and its gradient
-            value, grad, res, dist, step = float(r), np.asarray(jac), None, np.nan, np.nan
+            value, grad, res = float(r), np.asarray(jac), None
+            dist, step, target, se = np.nan, np.nan, None, None
         else:
             value = 0.5 * float(np.sum(np.square(r)))
             grad, res = jac.T @ r, np.asarray(r)
-            dist, step = gauss_newton_distance(r, jac), gauss_newton_step(r, jac)
         if not (np.isfinite(value) and np.all(np.isfinite(grad))):
-            return Point(z, np.inf, np.zeros_like(z), res, np.nan, np.nan)
-        target, se = (None, None) if res is None else _gauss_newton_target(z, r, jac)
+            return Point(z, np.inf, np.zeros_like(z), res)
+        if res is not None:
+            dist, step, target, se = gauss_newton(z, r, jac)
         return Point(z, value / float(norm), grad / float(norm), res, dist, step, target, se)
 
 
-def gauss_newton_distance(r, jac):
-    """Length of the Gauss--Newton step in standard errors (Mahalanobis norm).
+def gauss_newton(z, r, jac):
+    """The Gauss--Newton step at `z` and what it says, from one SVD of `J`.
 
-    `m^2 = dz^T (J^T J) dz / s^2` with `dz = -(J^T J)^-1 J^T r` and
-    `s^2 = |r|^2 / (n - p)`, i.e. `m^2 = (n - p) |P r|^2 / |r|^2` with `P` the projection
-    on the columns of `J`: the optimum is `m` standard errors away, to first order.
-    Batched over leading axes.
+    The step `dz = J^+ r` (the optimum is near `z - dz`; `J^+` the pseudo-inverse, with
+    lstsq's cutoff for small singular values) gives:
+
+    - `distance`: its length in standard errors (Mahalanobis norm),
+      `m^2 = dz^T (J^T J) dz / s^2 = (n - p) |P r|^2 / |r|^2` with `s^2 = |r|^2 / (n - p)`
+      and `P` the projection on the columns of `J` (NaN for `n <= p`; 0 for `r = 0`);
+    - `step`: `max |dz|` (unconstrained coordinates: a relative change of a log-scaled
+      field);
+    - `target`: `z - dz`, and `stderr`: `sqrt(diag(s^2 (J^T J)^-1))` in `z`; both None
+      when `J` is rank-deficient (condition above 1e12) or `n <= p`.
+
+    **Returns:** `(distance, step, target, stderr)`; NaN, NaN, None, None for non-finite
+    input.
     """
-    r = np.asarray(r, dtype=float)
-    jac = np.asarray(jac, dtype=float)
-    if r.ndim > 1:
-        return np.array([gauss_newton_distance(a, b) for a, b in zip(r, jac, strict=True)])
-    n, p = jac.shape
-    rr = float(r @ r)
-    if not (np.all(np.isfinite(jac)) and np.isfinite(rr)) or n <= p:
-        return np.nan
-    if rr == 0:
-        return 0.0
-    dz = np.linalg.lstsq(jac, r, rcond=None)[0]
-    pr = jac @ dz
-    return float(np.sqrt((n - p) * (pr @ pr) / rr))
-
-
-def _gauss_newton_target(z, r, jac):
-    """The optimum the Gauss--Newton step predicts, `z - (J^+ r)`, and the standard
-    errors in `z` there, `sqrt(diag(s^2 (J^T J)^-1))` with `s^2 = |r|^2 / (n - p)`;
-    `(None, None)` when `J` is rank-deficient or `n <= p`."""
-    n, p = jac.shape
-    if n <= p or not np.all(np.isfinite(jac)):
-        return None, None
-    u, sv, vt = np.linalg.svd(jac, full_matrices=False)
-    if sv[-1] <= 1e-12 * sv[0]:
-        return None, None
-    dz = vt.T @ ((u.T @ r) / sv)
-    s2 = float(r @ r) / (n - p)
-    return z - dz, np.sqrt(s2 * np.sum((vt.T / sv) ** 2, axis=1))
-
-
-def gauss_newton_step(r, jac):
-    """`max |dz|` of the Gauss--Newton step `dz = -(J^T J)^+ J^T r` (unconstrained
-    coordinates: a relative change for log-scaled fields). Batched over leading axes;
-    NaN for non-finite input."""
-    r = np.asarray(r, dtype=float)
-    jac = np.asarray(jac, dtype=float)
-    if r.ndim > 1:
-        return np.array([gauss_newton_step(a, b) for a, b in zip(r, jac, strict=True)])
+    r, jac = np.asarray(r, dtype=float), np.asarray(jac, dtype=float)
     if not (np.all(np.isfinite(jac)) and np.all(np.isfinite(r))):
-        return np.nan
-    return float(np.max(np.abs(np.linalg.lstsq(jac, r, rcond=None)[0]), initial=0.0))
+        return np.nan, np.nan, None, None
+    n, p = jac.shape
+    u, sv, vt = np.linalg.svd(jac, full_matrices=False)
+    keep = sv > np.finfo(float).eps * max(n, p) * (sv[0] if sv.size else 0.0)
+    ur = u.T @ r
+    dz = vt[keep].T @ (ur[keep] / sv[keep])
+    step = float(np.max(np.abs(dz), initial=0.0))
+    rr = float(r @ r)
+    if n <= p:
+        return np.nan, step, None, None
+    distance = 0.0 if rr == 0 else float(np.sqrt((n - p) * float(ur[keep] @ ur[keep]) / rr))
+    if not (sv.size and sv[-1] > 1e-12 * sv[0]):
+        return distance, step, None, None
+    stderr = np.sqrt(rr / (n - p) * np.sum((vt.T / sv) ** 2, axis=1))
+    return distance, step, np.asarray(z, dtype=float) - dz, stderr
 
 
 def evaluator(residuals, spec, jac_mode: str | None) -> Evaluator:

@@ -26,7 +26,7 @@ import numpy as np
 import optax
 
 from ._covariance import Uncertainty, covariance, evaluator, host_arrays
-from ._optimizer import Point, drive, has_own_line_search, member
+from ._optimizer import Point, drive, has_own_line_search, member, thread_evaluator
 from ._transforms import (
     make_spec,
     natural_values,
@@ -41,7 +41,12 @@ def default_optimizer(memory_size: int = 10) -> optax.GradientTransformation:
     """L-BFGS without its own line search: `optax.lbfgs(memory_size, linesearch=None)`,
     whose update is the quasi-Newton direction; `fit` chooses the step along it by a
     strong-Wolfe line search on the host (`line_search=True`, the default with
-    `optimizer=None`). Cached, so repeated fits reuse the jitted update."""
+    `optimizer=None`). Cached, so repeated fits reuse the jitted update.
+
+    **Raises:** `ValueError` for a `memory_size` that is not an integer >= 1.
+    """
+    if int(memory_size) != memory_size or memory_size < 1:
+        raise ValueError(f"memory_size must be an integer >= 1, got {memory_size!r}.")
     return _lbfgs(int(memory_size))
 
 
@@ -225,7 +230,7 @@ def fit(
     gradients flow through the diffrax solves inside `residuals`, compiled once.
 
     Converged (a stationary point) when the Gauss--Newton step to the optimum is below
-    `se_tol` standard errors (`gauss_newton_distance`; vector residuals) or below `xtol`
+    `se_tol` standard errors (`gauss_newton`; vector residuals) or below `xtol`
     in the unconstrained coordinates (a relative change `xtol` of a log-scaled field:
     the test that holds on noise-free data, where the standard errors are the solver's
     round-off), `max|d loss/dz| <= gtol * loss`, or the relative decrease of a step is
@@ -284,7 +289,7 @@ def fit(
         gen = member(start, opt, line_search_on=search, steps=steps, gtol=gtol, ftol=ftol,
                      se_tol=se_tol, xtol=xtol, on_iteration=on_iteration)
         data_h, ctx_h = host_arrays(data), host_arrays(ctx)
-        (out,) = drive([gen], lambda reqs: [ev.point(z, ctx_h, data_h) for _, z in reqs])
+        (out,) = drive([gen], thread_evaluator(lambda i, z: ev.point(z, ctx_h, data_h), 1))
     return _result(ev, spec, params0, scales, data, out, float(ctx[2]), uncertainty,
                    noise_known, tic)
 

@@ -133,6 +133,8 @@ def _evaluate_fn(ev, ctx, data, n, parallel, workers, data_batched):
         lambda x: np.broadcast_to(x, (n,) + np.shape(x)), data_h)
 
     def evaluate(requests):
+        if not requests:
+            return []
         index = [i for i, _ in requests]
         if data_batched:  # member i's data in row k
             rows = index + [index[0]] * (n - len(index))
@@ -252,10 +254,12 @@ def multistart(
     ev = evaluator(residuals, spec, jac_mode)
     first = ev.point(np.asarray(z0), host_arrays((params0, scales, np.asarray(1.0))),
                      host_arrays(data))
-    ctx, _ = _normalised(first, params0, scales)
+    ctx, first = _normalised(first, params0, scales)
     evaluate = _evaluate_fn(ev, ctx, data, n, parallel, workers, False)
     try:
-        points = evaluate(list(enumerate(zs)))
+        # Start 0 of a design is params0, evaluated already for the normalisation.
+        reuse = starts is None
+        points = ([first] if reuse else []) + evaluate(list(enumerate(zs))[int(reuse):])
         order = sorted(range(n), key=lambda i: (not np.isfinite(points[i].value),
                                                 points[i].value))
         verdicts, optima = {}, []
@@ -355,10 +359,10 @@ def fit_batch(residuals, params0, data_batch, *, free, kinds=None, optimizer=Non
     ev = evaluator(residuals, spec, jac_mode)
     first = ev.point(z0, host_arrays((params0, scales, np.asarray(1.0))),
                      host_arrays(jax.tree.map(lambda x: x[0], data_batch)))
-    ctx, _ = _normalised(first, params0, scales)
+    ctx, first = _normalised(first, params0, scales)
     evaluate = _evaluate_fn(ev, ctx, data_batch, n, parallel, workers, True)
-    try:
-        points = evaluate([(i, z0) for i in range(n)])
+    try:  # member 0 was evaluated for the normalisation
+        points = [first] + (evaluate([(i, z0) for i in range(1, n)]) if n > 1 else [])
         with progress_bar(n, f"fit batch x{n}", progress) as bar:
             gens = [member(p, opt, line_search_on=search, steps=steps, gtol=gtol, ftol=ftol,
                            se_tol=se_tol, xtol=xtol) for p in points]

@@ -38,7 +38,7 @@ MAX_EVALS = 20
 @dataclasses.dataclass(frozen=True)
 class Point:
     """One evaluation: loss (normalised), its gradient in `z`, the residuals, and the
-    Gauss--Newton measures there (`gauss_newton_distance`, `gauss_newton_step`)."""
+    Gauss--Newton measures there (`_covariance.gauss_newton`)."""
 
     z: np.ndarray
     value: float
