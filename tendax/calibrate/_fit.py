@@ -26,7 +26,7 @@ import numpy as np
 import optax
 
 from ._covariance import Uncertainty, covariance, evaluator, host_arrays
-from ._optimizer import Point, drive, has_own_line_search, member, thread_evaluator
+from ._optimizer import drive, has_own_line_search, member, thread_evaluator
 from ._transforms import (
     make_spec,
     natural_values,
@@ -278,9 +278,7 @@ def fit(
                                                   optimizer, line_search)
     z0 = pack(params0, spec, scales)
     ev = evaluator(residuals, spec, jac_mode)
-    ctx = (params0, scales, jnp.asarray(1.0))
-    start = ev.point(np.asarray(z0), host_arrays(ctx), host_arrays(data))
-    ctx, start = _normalised(start, params0, scales)
+    ctx, start = _normalised(ev, z0, params0, scales, data)
     with progress_bar(steps, "fit", progress) as bar:
         def on_iteration(value):
             bar.update(1)
@@ -294,11 +292,14 @@ def fit(
                    noise_known, tic)
 
 
-def _normalised(start: Point, params0, scales):
-    """The loss normalisation (the loss at the start) and the start rescaled by it.
+def _normalised(ev, z0, params0, scales, data):
+    """The start's `Point` and the loss normalisation `ctx = (params0, scales, norm)`,
+    `norm` the loss at `z0` (1 when it is 0), the `Point` rescaled by it.
 
     **Raises:** `ValueError` when the loss at the start is not finite.
     """
+    start = ev.point(np.asarray(z0), host_arrays((params0, scales, np.asarray(1.0))),
+                     host_arrays(data))
     if not np.isfinite(start.value):
         raise ValueError(
             "the loss at the start is not finite (NaN/inf residuals); check params0, the "

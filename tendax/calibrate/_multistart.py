@@ -252,9 +252,7 @@ def multistart(
     zs = np.asarray(zs)
     n = zs.shape[0]
     ev = evaluator(residuals, spec, jac_mode)
-    first = ev.point(np.asarray(z0), host_arrays((params0, scales, np.asarray(1.0))),
-                     host_arrays(data))
-    ctx, first = _normalised(first, params0, scales)
+    ctx, first = _normalised(ev, z0, params0, scales, data)
     evaluate = _evaluate_fn(ev, ctx, data, n, parallel, workers, False)
     try:
         # Start 0 of a design is params0, evaluated already for the normalisation.
@@ -357,9 +355,8 @@ def fit_batch(residuals, params0, data_batch, *, free, kinds=None, optimizer=Non
         raise ValueError("every leaf of data_batch needs the same leading batch axis.")
     n = sizes.pop()
     ev = evaluator(residuals, spec, jac_mode)
-    first = ev.point(z0, host_arrays((params0, scales, np.asarray(1.0))),
-                     host_arrays(jax.tree.map(lambda x: x[0], data_batch)))
-    ctx, first = _normalised(first, params0, scales)
+    ctx, first = _normalised(ev, z0, params0, scales,
+                             jax.tree.map(lambda x: x[0], data_batch))
     evaluate = _evaluate_fn(ev, ctx, data_batch, n, parallel, workers, True)
     try:  # member 0 was evaluated for the normalisation
         points = [first] + (evaluate([(i, z0) for i in range(1, n)]) if n > 1 else [])
