@@ -100,3 +100,37 @@ def opensim_one_muscle(osim, name: str, setup=None, cls: str = "DeGrooteFregly20
     model.addForce(muscle)
     model.finalizeConnections()
     return model, muscle
+
+
+class CompileEvents:
+    """Counts of JAX traces and XLA compiles (`jax.monitoring` duration events).
+
+    Use as `with CompileEvents() as ev: f()`, then `ev.traces`, `ev.compiles`: a call
+    that reuses its compiled program adds neither (tracing fires
+    `/jax/core/compile/jaxpr_trace_duration`, compiling
+    `/jax/core/compile/backend_compile_duration`).
+    """
+
+    _counts = {"traces": 0, "compiles": 0}
+    _registered = False
+
+    @classmethod
+    def _listen(cls, event: str, duration: float, **_) -> None:
+        if event == "/jax/core/compile/jaxpr_trace_duration":
+            cls._counts["traces"] += 1
+        elif event == "/jax/core/compile/backend_compile_duration":
+            cls._counts["compiles"] += 1
+
+    def __enter__(self):
+        import jax
+
+        if not CompileEvents._registered:
+            jax.monitoring.register_event_duration_secs_listener(CompileEvents._listen)
+            CompileEvents._registered = True
+        self._start = dict(CompileEvents._counts)
+        return self
+
+    def __exit__(self, *exc):
+        self.traces = CompileEvents._counts["traces"] - self._start["traces"]
+        self.compiles = CompileEvents._counts["compiles"] - self._start["compiles"]
+        return False

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import contextlib
+import threading
 import warnings
 
 import diffrax
+import equinox._errors as _eqx_errors  # the default of eqx.error_if: see runtime_checks
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -119,3 +122,41 @@ def warn_if_below_atol(ys, atol, what: str, *, components=None, stacklevel: int 
                 ToleranceWarning, stacklevel=stacklevel,
             )
             return
+
+
+# One lock for the whole process: the mode below is equinox's process-wide default, so
+# two threads tracing at once must not interleave their save/restore.
+_CHECKS_LOCK = threading.RLock()
+
+
+@contextlib.contextmanager
+def runtime_checks(enabled: bool):
+    """Trace with equinox's runtime checks (`eqx.error_if`) raising, or as NaN.
+
+    `eqx.error_if` raises through a host callback, and JAX's persistent compilation
+    cache does not store a program that holds one. A solve whose result code is
+    checked on the host after the call (an eager call of an entry point, or
+    `throw=False`) needs no in-graph raise: tracing it inside
+    `runtime_checks(False)` turns the checks diffrax makes of its inputs (save times
+    increasing and inside `[t0, t1]`, the sign of `dt0`) into NaN outputs instead,
+    so the compiled program is callback-free and cacheable. The host-side checks of
+    the entry points (`check_ts`, `check_positive`, ...) have already refused such
+    inputs by then. `runtime_checks(True)` leaves equinox's default
+    (`EQX_ON_ERROR`, normally `raise`) in force.
+
+    A program must carry the mode in its jit cache key (here: the static `throw`
+    of `tendax.solvers.integrate`), since the trace is what differs.
+    """
+    if enabled:
+        yield
+        return
+    with _CHECKS_LOCK:
+        previous = getattr(_eqx_errors, "EQX_ON_ERROR", None)
+        if previous is None:  # another equinox: keep its checks (the program is uncached)
+            yield
+            return
+        _eqx_errors.EQX_ON_ERROR = "nan"
+        try:
+            yield
+        finally:
+            _eqx_errors.EQX_ON_ERROR = previous

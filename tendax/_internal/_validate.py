@@ -148,3 +148,17 @@ def check_ts(ts, t1=None, *, name: str = "ts") -> None:
         )
     if np.any(np.diff(t) < 0):
         raise ValueError(f"{name} must be non-decreasing.")
+
+
+def tolerance_arrays(rtol, atol):
+    """Check the solver tolerances (`check_tolerances`) and return them as float arrays.
+
+    The entry points pass tolerances to their jitted solves as arrays, so that they are
+    traced arguments: a new tolerance reuses the compiled program.
+
+    **Returns:** `(rtol, atol)` as float64 arrays (an `atol` array keeps its shape).
+
+    **Raises:** `ValueError` as `check_tolerances`.
+    """
+    check_tolerances(rtol, atol)
+    return jnp.asarray(rtol, dtype=float), jnp.asarray(atol, dtype=float)

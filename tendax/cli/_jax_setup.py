@@ -3,16 +3,12 @@
 - CPU devices: `--devices N` (default `os.cpu_count()`) sets `jax_num_cpu_devices`, so
   `tendax.string.sweep` splits its members over N devices (one core each;
   `docs/performance.md#several-cpu-devices`).
-- Persistent compilation cache: compiled programs are stored under
-  `~/.cache/tendax/jax` (`TENDAX_CACHE_DIR` moves it, `TENDAX_NO_COMPILE_CACHE=1`
-  turns it off), so a rerun with the same shapes and settings skips the compile.
-  JAX does not store a program that contains host callbacks: equinox's runtime
-  checks (`eqx.error_if`, raised through a callback) and the solver's progress bar
-  are such callbacks. With the cache on, the command therefore sets
-  `EQX_ON_ERROR=nan` (unless already set): a failed check gives NaN instead of
-  raising, and the entry points still raise on a failed solve from its result code.
-  The progress bar (a callback) still makes that one solve uncacheable: pass
-  `--no-progress` to cache it.
+- Persistent compilation cache: as for every library user (`tendax._internal._cache`),
+  compiled programs are stored under `~/.cache/tendax/jax` (`TENDAX_CACHE_DIR` moves
+  it, `TENDAX_NO_COMPILE_CACHE=1` turns it off), so a rerun with the same shapes and
+  settings skips the compile. The solves are callback-free (their result codes are
+  checked on the host), so they can be stored; the progress bar of a solve is a host
+  callback, so a solve shown with a bar is compiled anew (`--no-progress` caches it).
 
 Both only take effect in a fresh process (jax not yet imported), i.e. the `tendax`
 console script; `tendax.cli.main` called from Python leaves jax as it is.
@@ -21,22 +17,7 @@ console script; `tendax.cli.main` called from Python leaves jax as it is.
 from __future__ import annotations
 
 import os
-import pathlib
 import sys
-
-NO_CACHE_ENV = "TENDAX_NO_COMPILE_CACHE"
-CACHE_DIR_ENV = "TENDAX_CACHE_DIR"
-#: Programs compiling faster than this are not stored (s): the many tiny jitted
-#: helpers would cost more file reads than their compile.
-MIN_COMPILE_SECS = 1.0
-
-
-def cache_dir() -> pathlib.Path | None:
-    """The persistent compilation cache folder, or None when turned off."""
-    if os.environ.get(NO_CACHE_ENV, "").strip() not in ("", "0"):
-        return None
-    root = os.environ.get(CACHE_DIR_ENV) or pathlib.Path.home() / ".cache" / "tendax"
-    return pathlib.Path(root) / "jax"
 
 
 def configure(devices: int | None) -> dict:
@@ -49,19 +30,16 @@ def configure(devices: int | None) -> dict:
     if "jax" in sys.modules:
         return {}
     done = {}
-    folder = cache_dir()
-    if folder is not None:
-        os.environ.setdefault("EQX_ON_ERROR", "nan")
-        done["EQX_ON_ERROR"] = os.environ["EQX_ON_ERROR"]
     import jax
+
+    from .._internal import _cache
 
     if devices is not None:
         jax.config.update("jax_num_cpu_devices", int(devices))
         done["jax_num_cpu_devices"] = int(devices)
+    folder = _cache.configure()
     if folder is not None:
-        jax.config.update("jax_compilation_cache_dir", str(folder))
-        jax.config.update("jax_persistent_cache_min_compile_time_secs", MIN_COMPILE_SECS)
-        done["jax_compilation_cache_dir"] = str(folder)
+        done["jax_compilation_cache_dir"] = folder
     return done
 
 

@@ -25,6 +25,7 @@ from jaxtyping import Array
 from .._internal._batching import as_arrays, floats_as_arrays, map_over_batch
 from .._internal._errors import raise_if_failed
 from .._internal._root import bracketed_newton
+from .._internal._validate import tolerance_arrays
 from ..muscle._activation import Command, Pulse
 from ..muscle._degroote import DeGrooteParams
 from ..muscle._params import MuscleParams
@@ -349,8 +350,9 @@ def simulate_contraction(unit: MuscleTendonUnit, path: LengthPath | None = None,
     shared = as_arrays(path) if isinstance(path, SampledLength) else None
     problem = as_arrays(_Problem(unit, None if shared is not None else path))
     eager = all_concrete(problem, shared, t1, ts, u_fn, solver, adjoint)
+    rtol_, atol_ = tolerance_arrays(rtol, atol)  # traced: a new tolerance, same program
     res = _solve_batch_jit(problem, shared, ts, jnp.asarray(t1, float), u_fn, solver=solver,
-                           rtol=rtol, atol=atol, max_steps=max_steps,
+                           rtol=rtol_, atol=atol_, max_steps=max_steps,
                            throw=throw and not eager, adjoint=adjoint)
     if throw and eager:
         raise_if_failed(res.result, what="tendax.mtu.simulate_contraction",

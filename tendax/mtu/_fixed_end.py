@@ -26,7 +26,13 @@ from jaxtyping import Array
 from .._internal import _xarray
 from .._internal._batching import as_arrays, floats_as_arrays, map_over_batch, require
 from .._internal._errors import raise_if_failed
-from .._internal._validate import check_choice, check_positive, check_ts, is_concrete
+from .._internal._validate import (
+    check_choice,
+    check_positive,
+    check_ts,
+    is_concrete,
+    tolerance_arrays,
+)
 from ..muscle._activation import Command, Samples, activation_rate, tetanus
 from ..muscle._hill import force_length, passive_force, solve_velocity
 from ..muscle._params import MuscleParams
@@ -340,9 +346,10 @@ def fixed_end_contraction(
     solver = make_solver(solver, preset=SOLVER_PRESET)
     params = as_arrays(MTUParams(muscle, tendon))
     eager = all_concrete(params, t1, ts, u_fn, solver, adjoint)
+    rtol_, atol_ = tolerance_arrays(rtol, atol)  # traced: a new tolerance, same program
     res = _solve_batch_jit(
         params, ts, jnp.asarray(t1, float), u_fn, tendon_model=tendon_model, solver=solver,
-        rtol=rtol, atol=atol, max_steps=max_steps, throw=throw and not eager,
+        rtol=rtol_, atol=atol_, max_steps=max_steps, throw=throw and not eager,
         adjoint=adjoint,
     )
     if throw and eager:

@@ -16,7 +16,7 @@ import jax.numpy as jnp
 import numpy as np
 import optimistix as optx
 
-from .._internal._errors import warn_if_below_atol
+from .._internal._errors import runtime_checks, warn_if_below_atol
 from .._internal._progress import progress_meter
 from .._internal._validate import check_count, check_tolerances
 from ._filter import StiffErrorFilter
@@ -58,7 +58,8 @@ def _with_newton_floors(solver, rtol: float, atol: float, norm):
     return eqx.tree_at(
         lambda s: (s.root_finder.rtol, s.root_finder.atol, s.root_finder.norm),
         solver,
-        (max(rtol, NEWTON_RTOL_MIN), max(atol, NEWTON_ATOL_MIN), norm),
+        # jnp.maximum: the tolerances may be traced (a new tolerance is not a new program).
+        (jnp.maximum(rtol, NEWTON_RTOL_MIN), jnp.maximum(atol, NEWTON_ATOL_MIN), norm),
     )
 
 
@@ -236,6 +237,24 @@ def integrate(
         solver = StiffErrorFilter(solver)
     inputs = (vector_field, y0, t0, t1, ts, args, dt0, solver, controller)
     settings = dict(max_steps=max_steps, throw=throw, progress=progress)
+    # With throw=False the result code is read after the call, so diffrax's own input
+    # checks become NaN outputs: the program holds no host callback and JAX's
+    # persistent compilation cache can store it (`runtime_checks`).
+    with runtime_checks(throw):
+        ys, num_steps, result = _dispatch(vector_field, y0, args, inputs, adjoint, settings)
+    # A failed solve leaves inf at the save times it did not reach; NaN says "no value"
+    # (and a finite value saved before the failure stays).
+    ok = result == diffrax.RESULTS.successful
+    ys = jax.tree_util.tree_map(lambda y: jnp.where(ok | jnp.isfinite(y), y, jnp.nan), ys)
+    # Called eagerly (concrete states) every model gets the check here; the jitted
+    # entry points call `warn_if_below_atol` on their concrete result instead.
+    warn_if_below_atol(ys, atol, "tendax.solvers.integrate")
+    return ys, num_steps, result
+
+
+def _dispatch(vector_field, y0, args, inputs, adjoint, settings):
+    """`_solve` through the adjoint `integrate` was given."""
+    _, _, t0, t1, ts, _, dt0, solver, controller = inputs
     if adjoint is None or isinstance(adjoint, ForwardSensitivity):
         # The custom VJP (JVP) may not close over arrays being differentiated: hoist the ones
         # the vector field closes over into its arguments (`jax.closure_convert`).
@@ -258,11 +277,4 @@ def integrate(
             ys, num_steps, result = solve_with_sensitivities(_solve, inputs, settings)
     else:
         ys, num_steps, result = _solve(inputs, adjoint=adjoint, **settings)
-    # A failed solve leaves inf at the save times it did not reach; NaN says "no value"
-    # (and a finite value saved before the failure stays).
-    ok = result == diffrax.RESULTS.successful
-    ys = jax.tree_util.tree_map(lambda y: jnp.where(ok | jnp.isfinite(y), y, jnp.nan), ys)
-    # Called eagerly (concrete states) every model gets the check here; the jitted
-    # entry points call `warn_if_below_atol` on their concrete result instead.
-    warn_if_below_atol(ys, atol, "tendax.solvers.integrate")
     return ys, num_steps, result

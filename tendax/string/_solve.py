@@ -31,6 +31,7 @@ from .._internal._validate import (
     check_positive,
     check_ts,
     is_concrete,
+    tolerance_arrays,
 )
 from ..solvers import integrate, make_solver
 from ._model import FORCINGS, StringParams, vector_field
@@ -269,12 +270,14 @@ def simulate(
     if y0.shape != (4,):
         raise ValueError(f"y0 must have shape (4,), got {y0.shape}.")
     y0 = check_finite("y0", y0)
+    # Arrays, so traced: a new tolerance is not a new program.
+    rtol_, atol_ = tolerance_arrays(rtol, atol)
     # Every input: a traced ts or y0 alone (the caller's jit) makes the result traced.
     inputs = (params, freq, t1, ts, y0, solver, adjoint, stepsize_controller)
     eager = all(is_concrete(x) for x in jax.tree_util.tree_leaves(inputs))
     sol = _simulate_jit(
         as_arrays(params), jnp.asarray(freq, dtype=float), jnp.asarray(t1, dtype=float),
-        ts, y0, forcing=forcing, solver=solver, rtol=rtol, atol=atol, max_steps=max_steps,
+        ts, y0, forcing=forcing, solver=solver, rtol=rtol_, atol=atol_, max_steps=max_steps,
         # Eagerly we check the result code ourselves to raise a readable error; under
         # a user's jit diffrax's own runtime error (eqx.error_if) does the job.
         throw=throw and not eager, adjoint=adjoint, stepsize_controller=stepsize_controller,
@@ -417,12 +420,13 @@ def sweep(
         raise ValueError(f"y0 must have shape (4,), got {y0.shape}.")
     y0 = check_finite("y0", y0)
     params = as_arrays(params)
+    rtol_, atol_ = tolerance_arrays(rtol, atol)  # traced: a new tolerance, same program
     inputs = (params, freqs, y0, solver, adjoint, stepsize_controller)
     eager = all(is_concrete(x) for x in jax.tree_util.tree_leaves(inputs))
     settings = dict(
         n_transient=int(n_transient), n_periods=int(n_periods),
-        spp=int(samples_per_period), forcing=forcing, solver=solver, rtol=rtol,
-        atol=atol, max_steps=max_steps,
+        spp=int(samples_per_period), forcing=forcing, solver=solver, rtol=rtol_,
+        atol=atol_, max_steps=max_steps,
         progress=progress, adjoint=adjoint, stepsize_controller=stepsize_controller,
         # As `simulate`: our readable error eagerly, diffrax's under the caller's jit.
         throw=throw and not eager,

@@ -17,7 +17,7 @@ import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike
 
 from .._internal._errors import raise_if_failed
-from .._internal._validate import check_positive, is_concrete
+from .._internal._validate import check_positive, is_concrete, tolerance_arrays
 from ._stress_strain import (
     TendonParams,
     _prepare,
@@ -93,6 +93,7 @@ def force_stiffness(
     inverse = jnp.argsort(order)
     # As `stress_strain`: diffrax's runtime error under the caller's jit.
     eager = all(is_concrete(x) for x in jax.tree.leaves((p, flat)))
+    rtol, atol = tolerance_arrays(rtol, atol)  # traced: a new tolerance, same program
     k, eps, result = map_over_batch(
         lambda q, fs: _force_stiffness_sorted(
             q, fs, rtol=rtol, atol=atol, max_steps=max_steps, adjoint=adjoint,

@@ -39,7 +39,13 @@ from .._internal import _xarray
 from .._internal._batching import as_arrays, batch_shape, map_over_batch, require
 from .._internal._errors import raise_if_failed
 from .._internal._params import UnitWarning
-from .._internal._validate import check_choice, check_finite, check_positive, is_concrete
+from .._internal._validate import (
+    check_choice,
+    check_finite,
+    check_positive,
+    is_concrete,
+    tolerance_arrays,
+)
 from ..solvers import integrate, make_solver
 from ._fiber import compliance_factor, crimp_averages
 from ._params import TendonParams
@@ -286,6 +292,7 @@ def stress_strain(
     # Eagerly our readable error after the solve; under the caller's jit (a traced
     # parameter or strain) diffrax's runtime error, since the result cannot be read.
     eager = all(is_concrete(x) for x in jax.tree.leaves((p, flat)))
+    rtol, atol = tolerance_arrays(rtol, atol)  # traced: a new tolerance, same program
 
     def one(q, eps_sorted):
         out, result = _stress_strain_sorted(

@@ -28,7 +28,7 @@ import numpy as np
 from jaxtyping import Array, ArrayLike
 
 from .._internal._errors import raise_if_failed
-from .._internal._validate import check_finite, check_positive, is_concrete
+from .._internal._validate import check_finite, check_positive, is_concrete, tolerance_arrays
 from ..solvers import integrate, make_solver
 from ._force import TendonTable, force_stiffness, force_table
 from ._stress_strain import TendonParams, as_arrays
@@ -195,6 +195,7 @@ def load_cycle(
     # Eagerly our readable error after the solve; under the caller's jit diffrax's.
     inputs = (table, p.eta_t, t1, ts, samples, solver, adjoint)
     eager = all(is_concrete(x) for x in jax.tree_util.tree_leaves(inputs))
+    rtol, atol = tolerance_arrays(rtol, atol)  # traced: a new tolerance, same program
     ys, f, fk, v, stored, result = _viscous(
         table, p.eta_t, t1, ts, samples, fn=fn, solver=solver, rtol=rtol, atol=atol,
         max_steps=max_steps, adjoint=adjoint, throw=throw and not eager,
