@@ -59,7 +59,16 @@ def as_arrays(params):
         return x
 
     params = jax.tree.map(convert, params, is_leaf=lambda x: isinstance(x, list | tuple))
-    return jax.tree.map(lambda v: jnp.asarray(v, dtype=float), params)
+    return jax.tree.map(float_array, params)
+
+
+def float_array(x):
+    """`x` as a float64 array: a NumPy array for a Python or NumPy number (no device
+    transfer per field and call: the jitted solve takes NumPy arguments as they are),
+    a JAX array for a JAX array or tracer."""
+    if isinstance(x, jax.Array):
+        return jnp.asarray(x, dtype=float)
+    return np.asarray(x, dtype=np.float64)
 
 
 def floats_as_arrays(tree):
@@ -68,8 +77,7 @@ def floats_as_arrays(tree):
     Under `eqx.filter_jit` a Python float is static (one compile per value) and an
     array is traced, so a sweep over values reuses one compiled solve.
     """
-    return jax.tree.map(lambda x: jnp.asarray(x, dtype=float) if type(x) is float else x,
-                        tree)
+    return jax.tree.map(lambda x: float_array(x) if type(x) is float else x, tree)
 
 
 def batch_shape(params) -> tuple[int, ...]:

@@ -161,4 +161,6 @@ def tolerance_arrays(rtol, atol):
     **Raises:** `ValueError` as `check_tolerances`.
     """
     check_tolerances(rtol, atol)
-    return jnp.asarray(rtol, dtype=float), jnp.asarray(atol, dtype=float)
+    if isinstance(rtol, jax.Array) or isinstance(atol, jax.Array):
+        return jnp.asarray(rtol, dtype=float), jnp.asarray(atol, dtype=float)
+    return np.asarray(rtol, dtype=np.float64), np.asarray(atol, dtype=np.float64)
