@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import contextlib
+import functools
+import inspect
 import threading
 import warnings
 
 import diffrax
-import equinox._errors as _eqx_errors  # the default of eqx.error_if: see runtime_checks
+import equinox as eqx
+import equinox._errors as _eqx_errors  # eqx.error_if's implementation: runtime_checks
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -124,39 +127,73 @@ def warn_if_below_atol(ys, atol, what: str, *, components=None, stacklevel: int 
             return
 
 
-# One lock for the whole process: the mode below is equinox's process-wide default, so
-# two threads tracing at once must not interleave their save/restore.
+# The process-wide state below is equinox's (`eqx.error_if` looks its jitted
+# implementation up at each call), so two threads must not swap it at once.
 _CHECKS_LOCK = threading.RLock()
+_NAN_IMPL = None
+
+
+def _nan_impl():
+    """`eqx.error_if`'s jitted implementation with `on_error="nan"`, a jit of its own:
+    the trace cache of equinox's (keyed on `on_error="default"`) is not shared, so a
+    check traced in one mode is never reused in the other."""
+    global _NAN_IMPL
+    if _NAN_IMPL is None:
+        impl = _eqx_errors.branched_error_if_impl
+
+        def nan_impl(x, pred, index, msgs, *, on_error):
+            return impl(x, pred, index, msgs, on_error="nan" if on_error == "default" else on_error)
+
+        _NAN_IMPL = eqx.filter_jit(nan_impl)
+    return _NAN_IMPL
 
 
 @contextlib.contextmanager
 def runtime_checks(enabled: bool):
-    """Trace with equinox's runtime checks (`eqx.error_if`) raising, or as NaN.
+    """Trace with the runtime checks of traced values (`eqx.error_if`) raising, or as NaN.
 
     `eqx.error_if` raises through a host callback, and JAX's persistent compilation
-    cache does not store a program that holds one. A solve whose result code is
-    checked on the host after the call (an eager call of an entry point, or
-    `throw=False`) needs no in-graph raise: tracing it inside
-    `runtime_checks(False)` turns the checks diffrax makes of its inputs (save times
-    increasing and inside `[t0, t1]`, the sign of `dt0`) into NaN outputs instead,
-    so the compiled program is callback-free and cacheable. The host-side checks of
-    the entry points (`check_ts`, `check_positive`, ...) have already refused such
-    inputs by then. `runtime_checks(True)` leaves equinox's default
-    (`EQX_ON_ERROR`, normally `raise`) in force.
+    cache does not store a program that holds one. A solve whose failure is read
+    from its result code (an eager call of an entry point, whose inputs are checked
+    on the host, or `throw=False` inside the caller's jit) needs no in-graph raise:
+    traced inside `runtime_checks(False)`, every `eqx.error_if` (tendax's checks of
+    traced parameters, diffrax's of its save times and first step) returns NaN where
+    it would raise, so the program is callback-free and cacheable.
+    `runtime_checks(True)` leaves equinox's default (`EQX_ON_ERROR`, normally
+    `raise`) in force.
 
-    A program must carry the mode in its jit cache key (here: the static `throw`
-    of `tendax.solvers.integrate`), since the trace is what differs.
+    A program must carry the mode in its jit cache key (the static `throw` of the
+    jitted solves), since the trace is what differs. Equinox's own implementation is
+    swapped for a separately cached one while the block runs (equinox 0.13 looks it
+    up at every call); with an equinox that lacks it the checks stay as they are and
+    the program is simply not cached.
     """
-    if enabled:
+    if enabled or not hasattr(_eqx_errors, "branched_error_if_impl_jit"):
         yield
         return
     with _CHECKS_LOCK:
-        previous = getattr(_eqx_errors, "EQX_ON_ERROR", None)
-        if previous is None:  # another equinox: keep its checks (the program is uncached)
-            yield
-            return
-        _eqx_errors.EQX_ON_ERROR = "nan"
+        previous = _eqx_errors.branched_error_if_impl_jit
+        _eqx_errors.branched_error_if_impl_jit = _nan_impl()
         try:
             yield
         finally:
-            _eqx_errors.EQX_ON_ERROR = previous
+            _eqx_errors.branched_error_if_impl_jit = previous
+
+
+def host_checked(entry):
+    """Decorate an entry point with a `throw` argument: its traced checks raise only
+    when it is called on traced inputs (inside the caller's `jit`/`vmap`/`grad`) with
+    `throw=True`; otherwise they are traced as NaN (`runtime_checks(False)`), since
+    the entry point checks concrete inputs on the host and reads result codes after
+    the call, and its compiled program can then be stored by the persistent cache.
+    """
+    default = inspect.signature(entry).parameters["throw"].default
+
+    @functools.wraps(entry)
+    def wrapper(*args, **kwargs):
+        traced = any(isinstance(x, jax.core.Tracer)
+                     for x in jax.tree_util.tree_leaves((args, kwargs)))
+        with runtime_checks(bool(kwargs.get("throw", default)) and traced):
+            return entry(*args, **kwargs)
+
+    return wrapper

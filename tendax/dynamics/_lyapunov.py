@@ -39,7 +39,7 @@ import numpy as np
 from jaxtyping import Array
 
 from .._internal._batching import floats_as_arrays
-from .._internal._errors import raise_if_failed
+from .._internal._errors import host_checked, raise_if_failed
 from .._internal._validate import check_choice, check_count, check_finite, is_concrete
 from ..solvers import integrate, make_solver
 
@@ -156,6 +156,7 @@ def _first_failure(results):
     return jtu.tree_map(lambda v: v[index], results)
 
 
+@host_checked
 def lyapunov_spectrum(
     vector_field,
     y0,

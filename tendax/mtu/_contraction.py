@@ -23,7 +23,7 @@ import jax.numpy as jnp
 from jaxtyping import Array
 
 from .._internal._batching import as_arrays, floats_as_arrays, map_over_batch
-from .._internal._errors import raise_if_failed
+from .._internal._errors import host_checked, raise_if_failed
 from .._internal._root import bracketed_newton
 from .._internal._validate import tolerance_arrays
 from ..muscle._activation import Command, Pulse
@@ -309,6 +309,7 @@ def _solve_batch(problem, shared_path, ts, t1, excitation, **settings):
 _solve_batch_jit = eqx.filter_jit(_solve_batch)
 
 
+@host_checked
 def simulate_contraction(unit: MuscleTendonUnit, path: LengthPath | None = None, *, t1=0.5,
                          ts=None, excitation=None, solver=None, rtol: float = 1e-8,
                          atol: float = 1e-10, max_steps: int = 100_000, throw: bool = True,

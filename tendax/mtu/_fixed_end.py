@@ -25,7 +25,7 @@ from jaxtyping import Array
 
 from .._internal import _xarray
 from .._internal._batching import as_arrays, floats_as_arrays, map_over_batch, require
-from .._internal._errors import raise_if_failed
+from .._internal._errors import host_checked, raise_if_failed
 from .._internal._validate import (
     check_choice,
     check_positive,
@@ -281,6 +281,7 @@ def all_concrete(*trees) -> bool:
     return all(is_concrete(x) for x in jax.tree_util.tree_leaves(trees))
 
 
+@host_checked
 def fixed_end_contraction(
     muscle: MuscleParams,
     tendon: TendonParams,

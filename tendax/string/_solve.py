@@ -21,6 +21,7 @@ from .._internal._devices import deal, resolve_devices, shard_members, to_first_
 from .._internal._errors import (  # noqa: F401  (re-exported names)
     ATOL_MARGIN,
     ToleranceWarning,
+    host_checked,
     raise_if_failed,
     warn_if_below_atol,
 )
@@ -190,6 +191,7 @@ def _simulate_batch(params, freq, t1, ts, y0, **settings):
 _simulate_jit = eqx.filter_jit(_simulate_batch)
 
 
+@host_checked
 def simulate(
     params: StringParams,
     freq,
@@ -339,6 +341,7 @@ _sweep_jit = eqx.filter_jit(_sweep_solve)
 _sweep_sharded_jit = eqx.filter_jit(_sweep_sharded)
 
 
+@host_checked
 def sweep(
     params: StringParams,
     freqs,

@@ -16,7 +16,7 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike
 
-from .._internal._errors import raise_if_failed
+from .._internal._errors import host_checked, raise_if_failed
 from .._internal._validate import check_positive, is_concrete, tolerance_arrays
 from ._stress_strain import (
     TendonParams,
@@ -57,6 +57,7 @@ def _force_stiffness_sorted(p, f_sorted, *, rtol, atol, max_steps, adjoint, thro
     return E_t * p.A_t / p.x_o, eps, result
 
 
+@host_checked
 def force_stiffness(
     params: TendonParams,
     forces: ArrayLike,

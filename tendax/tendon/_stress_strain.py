@@ -37,7 +37,7 @@ from jaxtyping import Array, ArrayLike
 
 from .._internal import _xarray
 from .._internal._batching import as_arrays, batch_shape, map_over_batch, require
-from .._internal._errors import raise_if_failed
+from .._internal._errors import host_checked, raise_if_failed
 from .._internal._params import UnitWarning
 from .._internal._validate import (
     check_choice,
@@ -226,6 +226,7 @@ def check_strain(eps, name: str = "eps"):
     return eps
 
 
+@host_checked
 def stress_strain(
     params: TendonParams,
     eps: ArrayLike,

@@ -27,7 +27,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike
 
-from .._internal._errors import raise_if_failed
+from .._internal._errors import host_checked, raise_if_failed
 from .._internal._validate import check_finite, check_positive, is_concrete, tolerance_arrays
 from ..solvers import integrate, make_solver
 from ._force import TendonTable, force_stiffness, force_table
@@ -131,6 +131,7 @@ def _viscous(table, eta, t1, ts, samples, *, fn, solver, rtol, atol, max_steps,
     return ys, f, fk, (f - fk) / eta, table.strain_energy(x), result
 
 
+@host_checked
 def load_cycle(
     params: TendonParams,
     force_fn_or_samples,
