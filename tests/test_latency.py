@@ -102,3 +102,20 @@ def test_persistent_cache_serves_a_fresh_process(tmp_path):
     assert second["x"] == first["x"]
     off = _child({**env, "TENDAX_NO_COMPILE_CACHE": "1"})
     assert off["dir"] is None and off["hits"] == 0
+
+
+def test_programs_hold_callbacks_only_where_the_caller_asks_to_raise():
+    """Inside the caller's jit, throw=False compiles without host callbacks (cacheable);
+    throw=True keeps the in-graph raise, even after the NaN-mode trace of the same check."""
+    import jax
+
+    ts = jnp.linspace(0.0, 0.2, 3)
+
+    def program(throw):
+        return jax.jit(lambda f: simulate(tendax.StringParams(), f, 0.2, ts=ts, throw=throw).ys)
+
+    assert "callback" not in program(False).lower(1.0).as_text()
+    assert "callback" in program(True).lower(1.0).as_text()
+    assert np.all(np.isnan(program(False)(0.0)))  # a zero frequency: NaN, no exception
+    with pytest.raises(Exception, match="freq must be finite and > 0"):
+        jax.block_until_ready(program(True)(0.0))

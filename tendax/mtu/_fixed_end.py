@@ -266,7 +266,7 @@ def check_dampers(eta_m, eta_t):
 def check_save_times(t1, ts, n: int):
     """`t1 > 0` (s) and the save times `ts` in `[0, t1]` (default `n` equispaced points),
     as a float array; `ValueError` otherwise."""
-    check_positive("t1", t1, unit="s")
+    t1 = check_positive("t1", t1, unit="s")
     if ts is None:
         ts = jnp.linspace(0.0, t1, n)
     ts = jnp.asarray(ts, dtype=float)
@@ -305,7 +305,7 @@ def fixed_end_contraction(
     the step-size controller. Jittable and differentiable (implicit-function
     theorem for `l'`). Batched fields of `muscle` and `tendon` (one common batch
     shape `S`, scalars shared) are mapped over: every array of the result gains `S`
-    in front (see the README, "Architecture").
+    in front (see CONTRIBUTING.md, "Call flow").
 
     **Arguments:**
 

@@ -260,8 +260,9 @@ def simulate(
     require(params, StringParams, "params")
     params = params.check()
     batch_shape(params)  # a clear error for fields of incompatible batch shapes
-    check_positive("freq", freq, unit="Hz")
-    check_positive("t1", t1, unit="s")
+    # The returned values: traced ones carry the check (`eqx.error_if`) into the solve.
+    freq = check_positive("freq", freq, unit="Hz")
+    t1 = check_positive("t1", t1, unit="s")
     ts = _save_times(ts, saveat, t1)
     check_ts(ts, t1)
     solver = _string_solver(solver)
@@ -410,7 +411,7 @@ def sweep(
     freqs = jnp.asarray(freqs, dtype=float)
     if freqs.ndim != 1 or freqs.size == 0:
         raise ValueError(f"freqs must be a non-empty 1-D array, got shape {freqs.shape}.")
-    check_positive("freqs", freqs, unit="Hz")
+    freqs = check_positive("freqs", freqs, unit="Hz")
     n_periods = check_count("n_periods", n_periods, 1)
     n_transient = check_count("n_transient", n_transient, 0)
     samples_per_period = check_count("samples_per_period", samples_per_period, 1)

@@ -191,7 +191,7 @@ def _stress_strain_sorted(p, eps_sorted, *, method, rtol, atol, max_steps, d_eps
 def _prepare(params, values, what):
     require(params, TendonParams, "params")
     params = params.check()
-    check_finite(what, values)
+    values = check_finite(what, values)
     values = jnp.asarray(values, dtype=float)
     if values.size == 0:
         raise ValueError(f"{what} must contain at least one value, got an empty array.")
