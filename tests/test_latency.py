@@ -119,3 +119,20 @@ def test_programs_hold_callbacks_only_where_the_caller_asks_to_raise():
     assert np.all(np.isnan(program(False)(0.0)))  # a zero frequency: NaN, no exception
     with pytest.raises(Exception, match="freq must be finite and > 0"):
         jax.block_until_ready(program(True)(0.0))
+
+
+def test_sweep_progress_bar_is_drawn_on_the_host(capsys):
+    """An eager sweep's bar advances between chunks of frequencies (one program, no
+    host callback): same shapes and, to the tolerance, the same numbers as one call."""
+    p = tendax.StringParams(eta=np.array([1.5e3, 1.65e3]))
+    freqs = np.array([1.0, 1.25, 1.5])
+    kw = dict(n_periods=2, n_transient=1, samples_per_period=8)
+    plain = sweep(p, freqs, **kw)
+    with CompileEvents() as ev:
+        shown = sweep(p, freqs, progress=True, **kw)
+    assert "3/3" in capsys.readouterr().err
+    assert ev.compiles <= 1  # the chunk's batch width may be new; never one per chunk
+    assert shown.ys.shape == plain.ys.shape == (2, 3, 25, 4)
+    np.testing.assert_array_equal(shown.ts, plain.ts)
+    amp = np.max(np.abs(np.asarray(plain.ys[..., :2])))
+    np.testing.assert_allclose(shown.ys[..., :2], plain.ys[..., :2], rtol=0, atol=1e-6 * amp)

@@ -8,6 +8,7 @@ terminal and every `FILE_INTERVAL` s elsewhere, and `progress=None` follows tqdm
 `disable=None`: no bar at all unless the output is a terminal.
 
 - `bar_options(progress, file)`: keyword arguments for `tqdm.tqdm`.
+- `shows_bar(progress)`: whether a bar will be drawn;
 - `progress_meter(progress)`: a diffrax progress meter with the same policy (for
   `diffrax.diffeqsolve(progress_meter=...)`).
 """
@@ -74,16 +75,24 @@ class TqdmMeter(diffrax.TqdmProgressMeter):
         bar.update(round(100 * float(progress), 2) - bar.n)
 
 
+def shows_bar(progress: bool | None, file=None) -> bool:
+    """Whether a bar will be drawn: `progress=True`, or None when `file` (default
+    `sys.stderr`) is a terminal."""
+    return bool(progress) or (progress is None and _isatty(sys.stderr if file is None else file))
+
+
 def progress_meter(progress: bool | None):
     """The diffrax progress meter of a solve.
 
     **Arguments:**
 
-    - `progress`: False: none (`diffrax.NoProgressMeter`); True or None: a
-      `TqdmMeter` (None: only on a terminal, as `bar_options`).
+    - `progress`: True: a `TqdmMeter`; None: a `TqdmMeter` on a terminal, else none;
+      False: none (`diffrax.NoProgressMeter`).
 
     **Returns:** a diffrax progress meter.
     """
-    if progress is False:
+    if not shows_bar(progress):
+        # No bar drawn: no meter at all (a meter is a host callback, which keeps the
+        # program out of the persistent compilation cache).
         return diffrax.NoProgressMeter()
     return TqdmMeter(show=progress)

@@ -25,6 +25,7 @@ from .._internal._errors import (  # noqa: F401  (re-exported names)
     raise_if_failed,
     warn_if_below_atol,
 )
+from .._internal._progress import bar_options, shows_bar
 from .._internal._validate import (
     check_choice,
     check_count,
@@ -337,6 +338,40 @@ def _sweep_sharded(params, freqs, y0, layout, inverse, *, devices, n_transient, 
     return jax.tree.map(lambda v: v.reshape(shape + (n_freqs,) + v.shape[1:]), out)
 
 
+#: Most chunks a sweep with a progress bar is split into (`_solve_in_chunks`).
+PROGRESS_CHUNKS = 10
+
+
+def _solve_in_chunks(solve_block, freqs, axis: int, n_devices: int, progress):
+    """`solve_block` over chunks of equal size of `freqs`, with a tqdm bar on the host.
+
+    The progress of an eager sweep: every chunk is the same compiled program (the
+    last one padded with its last frequency, trimmed after), so the bar adds no
+    program and no host callback, and the persistent cache can store the solve. The
+    members of a chunk run in lock step as in one call; results agree with one call
+    to the solver's tolerance (the batch width changes XLA's round-off, not the
+    method). `axis` is the frequency axis of the outputs (after the parameter batch).
+    """
+    import tqdm
+
+    # NumPy on the host and `device_put`: eager slices, concatenations and `jnp.asarray`
+    # of arrays would each compile a small program of their own.
+    f = np.asarray(freqs)
+    n = f.shape[0]
+    size = max(n_devices, -(-n // PROGRESS_CHUNKS))
+    n_chunks = -(-n // size)
+    padded = np.concatenate([f, np.full(n_chunks * size - n, f[-1])])
+    parts = []
+    with tqdm.tqdm(total=n, unit="frequency", desc="sweep", **bar_options(progress)) as bar:
+        for k in range(n_chunks):
+            out = solve_block(jax.device_put(padded[k * size:(k + 1) * size]))
+            parts.append(jax.tree.map(np.asarray, out))
+            bar.update(min(size, n - k * size))
+    return jax.tree.map(
+        lambda *v: jax.device_put(np.concatenate(v, axis=axis).take(np.arange(n), axis=axis)),
+        *parts)
+
+
 # As `_simulate_jit`: the counts, names, tolerances and flags are static.
 _sweep_jit = eqx.filter_jit(_sweep_solve)
 _sweep_sharded_jit = eqx.filter_jit(_sweep_sharded)
@@ -380,7 +415,12 @@ def sweep(
     - `n_transient`: periods discarded before the Poincaré section starts.
     - `samples_per_period`: save points per forcing period.
     - `y0`, `forcing`, `solver`, `rtol`, `atol`, `max_steps`, `throw`: as `simulate`.
-    - `progress`: show a progress bar of the batched solve.
+    - `progress`: a progress bar over the frequencies solved (True; None: only on a
+      terminal). Called eagerly, the sweep then runs in up to `PROGRESS_CHUNKS` equal
+      chunks of frequencies, one compiled program, and the bar advances on the host
+      between them (no host callback in the program, so the persistent compilation
+      cache still serves it); results agree with one call to the tolerance. Under the
+      caller's jit: diffrax's in-graph bar.
     - `adjoint`: as `simulate` (None: forward loop for values, checkpointed reverse
       mode under `jax.grad`).
     - `stepsize_controller`: as `simulate`.
@@ -430,8 +470,11 @@ def sweep(
     settings = dict(
         n_transient=int(n_transient), n_periods=int(n_periods),
         spp=int(samples_per_period), forcing=forcing, solver=solver, rtol=rtol_,
-        atol=atol_, max_steps=max_steps,
-        progress=progress, adjoint=adjoint, stepsize_controller=stepsize_controller,
+        atol=atol_, max_steps=max_steps, adjoint=adjoint,
+        stepsize_controller=stepsize_controller,
+        # Eagerly the bar is drawn on the host between chunks (`_solve_in_chunks`): an
+        # in-graph bar is a host callback, which keeps the program out of the cache.
+        progress=False if eager else progress,
         # As `simulate`: our readable error eagerly, diffrax's under the caller's jit.
         throw=throw and not eager,
     )
@@ -440,18 +483,24 @@ def sweep(
     devices = resolve_devices(devices) if eager or devices is not None else resolve_devices(1)
     n_members = int(np.prod(batch)) * freqs.shape[0]
     devices = devices[: min(len(devices), n_members)]
-    if len(devices) == 1:
-        ts, ys, num_steps, result = _sweep_jit(params, freqs, y0, **settings)
-    else:
+
+    def solve_block(f):
+        if len(devices) == 1:
+            return _sweep_jit(params, f, y0, **settings)
         # Cost key: the frequency (members of one frequency cost alike); concrete freqs
         # are needed to deal them, a traced sweep keeps the given order.
-        keys = (np.tile(np.asarray(freqs), n_members // freqs.shape[0])
-                if is_concrete(freqs) else np.zeros(n_members))
+        n_block = int(np.prod(batch)) * f.shape[0]
+        keys = np.tile(np.asarray(f), n_block // f.shape[0]) if is_concrete(f) else np.zeros(
+            n_block)
         layout, inverse = deal(keys, len(devices))
-        ts, ys, num_steps, result = _sweep_sharded_jit(
-            params, freqs, y0, layout, inverse, devices=devices, **settings)
-        if eager:
-            ts, ys, num_steps, result = to_first_device((ts, ys, num_steps, result), devices)
+        out = _sweep_sharded_jit(params, f, y0, layout, inverse, devices=devices, **settings)
+        return to_first_device(out, devices) if eager else out
+
+    if eager and shows_bar(progress) and freqs.shape[0] > 1:
+        ts, ys, num_steps, result = _solve_in_chunks(solve_block, freqs, len(batch),
+                                                     len(devices), progress)
+    else:
+        ts, ys, num_steps, result = solve_block(freqs)
     if throw and eager:
         raise_if_failed(result, what="tendax.string.sweep", max_steps=max_steps)
     if eager:
