@@ -30,6 +30,10 @@ CACHE_DIR_ENV = "TENDAX_CACHE_DIR"
 #: Upper bound of the cache folder (bytes); beyond it JAX evicts the least recently
 #: used programs. A solve's program is 0.5-5 MB.
 MAX_CACHE_BYTES = 2 * 1024**3
+#: Programs compiling faster than this are not stored (s; JAX's default is 1 s). A
+#: cache read costs milliseconds, so storing the 0.1-1 s programs (the small solves
+#: and their helpers) pays; the many tiny jitted helpers below it would not.
+MIN_COMPILE_SECS = 0.1
 
 
 def cache_dir() -> pathlib.Path | None:
@@ -58,5 +62,6 @@ def configure() -> str | None:
         return None
     if jax.config.jax_compilation_cache_max_size == -1:
         jax.config.update("jax_compilation_cache_max_size", MAX_CACHE_BYTES)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", MIN_COMPILE_SECS)
     jax.config.update("jax_compilation_cache_dir", str(folder))
     return str(folder)
