@@ -226,7 +226,7 @@ def lyapunov_spectrum(
     y0 = jnp.asarray(y0, dtype=float)
     if y0.ndim != 1 or y0.size == 0:
         raise ValueError(f"y0 must be a non-empty 1-D state, got shape {y0.shape}.")
-    check_finite("y0", y0)
+    y0 = check_finite("y0", y0)
     n = y0.shape[0]
     m = n if n_exponents is None else n_exponents
     if int(m) != m or not 1 <= m <= n:

@@ -42,7 +42,7 @@ def section_times(freq, n_periods: int, n_transient: int = 0):
 
     **Raises:** `ValueError` for `freq <= 0` or negative counts.
     """
-    check_positive("freq", freq, unit="Hz")
+    freq = check_positive("freq", freq, unit="Hz")
     if n_periods < 1 or n_transient < 0:
         raise ValueError("n_periods must be >= 1 and n_transient >= 0.")
     return (n_transient + jnp.arange(n_periods, dtype=float)) / freq
@@ -83,7 +83,7 @@ def poincare_section(
     > 0, `max_steps` not a positive integer; `SolverError` if the solve runs out of
     steps.
     """
-    check_positive("period", period, unit="s")
+    period = check_positive("period", period, unit="s")
     spp = int(samples_per_period)
     n_total = n_transient + n_periods
     k = jnp.arange(n_transient * spp, n_total * spp + 1, dtype=float)
@@ -125,7 +125,7 @@ def count_distinct(points, tol) -> int | np.ndarray:
 
     **Raises:** `ValueError` for a non-positive `tol`.
     """
-    check_positive("tol", tol)
+    tol = check_positive("tol", tol)
     pts = np.asarray(points, dtype=float)
     if pts.ndim > 2:
         flat = pts.reshape((-1,) + pts.shape[-2:])

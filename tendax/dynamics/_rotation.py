@@ -61,7 +61,7 @@ def rotation_number(points, *, centre=None, scale=None, tol: float = 0.0):
     pts = jnp.asarray(points, dtype=float)
     if pts.ndim < 2 or pts.shape[-1] != 2 or pts.shape[-2] < 2:
         raise ValueError(f"points must have shape (..., K >= 2, 2), got {pts.shape}.")
-    check_nonnegative("tol", tol)
+    tol = check_nonnegative("tol", tol)
     return _rotation_number(pts, centre, scale, jnp.asarray(tol, dtype=float))
 
 
@@ -105,7 +105,7 @@ def locked_period(points, tol, max_period: int = 20):
 
     **Raises:** `ValueError` for a non-positive `tol` or too few points.
     """
-    check_positive("tol", tol)
+    tol = check_positive("tol", tol)
     pts = np.asarray(points, dtype=float)
     if pts.ndim == 1:
         pts = pts[:, None]
@@ -143,7 +143,7 @@ def spectral_peak(x, dt, *, exclude_harmonics_of=None, width: float = 2.0):
 
     **Raises:** `ValueError` for too few samples, a bad `dt`, or nothing left.
     """
-    check_positive("dt", dt, unit="s")
+    dt = check_positive("dt", dt, unit="s")
     x = np.asarray(x, dtype=float)
     if x.ndim != 1 or x.size < 8:
         raise ValueError(f"x must be 1-D with at least 8 samples, got shape {x.shape}.")
@@ -154,7 +154,8 @@ def spectral_peak(x, dt, *, exclude_harmonics_of=None, width: float = 2.0):
     keep = np.ones_like(mag, dtype=bool)
     keep[0] = False
     if exclude_harmonics_of is not None:
-        check_positive("exclude_harmonics_of", exclude_harmonics_of, unit="Hz")
+        exclude_harmonics_of = check_positive("exclude_harmonics_of", exclude_harmonics_of,
+                                              unit="Hz")
         harmonic = np.round(freqs / exclude_harmonics_of) * exclude_harmonics_of
         keep &= np.abs(freqs - harmonic) > width * df
     keep[-1] = False

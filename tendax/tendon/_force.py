@@ -238,7 +238,7 @@ def _tabulate(params, eps_max, n, law):
         raise ValueError(f"n must be >= 2 nodes, got {n}.")
     params = params.check()
     if eps_max is not None:
-        check_positive("eps_max", eps_max)
+        eps_max = check_positive("eps_max", eps_max)
 
     def one(q):
         e_max = default_eps_max(q) if eps_max is None else jnp.asarray(eps_max, dtype=float)

@@ -315,7 +315,7 @@ def _at_lengths(params: TendonParams, x: ArrayLike, kwargs, value):
     """`value(q, StressStrain)` at tendon lengths `x`, per parameter set."""
     require(params, TendonParams, "params")
     params = params.check()
-    check_positive("x (tendon length)", x, unit="m")
+    x = check_positive("x (tendon length)", x, unit="m")
     x = jnp.asarray(x, dtype=float)
 
     def one(q):

@@ -98,7 +98,7 @@ def _force_spec(force_fn_or_samples, t1):
         times = jnp.linspace(0.0, 1.0, values.shape[0]) * t1
     if times.shape != values.shape or times.ndim != 1:
         raise ValueError("force samples: times and forces must be 1-D of equal length.")
-    check_finite("force samples", values)
+    values = check_finite("force samples", values)
     return None, (times, values)
 
 
@@ -175,8 +175,8 @@ def load_cycle(
     integer; `SolverError` if the solve fails.
     """
     params = params.check()
-    check_positive("t1", t1, unit="s")
-    check_finite("ts", ts)
+    t1 = check_positive("t1", t1, unit="s")
+    ts = check_finite("ts", ts)
     p = as_arrays(params)
     ts = jnp.asarray(ts, dtype=float)
     t1 = jnp.asarray(t1, dtype=float)
