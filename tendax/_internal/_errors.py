@@ -159,8 +159,8 @@ def runtime_checks(enabled: bool):
     traced inside `runtime_checks(False)`, every `eqx.error_if` (tendax's checks of
     traced parameters, diffrax's of its save times and first step) returns NaN where
     it would raise, so the program is callback-free and cacheable.
-    `runtime_checks(True)` leaves equinox's default (`EQX_ON_ERROR`, normally
-    `raise`) in force.
+    `runtime_checks(True)` changes nothing: equinox's default (`EQX_ON_ERROR`,
+    normally `raise`), or NaN inside an enclosing `runtime_checks(False)`.
 
     A program must carry the mode in its jit cache key (the static `throw` of the
     jitted solves), since the trace is what differs. Equinox's own implementation is
@@ -181,19 +181,44 @@ def runtime_checks(enabled: bool):
 
 
 def host_checked(entry):
-    """Decorate an entry point with a `throw` argument: its traced checks raise only
-    when it is called on traced inputs (inside the caller's `jit`/`vmap`/`grad`) with
-    `throw=True`; otherwise they are traced as NaN (`runtime_checks(False)`), since
-    the entry point checks concrete inputs on the host and reads result codes after
-    the call, and its compiled program can then be stored by the persistent cache.
+    """Decorate an entry point with a `throw` argument for calls inside a transform.
+
+    Called on traced inputs (inside the caller's `jit`/`vmap`/`grad`) with
+    `throw=False`, its checks of traced values are traced as NaN
+    (`runtime_checks(False)`): the caller asked for result codes, not exceptions, and
+    the program stays callback-free. With `throw=True` they raise in the graph. Called
+    eagerly it runs as it is: its inputs are concrete (checked on the host) and its
+    jitted solve (`checked_jit`) traces its own checks by its static `throw`.
     """
     default = inspect.signature(entry).parameters["throw"].default
 
     @functools.wraps(entry)
     def wrapper(*args, **kwargs):
-        traced = any(isinstance(x, jax.core.Tracer)
-                     for x in jax.tree_util.tree_leaves((args, kwargs)))
-        with runtime_checks(bool(kwargs.get("throw", default)) and traced):
+        if bool(kwargs.get("throw", default)) or not any(
+                isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves((args, kwargs))):
+            return entry(*args, **kwargs)
+        with runtime_checks(False):  # held while the caller traces: no execution here
             return entry(*args, **kwargs)
 
     return wrapper
+
+
+def checked_jit(fn):
+    """`eqx.filter_jit(fn)` for the jitted solve of an entry point, traced inside
+    `runtime_checks(throw)` of its static keyword `throw` (default: `fn`'s, else False).
+
+    Eagerly an entry point passes `throw=False` (it raises from the result code after
+    the call), so the program it compiles holds no host callback; under the caller's
+    transform `throw=True` keeps the in-graph raise. The mode is part of the jit cache
+    key through `throw`, and the lock of `runtime_checks` is held only while tracing.
+    """
+    param = inspect.signature(fn).parameters.get("throw")
+    default = False if param is None or param.default is inspect.Parameter.empty else (
+        param.default)
+
+    @functools.wraps(fn)
+    def traced(*args, **kwargs):
+        with runtime_checks(bool(kwargs.get("throw", default))):
+            return fn(*args, **kwargs)
+
+    return eqx.filter_jit(traced)

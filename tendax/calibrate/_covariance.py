@@ -16,6 +16,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .._internal._errors import runtime_checks
 from ._optimizer import Point
 from ._transforms import make_spec, natural_values, pack, real_scales, unpack
 
@@ -168,6 +169,13 @@ class Evaluator:
     def __init__(self, residuals, spec, jac_mode):
         self.residuals, self.jac_mode = residuals, jac_mode
         def rj(z, ctx, data):
+            # Traced once and called from the host, which reads the loss: the checks of
+            # traced values give NaN there instead of a host callback, so the compiled
+            # program is callback-free and the persistent cache can store it.
+            with runtime_checks(False):
+                return residuals_and_jacobian(z, ctx, data)
+
+        def residuals_and_jacobian(z, ctx, data):
             params0, scales = ctx[0], ctx[1]
 
             def f(zz):

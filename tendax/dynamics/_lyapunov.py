@@ -39,7 +39,7 @@ import numpy as np
 from jaxtyping import Array
 
 from .._internal._batching import floats_as_arrays
-from .._internal._errors import host_checked, raise_if_failed
+from .._internal._errors import checked_jit, host_checked, raise_if_failed
 from .._internal._validate import check_choice, check_count, check_finite, is_concrete
 from ..solvers import integrate, make_solver
 
@@ -147,7 +147,7 @@ def _core(vector_field, y0, args, t0, t_transient, t1, dt0, *, n_qr, saves, k, s
         result0, interval
 
 
-_core_jit = eqx.filter_jit(_core)
+_core_jit = checked_jit(_core)
 
 
 def _first_failure(results):

@@ -23,7 +23,7 @@ import jax.numpy as jnp
 from jaxtyping import Array
 
 from .._internal._batching import as_arrays, floats_as_arrays, map_over_batch
-from .._internal._errors import host_checked, raise_if_failed
+from .._internal._errors import checked_jit, host_checked, raise_if_failed
 from .._internal._root import bracketed_newton
 from .._internal._validate import tolerance_arrays
 from ..muscle._activation import Command, Pulse
@@ -306,7 +306,7 @@ def _solve_batch(problem, shared_path, ts, t1, excitation, **settings):
     return map_over_batch(one, problem)
 
 
-_solve_batch_jit = eqx.filter_jit(_solve_batch)
+_solve_batch_jit = checked_jit(_solve_batch)
 
 
 @host_checked

@@ -25,7 +25,7 @@ from jaxtyping import Array
 
 from .._internal import _xarray
 from .._internal._batching import as_arrays, floats_as_arrays, map_over_batch, require
-from .._internal._errors import host_checked, raise_if_failed
+from .._internal._errors import checked_jit, host_checked, raise_if_failed
 from .._internal._validate import (
     check_choice,
     check_positive,
@@ -144,8 +144,8 @@ def _fec_core(muscle, table, x_o, eta_t, u_fn, ts, t1, jump_ts, *, solver, rtol,
 
 
 
-@eqx.filter_jit
-def _multiscale_table_jit(tendon, n, adjoint, throw):
+@checked_jit
+def _multiscale_table_jit(tendon, n, adjoint, *, throw):
     return force_table(tendon, EPS_TABLE_MAX, n, adjoint=adjoint, throw=throw)
 
 
@@ -170,7 +170,7 @@ def tendon_table(tendon, tendon_model: str = "multiscale", *, n: int = N_TABLE,
     if tendon_model == "linear":
         return linear_force_table(tendon, EPS_TABLE_MAX, n)
     # n fixes array shapes: an int, static under filter_jit like the adjoint.
-    return _multiscale_table_jit(floats_as_arrays(tendon), int(n), adjoint, throw)
+    return _multiscale_table_jit(floats_as_arrays(tendon), int(n), adjoint, throw=throw)
 
 
 def elastic_force(table: TendonTable, eps):
@@ -253,7 +253,7 @@ def _solve_batch(params, ts, t1, u, **settings):
 
 # filter_jit: the solver, the adjoint and a plain-callable command are arguments like
 # the rest; what is not an array (tolerances, max_steps, throw, names) is static.
-_solve_batch_jit = eqx.filter_jit(_solve_batch)
+_solve_batch_jit = checked_jit(_solve_batch)
 
 
 def check_dampers(eta_m, eta_t):

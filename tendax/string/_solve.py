@@ -21,6 +21,7 @@ from .._internal._devices import deal, resolve_devices, shard_members, to_first_
 from .._internal._errors import (  # noqa: F401  (re-exported names)
     ATOL_MARGIN,
     ToleranceWarning,
+    checked_jit,
     host_checked,
     raise_if_failed,
     warn_if_below_atol,
@@ -189,7 +190,7 @@ def _simulate_batch(params, freq, t1, ts, y0, **settings):
 # filter_jit: the solver and the adjoint are pytrees passed as arguments; their arrays
 # are traced and everything else (the forcing name, tolerances, max_steps, throw) is
 # static, so the arrays of params, freq, t1, ts, y0 must come in as arrays.
-_simulate_jit = eqx.filter_jit(_simulate_batch)
+_simulate_jit = checked_jit(_simulate_batch)
 
 
 @host_checked
@@ -373,8 +374,8 @@ def _solve_in_chunks(solve_block, freqs, axis: int, n_devices: int, progress):
 
 
 # As `_simulate_jit`: the counts, names, tolerances and flags are static.
-_sweep_jit = eqx.filter_jit(_sweep_solve)
-_sweep_sharded_jit = eqx.filter_jit(_sweep_sharded)
+_sweep_jit = checked_jit(_sweep_solve)
+_sweep_sharded_jit = checked_jit(_sweep_sharded)
 
 
 @host_checked

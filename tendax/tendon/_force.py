@@ -16,7 +16,7 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike
 
-from .._internal._errors import host_checked, raise_if_failed
+from .._internal._errors import checked_jit, host_checked, raise_if_failed
 from .._internal._validate import check_positive, is_concrete, tolerance_arrays
 from ._stress_strain import (
     TendonParams,
@@ -40,7 +40,7 @@ def _stress_rates(tau, z, p: TendonParams):
 
 
 # filter_jit: the tolerances, `max_steps` and the adjoint are static (not arrays).
-@eqx.filter_jit
+@checked_jit
 def _force_stiffness_sorted(p, f_sorted, *, rtol, atol, max_steps, adjoint, throw=False):
     tau = jnp.maximum(f_sorted, 0.0) / (p.A_t * p.E_hat)
     z0 = jnp.concatenate([jnp.zeros(1), initial_state(p)])

@@ -37,7 +37,7 @@ from jaxtyping import Array, ArrayLike
 
 from .._internal import _xarray
 from .._internal._batching import as_arrays, batch_shape, map_over_batch, require
-from .._internal._errors import host_checked, raise_if_failed
+from .._internal._errors import checked_jit, host_checked, raise_if_failed
 from .._internal._params import UnitWarning
 from .._internal._validate import (
     check_choice,
@@ -172,7 +172,7 @@ def _increments(p: TendonParams, eps_sorted, d_eps, n_steps):
 
 # filter_jit: `method`, the tolerances, `max_steps`, `n_steps` are static (not arrays);
 # `d_eps` comes in as an array, so a new increment reuses the compiled solve.
-@eqx.filter_jit
+@checked_jit
 def _stress_strain_sorted(p, eps_sorted, *, method, rtol, atol, max_steps, d_eps, n_steps,
                           adjoint, throw=False):
     ts = jnp.maximum(eps_sorted, 0.0)

@@ -27,7 +27,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike
 
-from .._internal._errors import host_checked, raise_if_failed
+from .._internal._errors import checked_jit, host_checked, raise_if_failed
 from .._internal._validate import check_finite, check_positive, is_concrete, tolerance_arrays
 from ..solvers import integrate, make_solver
 from ._force import TendonTable, force_stiffness, force_table
@@ -117,7 +117,7 @@ def _rhs(t, y, args):
 
 # filter_jit: the force function `fn`, the tolerances and `max_steps` are static (not
 # arrays); the solver and the adjoint pass as arguments.
-@eqx.filter_jit
+@checked_jit
 def _viscous(table, eta, t1, ts, samples, *, fn, solver, rtol, atol, max_steps,
              adjoint=None, throw=False):
     eta = eqx.error_if(eta, eta <= 0, "eta_t = 0 under jit/vmap: call load_cycle eagerly.")
