@@ -52,7 +52,8 @@ from _common import RESULTS_DIR, load_average, markdown_table, write_results  # 
 ALL_CASES = ("w1", "simulate", "fixed_end_contraction", "simulate_contraction",
              "stress_strain", "fit_string", "cli_sweep")
 QUICK_CASES = ("w1", "simulate", "stress_strain")
-# The progress bar is a host callback: a solve shown with one is not stored in the cache.
+# The sweep's bar advances on the host between chunks (no host callback in the program), so
+# the three variants show what the figures and the bar cost, cold and from the cache.
 CLI_VARIANTS = {"cli_sweep": [], "cli_sweep --no-figures": ["--no-figures"],
                 "cli_sweep --no-figures --no-progress": ["--no-figures", "--no-progress"]}
 PEER_RTOL = {"numbalsoda": 3e-11, "cvodes": 1e-11}  # docs/performance.md, error <= 1e-6

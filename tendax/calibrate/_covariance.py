@@ -212,7 +212,11 @@ class Evaluator:
         with self._lock:  # threads of a multistart must not compile it twice
             exe = self._compiled.get(key)
             if exe is None:
-                exe = self._compiled[key] = self._jits[batched].lower(*args).compile()
+                # Lowering may trace parts of the program again (derivative rules):
+                # under the same NaN mode as `rj` itself, so it stays callback-free.
+                with runtime_checks(False):
+                    lowered = self._jits[batched].lower(*args)
+                exe = self._compiled[key] = lowered.compile()
         return exe(*args)
 
     def _safe_rj(self, z, ctx, data):
