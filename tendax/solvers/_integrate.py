@@ -169,7 +169,11 @@ def integrate(
       finite and > 0.
     - `max_steps`: step budget, an integer >= 1.
     - `dt0`: initial step, or None for diffrax's automatic choice.
-    - `throw`: raise inside jit (diffrax runtime error) on failure.
+    - `throw`: raise inside jit (diffrax runtime error) on failure. With `throw=False`
+      the result code says it, and diffrax's checks of its inputs (save times, `dt0`)
+      give NaN instead of raising, so the program holds no host callback
+      (`tendax._internal._errors.runtime_checks`; the entry points check those inputs
+      on the host first).
     - `progress`: show a tqdm progress bar (`tendax._internal._progress`: refreshed at
       most every 30 s when stderr is not a terminal; None: only on a terminal).
     - `jump_ts`: times of discontinuities of the right-hand side, handed to the
