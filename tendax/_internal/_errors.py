@@ -180,6 +180,15 @@ def runtime_checks(enabled: bool):
             _eqx_errors.branched_error_if_impl_jit = previous
 
 
+def _throw_of(fn):
+    """`kwargs -> bool`: the keyword `throw` of a call of `fn`, else `fn`'s default
+    (False when `fn` has none, e.g. one that takes it through `**settings`)."""
+    param = inspect.signature(fn).parameters.get("throw")
+    default = False if param is None or param.default is inspect.Parameter.empty else (
+        param.default)
+    return lambda kwargs: bool(kwargs.get("throw", default))
+
+
 def host_checked(entry):
     """Decorate an entry point with a `throw` argument for calls inside a transform.
 
@@ -190,11 +199,11 @@ def host_checked(entry):
     eagerly it runs as it is: its inputs are concrete (checked on the host) and its
     jitted solve (`checked_jit`) traces its own checks by its static `throw`.
     """
-    default = inspect.signature(entry).parameters["throw"].default
+    throw_of = _throw_of(entry)
 
     @functools.wraps(entry)
     def wrapper(*args, **kwargs):
-        if bool(kwargs.get("throw", default)) or not any(
+        if throw_of(kwargs) or not any(
                 isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves((args, kwargs))):
             return entry(*args, **kwargs)
         with runtime_checks(False):  # held while the caller traces: no execution here
@@ -212,13 +221,11 @@ def checked_jit(fn):
     transform `throw=True` keeps the in-graph raise. The mode is part of the jit cache
     key through `throw`, and the lock of `runtime_checks` is held only while tracing.
     """
-    param = inspect.signature(fn).parameters.get("throw")
-    default = False if param is None or param.default is inspect.Parameter.empty else (
-        param.default)
+    throw_of = _throw_of(fn)
 
     @functools.wraps(fn)
     def traced(*args, **kwargs):
-        with runtime_checks(bool(kwargs.get("throw", default))):
+        with runtime_checks(throw_of(kwargs)):
             return fn(*args, **kwargs)
 
     return eqx.filter_jit(traced)

@@ -15,6 +15,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ._batching import float_array
+
 
 def is_concrete(x) -> bool:
     """True when `x` holds a value now (not a tracer inside jit/vmap/grad)."""
@@ -161,6 +163,4 @@ def tolerance_arrays(rtol, atol):
     **Raises:** `ValueError` as `check_tolerances`.
     """
     check_tolerances(rtol, atol)
-    if isinstance(rtol, jax.Array) or isinstance(atol, jax.Array):
-        return jnp.asarray(rtol, dtype=float), jnp.asarray(atol, dtype=float)
-    return np.asarray(rtol, dtype=np.float64), np.asarray(atol, dtype=np.float64)
+    return float_array(rtol), float_array(atol)
