@@ -344,7 +344,7 @@ def simulate_contraction(unit: MuscleTendonUnit, path: LengthPath | None = None,
         raise TypeError(f"path must be a tendax.mtu LengthPath, got {type(path).__name__}.")
     if isinstance(unit.muscle, MuscleParams):
         check_dampers(unit.muscle.eta_m, unit.tendon.damping())
-    ts = check_save_times(t1, ts, 501)
+    t1, ts = check_save_times(t1, ts, 501)
     u_fn = floats_as_arrays(_as_excitation(excitation))
     solver = make_solver(solver, preset=SOLVER_PRESET)
     # Sampled paths are shared by the batch (their sample axis is not a batch axis).

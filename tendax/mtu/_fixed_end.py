@@ -264,14 +264,17 @@ def check_dampers(eta_m, eta_t):
 
 
 def check_save_times(t1, ts, n: int):
-    """`t1 > 0` (s) and the save times `ts` in `[0, t1]` (default `n` equispaced points),
-    as a float array; `ValueError` otherwise."""
+    """`(t1, ts)`: `t1 > 0` (s) and the save times `ts` in `[0, t1]` (default `n`
+    equispaced points) as a float array; `ValueError` otherwise.
+
+    A traced `t1` comes back guarded: the solve must use the returned one, so that
+    its check runs before diffrax's own checks of the save times against it."""
     t1 = check_positive("t1", t1, unit="s")
     if ts is None:
         ts = jnp.linspace(0.0, t1, n)
     ts = jnp.asarray(ts, dtype=float)
     check_ts(ts, t1)
-    return ts
+    return t1, ts
 
 
 def all_concrete(*trees) -> bool:
@@ -342,7 +345,7 @@ def fixed_end_contraction(
     muscle = muscle.check()
     tendon = tendon.check()
     check_dampers(muscle.eta_m, tendon.eta_t)
-    ts = check_save_times(t1, ts, 1001)
+    t1, ts = check_save_times(t1, ts, 1001)
     u_fn = floats_as_arrays(_as_command(u))
     solver = make_solver(solver, preset=SOLVER_PRESET)
     params = as_arrays(MTUParams(muscle, tendon))

@@ -210,7 +210,8 @@ def check_strain(eps, name: str = "eps"):
     """
     if not is_concrete(eps):
         return eqx.error_if(eps, jnp.any(eps <= -1),
-                            f"{name}: tissue strains must be > -1 (-100 %).")
+                            f"{name} must be > -1 (a strain of -100 % is zero length). "
+                            "Strains are fractions: 0.05 is 5 %.")
     e = np.asarray(eps)
     if np.any(e <= -1):
         raise ValueError(
