@@ -42,6 +42,7 @@ _NAMES = {
     "TendonParams": "tendon._params",
     "ToleranceWarning": "string._solve",
     "UnitWarning": "_internal._params",
+    "check_units": "_internal._params",
     "sweep_grid": "grid",
 }
 __all__ = sorted(set(_SUBPACKAGES) - {"cli"} | set(_NAMES) | {"__version__"})
@@ -79,6 +80,7 @@ if TYPE_CHECKING:  # the same names, eagerly, for type checkers and IDEs
     from . import tendon as tendon
     from ._internal._errors import SolverError as SolverError
     from ._internal._params import UnitWarning as UnitWarning
+    from ._internal._params import check_units as check_units
     from .grid import GridResult as GridResult
     from .grid import sweep_grid as sweep_grid
     from .muscle._params import MuscleParams as MuscleParams

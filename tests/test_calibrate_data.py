@@ -61,7 +61,7 @@ def test_metadata_that_is_not_a_number_with_a_unit_stays_a_string(tmp_path):
     curve = cal.load_curve(path)
     assert curve.meta == {"subject": "12 years old", "freq": 1.5, "gain": 3.0,
                           "note": "1_5 kN"}
-    assert curve.lines["freq"] == 2 and curve.lines[("row", 1)] == 7
+    assert curve.lines["freq"] == 2 and curve.row_line(1) == 7
 
 
 def test_latin1_file_names_the_file_the_line_and_the_fix(tmp_path):
@@ -137,3 +137,87 @@ def test_missing_freq_names_the_flag_and_the_header_line(tmp_path):
                                          r"Python\) or add a line '# freq = 1\.5 Hz' above the "
                                          r"header of .*curve\.csv"):
         cal.string_data(cal.load_curve(path))
+
+
+# ------------------------------------------------- units of the right dimension (issue 24)
+
+
+def test_a_length_unit_on_the_time_axis_is_refused(tmp_path):
+    # `t [mm]` once became 0.002 "s" and the fit ran on it.
+    path = _write(tmp_path, "# freq = 1.25 Hz\nt [mm], X1 [m], X2 [m]\n0, 0, 0\n2, 1e-3, 1e-3\n")
+    with pytest.raises(ValueError, match=r"the string fit: .*curve\.csv, line 2: column 't' "
+                                         r"is in \[mm\], a length; it must be a time "
+                                         r"\(\[s\], \[ms\], \[min\]\)"):
+        cal.string_data(cal.load_curve(path))
+
+
+@pytest.mark.parametrize("header,column,dimension", [
+    ("strain [MPa], stress [MPa]", "strain", "dimensionless"),
+    ("strain [-], stress [mm]", "stress", "stress"),
+    ("force [N/mm], stiffness [N/mm]", "force", "force"),
+])
+def test_tendon_columns_need_their_dimension(tmp_path, header, column, dimension):
+    path = _write(tmp_path, f"{header}\n0.01, 1\n0.02, 2\n")
+    with pytest.raises(ValueError, match=rf"column '{column}' .* it must be a {dimension}"):
+        cal.tendon_data(cal.load_curve(path))
+
+
+def test_mtu_force_column_needs_a_force_unit(tmp_path):
+    path = _write(tmp_path, "t [s], force [Pa]\n0, 1\n1, 2\n")
+    with pytest.raises(ValueError, match=r"column 'force' is in \[Pa\], a stress; it must be "
+                                         r"a force \(\[N\], \[kN\], \[mN\]\)"):
+        cal.mtu_data(cal.load_curve(path))
+
+
+def test_length_path_csv_checks_both_dimensions(tmp_path):
+    from tendax.mtu import SampledLength, excitation_from_csv
+
+    bad_time = _write(tmp_path, "t [m], l_MT [mm]\n0, 300\n1, 301\n", name="a.csv")
+    with pytest.raises(ValueError, match=r"a\.csv, line 1: column 't' is in \[m\], a length"):
+        SampledLength.from_csv(bad_time)
+    bad_length = _write(tmp_path, "t [s], l_MT [N]\n0, 300\n1, 301\n", name="b.csv")
+    with pytest.raises(ValueError, match=r"column 'l_MT' is in \[N\], a force; it must be a "
+                                         r"length"):
+        SampledLength.from_csv(bad_length)
+    bad_u = _write(tmp_path, "t [s], u [ms]\n0, 0.1\n1, 0.2\n", name="c.csv")
+    with pytest.raises(ValueError, match=r"column 'u' is in \[ms\], a time; it must be a "
+                                         r"dimensionless"):
+        excitation_from_csv(bad_u)
+
+
+# ----------------------------------------------------------- the fast reader (issue 24)
+
+
+def test_fast_and_careful_readers_agree(tmp_path):
+    # A block of plain numbers is parsed by NumPy; one comment line sends the same
+    # numbers through the line-by-line reader. Same values, same row line numbers.
+    rng = np.random.default_rng(0)
+    t = np.cumsum(rng.uniform(0.1, 1.0, 200))
+    x = rng.normal(size=200) * 1e-3
+    rows = "".join(f"{float(a)!r}, {float(b)!r}\n" for a, b in zip(t, x, strict=True))
+    fast = cal.load_curve(_write(tmp_path, "t [ms], x [mm]\n" + rows, name="f.csv"))
+    careful = cal.load_curve(_write(tmp_path, "t [ms], x [mm]\n# a note\n" + rows,
+                                    name="c.csv"))
+    np.testing.assert_array_equal(fast["t"], t * 1e-3)
+    np.testing.assert_array_equal(fast["x"], careful["x"])
+    assert fast.row_line(0) == 2 and careful.row_line(0) == 3
+    assert fast.row_line(199) == 201 and careful.row_line(199) == 202
+
+
+def test_blank_lines_and_crlf_keep_row_lines(tmp_path):
+    path = _write(tmp_path, "t [s], x [m]\r\n0, 1\r\n\r\n1, 2\r\n2, 3\r\n")
+    curve = cal.load_curve(path)
+    np.testing.assert_array_equal(curve["x"], [1, 2, 3])
+    assert [curve.row_line(i) for i in range(3)] == [2, 4, 5]
+
+
+def test_a_ragged_row_in_a_plain_block_names_its_line(tmp_path):
+    path = _write(tmp_path, "t [s], x [m]\n0, 1\n1, 2, 3\n2, 3\n")
+    with pytest.raises(ValueError, match=r"line 3: 3 fields, the header has 2"):
+        cal.load_curve(path)
+
+
+def test_a_non_increasing_time_names_its_line_in_a_plain_block(tmp_path):
+    path = _write(tmp_path, "t [s], x [m]\n0, 1\n1, 2\n1, 3\n")
+    with pytest.raises(ValueError, match=r"line 4: column 't' must increase, got 1.0 after 1.0"):
+        cal.load_curve(path)

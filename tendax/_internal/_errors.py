@@ -180,6 +180,12 @@ def runtime_checks(enabled: bool):
             _eqx_errors.branched_error_if_impl_jit = previous
 
 
+def checks_raise() -> bool:
+    """Whether the checks of traced values traced now raise (False inside
+    `runtime_checks(False)`, where they give NaN)."""
+    return _NAN_IMPL is None or _eqx_errors.branched_error_if_impl_jit is not _NAN_IMPL
+
+
 def _throw_of(fn):
     """`kwargs -> bool`: the keyword `throw` of a call of `fn`, else `fn`'s default
     (False when `fn` has none, e.g. one that takes it through `**settings`)."""

@@ -112,23 +112,64 @@ def _message(cls: str, name: str, spec: dict, got) -> str:
     return msg + "."
 
 
-def _warn_unit(cls: str, name: str, spec: dict, v: np.ndarray, stacklevel: int) -> None:
+def unit_findings(cls: str, name: str, spec: dict, v: np.ndarray) -> list[str]:
+    """Messages for the entries of a concrete `v` far outside the field's typical range.
+
+    A scalar gives one message; a batch one naming the offending members (their flat
+    indices and values, the first five), so a grid built from presets says which
+    member carries the mistake.
+    """
     typical = spec.get("typical")
     if typical is None or v.size == 0:
-        return
+        return []
     lo, hi = typical
-    mag = np.abs(v[v != 0]) if spec["domain"] in ("real", "nonnegative") else np.abs(v)
-    if mag.size and (np.any(mag < lo / UNIT_WARNING_FACTOR)
-                     or np.any(mag > hi * UNIT_WARNING_FACTOR)):
-        unit = spec["unit"]
-        warnings.warn(
-            f"{cls}.{name} = {v.tolist() if v.ndim else float(v)!r} lies outside its "
-            f"typical range [{lo:g}, {hi:g}] {unit}: the value is read in SI units "
-            f"({unit}); check that it was not given in another unit (MPa for Pa, mm or "
-            "µm for m, % for a fraction).",
-            UnitWarning,
-            stacklevel=stacklevel,
-        )
+    mag = np.abs(v)
+    # Zero is a legitimate value of a real or nonnegative field (no damping, no offset).
+    skip = (v == 0) if spec["domain"] in ("real", "nonnegative") else np.zeros(v.shape, bool)
+    with np.errstate(invalid="ignore"):
+        out = ~skip & np.isfinite(v) & ((mag < lo / UNIT_WARNING_FACTOR)
+                                        | (mag > hi * UNIT_WARNING_FACTOR))
+    if not np.any(out):
+        return []
+    unit = spec["unit"]
+    if v.ndim == 0:
+        what, verb = f"{cls}.{name} = {float(v)!r}", "lies"
+    else:
+        idx = np.flatnonzero(out.reshape(-1))
+        shown = ", ".join(f"[{i}] = {float(v.reshape(-1)[i])!r}" for i in idx[:5])
+        more = f" and {idx.size - 5} more" if idx.size > 5 else ""
+        what = f"{cls}.{name}: {idx.size} of {v.size} batch members ({shown}{more})"
+        verb = "lies" if idx.size == 1 else "lie"
+    return [
+        f"{what} {verb} outside its typical range [{lo:g}, {hi:g}] {unit}: the value is "
+        f"read in SI units ({unit}); check that it was not given in another unit (MPa "
+        "for Pa, mm or µm for m, ms for s, % for a fraction)."
+    ]
+
+
+def _warn_unit(cls: str, name: str, spec: dict, v: np.ndarray, stacklevel: int) -> None:
+    for message in unit_findings(cls, name, spec, v):
+        warnings.warn(message, UnitWarning, stacklevel=stacklevel)
+
+
+def _warn_unit_traced(cls: str, name: str, spec: dict, v) -> None:
+    """The unit-mistake warning of a traced value, given on the host once it is known.
+
+    Inside the caller's `jit`/`vmap`/`grad` the value is not known at trace time; a
+    `jax.debug.callback` warns when the program runs. Only where the checks of traced
+    values raise (`runtime_checks(True)`, the default): such a program holds host
+    callbacks already, while a callback-free one (`throw=False`, result codes) stays
+    free of them; `tendax.check_units` checks a batch before a transform.
+    """
+    from ._errors import checks_raise  # _errors imports the validators of this package
+
+    if spec.get("typical") is None or not checks_raise():
+        return
+
+    def warn(value):
+        _warn_unit(cls, name, spec, np.asarray(value, dtype=np.float64), stacklevel=2)
+
+    jax.debug.callback(warn, v)
 
 
 def check_value(cls: str, name: str, spec: dict, value, *, warn: bool = True,
@@ -150,6 +191,8 @@ def check_value(cls: str, name: str, spec: dict, value, *, warn: bool = True,
         return value
     if _is_traced(value):
         v = jnp.asarray(value)
+        if warn:
+            _warn_unit_traced(cls, name, spec, v)
         return eqx.error_if(v, _violations(spec["domain"], v),
                             _message(cls, name, spec, None))
     try:
@@ -192,6 +235,56 @@ def check_fields(module, *, warn: bool = True, stacklevel: int = 5):
         return module
     return eqx.tree_at(lambda m: [getattr(m, n) for n in names], module, values,
                        is_leaf=lambda x: x is None)
+
+
+def check_units(params, *, warn: bool = True) -> list[str]:
+    """Check every declared field of `params` against its typical range, on the host.
+
+    The unit-mistake check (`E = 20` meant as MPa, `r_f = 4` as µm, `tau_a = 15` as ms)
+    runs on concrete values when an entry point is called. Call this before handing
+    parameters to your own `jax.jit`/`vmap`/`grad` (a fit's loss, a batch built with
+    `jnp.stack`): there a solve called with `throw=False` does not look at them, and
+    with `throw=True` it warns only when the program runs.
+
+    **Arguments:**
+
+    - `params`: a tendax parameter Module (`StringParams`, `TendonParams`,
+      `MuscleParams`, `MTUParams`, a `MuscleTendonUnit`, ...), possibly batched;
+      nested Modules are checked too.
+    - `warn`: also issue each finding as a `UnitWarning`.
+
+    **Returns:** the findings as messages (empty when every value is typical); a
+    batch names its offending members.
+
+    **Raises:** `TypeError` for traced fields (call it outside the transform);
+    `ValueError` for a value outside its domain (as `params.check()`).
+    """
+    findings = []
+
+    def visit(module):
+        cls = type(module).__name__
+        for f in dataclasses.fields(module):
+            value = getattr(module, f.name)
+            if isinstance(value, eqx.Module):
+                visit(value)
+            elif "domain" in f.metadata and value is not None:
+                if _is_traced(value):
+                    raise TypeError(
+                        f"check_units: {cls}.{f.name} is traced; call check_units on the "
+                        "concrete parameters, before jax.jit/vmap/grad."
+                    )
+                check_value(cls, f.name, f.metadata, value, warn=False)
+                v = np.asarray(jax.device_get(value), dtype=np.float64)
+                findings.extend(unit_findings(cls, f.name, f.metadata, v))
+
+    if not isinstance(params, eqx.Module):
+        raise TypeError(f"check_units needs a tendax parameter Module, got "
+                        f"{type(params).__name__}.")
+    visit(params)
+    if warn:
+        for message in findings:
+            warnings.warn(message, UnitWarning, stacklevel=2)
+    return findings
 
 
 def _format_value(v) -> str:

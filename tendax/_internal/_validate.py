@@ -34,7 +34,7 @@ def _check(name: str, value, ok, rule: str, hint: str = ""):
     the caller's jit) or jax.numpy (traced)."""
     if not is_concrete(value):
         v = jnp.asarray(value)
-        return eqx.error_if(v, ~ok(v, jnp), f"{name} must be {rule}.")
+        return eqx.error_if(v, ~ok(v, jnp), f"{name} must be {rule}.{hint}")
     v = _as_numpy(value)
     if not np.all(ok(v, np)):
         raise ValueError(f"{name} must be {rule}, got {v!r}.{hint}")

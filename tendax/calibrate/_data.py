@@ -22,6 +22,7 @@ import dataclasses
 import math
 import os
 import re
+import warnings
 
 import numpy as np
 
@@ -48,6 +49,19 @@ _NONFINITE = re.compile(r"[+-]?(nan|inf|infinity)", re.IGNORECASE)
 _HEADER = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*[\[(]\s*([^\])]*?)\s*[\])]\s*$")
 
 
+#: The physical dimension of each SI unit, for the columns a reader declares.
+DIMENSION = {
+    "-": "dimensionless", "s": "time", "Hz": "frequency", "m": "length", "N": "force",
+    "Pa": "stress", "N/m": "stiffness", "m/s": "velocity", "kg": "mass",
+    "N s/m": "damping",
+}
+
+
+def units_of(dimension: str) -> list:
+    """The units of `UNITS` with the given dimension (for messages)."""
+    return [u for u, si in SI_UNIT.items() if DIMENSION[si] == dimension]
+
+
 @dataclasses.dataclass(frozen=True)
 class Curve:
     """A measured curve: SI columns by name, their SI units, and metadata."""
@@ -61,8 +75,12 @@ class Curve:
     path: str | None = None
     """The file it came from."""
     lines: dict = dataclasses.field(default_factory=dict)
-    """Line number in the file of each metadata key and of each data row
-    (`lines["freq"]`, `lines[("row", i)]`), for messages."""
+    """Line number in the file of each metadata key and of the header
+    (`lines["freq"]`, `lines["header"]`), for messages."""
+    row_lines: np.ndarray | None = None
+    """Line number in the file of each data row (`row_line(i)`)."""
+    file_units: dict = dataclasses.field(default_factory=dict)
+    """Column name -> the unit as written in the header (`"mm"` for `x [mm]`)."""
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.columns[name]
@@ -78,11 +96,29 @@ class Curve:
         """Column names in file order."""
         return list(self.columns)
 
+    def row_line(self, i: int) -> int | None:
+        """The line number in the file of data row `i` (None when not from a file)."""
+        return None if self.row_lines is None else int(self.row_lines[i])
+
 
 def _unit_factor(unit: str, where: str) -> float:
     if unit not in UNITS:
         raise ValueError(f"{where}: unknown unit {unit!r}; use one of {sorted(UNITS)}.")
     return UNITS[unit]
+
+
+def check_dimension(where: str, name: str, unit: str, expected) -> None:
+    """`ValueError` unless the SI unit `unit` of column `name` has a dimension in
+    `expected` (a name of `DIMENSION`'s values, or a tuple of them)."""
+    expected = (expected,) if isinstance(expected, str) else tuple(expected)
+    got = DIMENSION.get(SI_UNIT.get(unit, unit))
+    if got in expected:
+        return
+    allowed = ", ".join(f"[{u}]" for d in expected for u in units_of(d))
+    raise ValueError(
+        f"{where}: column {name!r} is in [{unit}], a {got}; it must be a "
+        f"{' or '.join(expected)} ({allowed})."
+    )
 
 
 def _parse_meta(text: str):
@@ -98,19 +134,21 @@ def _parse_meta(text: str):
     return key, float(parts[0]) * UNITS[unit] if unit in UNITS else value
 
 
-def _read_lines(path: str) -> list:
-    """The file's lines as text (UTF-8, an optional BOM dropped)."""
-    with open(path, "rb") as fh:
-        raw = fh.read()
+def _not_utf8(path: str, raw: bytes, start: int) -> ValueError:
+    line = raw.count(b"\n", 0, start) + 1
+    return ValueError(
+        f"{path}, line {line}: byte {raw[start:start + 1]!r} is not UTF-8 (the file "
+        "is probably Latin-1/Windows-1252); save it as UTF-8 (Excel: 'CSV UTF-8', "
+        "or `iconv -f latin1 -t utf-8`)."
+    )
+
+
+def _decode(path: str, raw: bytes, start: int = 0) -> str:
+    """`raw[start:]` as text (UTF-8, an optional BOM dropped)."""
     try:
-        return raw.decode("utf-8-sig").splitlines()
+        return raw[start:].decode("utf-8-sig")
     except UnicodeDecodeError as e:
-        line = raw.count(b"\n", 0, e.start) + 1
-        raise ValueError(
-            f"{path}, line {line}: byte {raw[e.start:e.start + 1]!r} is not UTF-8 (the file "
-            "is probably Latin-1/Windows-1252); save it as UTF-8 (Excel: 'CSV UTF-8', "
-            "or `iconv -f latin1 -t utf-8`)."
-        ) from None
+        raise _not_utf8(path, raw, start + e.start) from None
 
 
 def _number(field: str, where: str) -> float:
@@ -123,7 +161,56 @@ def _number(field: str, where: str) -> float:
     raise ValueError(f"{where}: {field!r} is not a number{hint}.")
 
 
-def load_curve(path, *, required=(), monotone=None) -> Curve:
+def _parse_fast(path: str, skip: int, n_cols: int):
+    """The rows after the first `skip` lines as an `(n, n_cols)` array, parsed by NumPy
+    in C straight from the file, or None when they need the careful reader.
+
+    NumPy refuses what the careful reader refuses (`1_5`, `1,5`, `0x10`, a ragged row,
+    a comment line: `comments=None`) except non-finite values, checked here; a file
+    that is not UTF-8 is refused too. The careful reader then names the line."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # an empty block: the careful reader says so
+            table = np.loadtxt(path, delimiter=",", skiprows=skip, comments=None,
+                               dtype=np.float64, ndmin=2, encoding="utf-8-sig")
+    except (ValueError, UnicodeDecodeError):
+        return None
+    if table.shape[1] != n_cols or not np.all(np.isfinite(table)):
+        return None
+    return table
+
+
+def _parse_rows(path: str, lines: list, first: int, names: list):
+    """`(table, row line numbers)` of the data lines `lines` (line numbers from
+    `first`), one field at a time: every message names the line and column."""
+    rows, row_lines = [], []
+    for no, line in enumerate(lines, start=first):
+        text = line.strip()
+        if not text or text.startswith("#"):
+            continue
+        fields = [f.strip() for f in text.split(",")]
+        if len(fields) != len(names):
+            raise ValueError(
+                f"{path}, line {no}: {len(fields)} fields, the header has {len(names)}."
+            )
+        rows.append([_number(field, f"{path}, line {no}, column {name!r}")
+                     for name, field in zip(names, fields, strict=True)])
+        row_lines.append(no)
+    return np.asarray(rows, dtype=float).reshape(-1, len(names)), np.asarray(row_lines)
+
+
+def _row_lines(path: str, raw: bytes, start: int, first: int, n: int) -> np.ndarray:
+    """Line numbers of the `n` data rows in `raw[start:]`: consecutive from `first`
+    when the block has no blank line (the common case), else counted."""
+    n_lines = raw.count(b"\n", start) + (0 if raw.endswith(b"\n") or start >= len(raw)
+                                         else 1)
+    if n_lines == n:
+        return np.arange(first, first + n)
+    lines = _decode(path, raw, start).split("\n")
+    return np.asarray([no for no, line in enumerate(lines, start=first) if line.strip()])
+
+
+def load_curve(path, *, required=(), monotone=None, dimensions=None) -> Curve:
     """Read a curve from a CSV with named columns and units in the header.
 
     **Arguments:**
@@ -132,35 +219,50 @@ def load_curve(path, *, required=(), monotone=None) -> Curve:
     - `required`: column names that must be present.
     - `monotone`: names of columns that must strictly increase; default the first
       column (the independent variable: strain, force or time).
+    - `dimensions`: column name -> the dimension its unit must have (`"time"`,
+      `"length"`, `"force"`, `"stress"`, `"dimensionless"`, ... of `DIMENSION`, or a
+      tuple of them), for the columns the caller reads; e.g. `{"t": "time"}` refuses
+      `t [mm]`.
 
     **Returns:** a `Curve` with SI columns.
 
     **Raises:** `ValueError` naming the file and line for a missing file or header,
-    a file that is not UTF-8, a header entry without a unit, an unknown unit, a
-    missing required column, a row with the wrong number of fields, a value that is
-    not a plain decimal number (`1_5`, `1,5`), a NaN or infinite value, a
-    non-increasing monotone column, or fewer than two data rows.
+    a file that is not UTF-8, a header entry without a unit, an unknown unit, a unit
+    of the wrong dimension, a missing required column, a row with the wrong number
+    of fields, a value that is not a plain decimal number (`1_5`, `1,5`), a NaN or
+    infinite value, a non-increasing monotone column, or fewer than two data rows.
+
+    A large file of plain numbers is parsed by NumPy (about a second per 10^6 rows);
+    a file with comments between the rows, or a bad value, line by line.
     """
     path = os.fspath(path)
     if not os.path.isfile(path):
         raise ValueError(f"{path}: no such file.")
-    lines = _read_lines(path)
-    meta, where, header_no = {}, {}, None
-    for no, line in enumerate(lines, start=1):
-        text = line.strip()
-        if not text:
+    with open(path, "rb") as fh:
+        raw = fh.read()
+    meta, where, header_no, pos, no = {}, {}, None, 0, 0
+    while pos < len(raw):
+        end = raw.find(b"\n", pos)
+        end = len(raw) if end < 0 else end
+        try:
+            line = raw[pos:end].decode("utf-8-sig" if pos == 0 else "utf-8").strip()
+        except UnicodeDecodeError as e:
+            raise _not_utf8(path, raw, pos + e.start) from None
+        no, pos = no + 1, end + 1
+        if not line:
             continue
-        if text.startswith("#"):
-            if "=" in text:
-                key, value = _parse_meta(text[1:])
+        if line.startswith("#"):
+            if "=" in line:
+                key, value = _parse_meta(line[1:])
                 meta[key], where[key] = value, no
             continue
-        header_no = no
+        header_no, header = no, line
         break
     if header_no is None:
         raise ValueError(f"{path}: no header line (e.g. 'strain [-], stress [MPa]').")
-    names, factors, units = [], [], {}
-    for entry in lines[header_no - 1].split(","):
+    where["header"] = header_no
+    names, factors, units, written = [], [], {}, []
+    for entry in header.split(","):
         m = _HEADER.match(entry)
         if m is None:
             raise ValueError(
@@ -172,44 +274,39 @@ def load_curve(path, *, required=(), monotone=None) -> Curve:
             raise ValueError(f"{path}, line {header_no}: column {name!r} appears twice.")
         factors.append(_unit_factor(unit, f"{path}, line {header_no}"))
         names.append(name)
+        written.append(unit)
         units[name] = SI_UNIT[unit]
+        if dimensions and name in dimensions:
+            check_dimension(f"{path}, line {header_no}", name, unit, dimensions[name])
     missing = [c for c in required if c not in units]
     if missing:
         raise ValueError(
             f"{path}, line {header_no}: missing column(s) {missing}; the header has "
             f"{names}."
         )
-    rows, row_lines = [], []
-    for no in range(header_no + 1, len(lines) + 1):
-        text = lines[no - 1].strip()
-        if not text or text.startswith("#"):
-            continue
-        fields = [f.strip() for f in text.split(",")]
-        if len(fields) != len(names):
-            raise ValueError(
-                f"{path}, line {no}: {len(fields)} fields, the header has {len(names)}."
-            )
-        row = []
-        for name, field in zip(names, fields, strict=True):
-            row.append(_number(field, f"{path}, line {no}, column {name!r}"))
-        where[("row", len(rows))] = no
-        rows.append(row)
-        row_lines.append(no)
-    if len(rows) < 2:
-        raise ValueError(f"{path}: needs at least two data rows, found {len(rows)}.")
-    table = np.asarray(rows, dtype=float) * np.asarray(factors)
+    table = _parse_fast(path, header_no, len(names))
+    if table is not None:
+        row_lines = _row_lines(path, raw, pos, header_no + 1, table.shape[0])
+    else:
+        lines = _decode(path, raw).splitlines()[header_no:]
+        table, row_lines = _parse_rows(path, lines, header_no + 1, names)
+    if table.shape[0] < 2:
+        raise ValueError(f"{path}: needs at least two data rows, found {table.shape[0]}.")
+    raw = table
+    table = table * np.asarray(factors)
     columns = {n: table[:, i] for i, n in enumerate(names)}
     for name in (names[:1] if monotone is None else monotone):
         if name not in columns:
             raise ValueError(f"{path}: monotone column {name!r} is not in {names}.")
         bad = np.nonzero(np.diff(columns[name]) <= 0)[0]
         if bad.size:
-            i = int(bad[0]) + 1
+            i, k = int(bad[0]) + 1, names.index(name)
             raise ValueError(
                 f"{path}, line {row_lines[i]}: column {name!r} must increase, got "
-                f"{rows[i][names.index(name)]!r} after {rows[i - 1][names.index(name)]!r}."
+                f"{float(raw[i, k])!r} after {float(raw[i - 1, k])!r}."
             )
-    return Curve(columns=columns, units=units, meta=meta, path=path, lines=where)
+    return Curve(columns=columns, units=units, meta=meta, path=path, lines=where,
+                 row_lines=row_lines, file_units=dict(zip(names, written, strict=True)))
 
 
 def save_curve(path, columns: dict, *, units: dict, meta: dict | None = None) -> None:
@@ -245,16 +342,21 @@ def _origin(data, name: str, i: int | None = None) -> str:
     path = getattr(data, "path", None)
     if path is None:
         return f"column {name!r}" + ("" if i is None else f" (index {i})") + " of the data"
-    line = getattr(data, "lines", {}).get(("row", i)) if i is not None else None
+    line = data.row_line(i) if i is not None and isinstance(data, Curve) else None
     return f"{path}" + ("" if line is None else f", line {line}") + f", column {name!r}"
 
 
-def record_column(data, names, what: str) -> np.ndarray:
+def record_column(data, names, what: str, dimension=None) -> np.ndarray:
     """The first of `names` in `data` as a finite 1-D float64 array of >= 2 samples.
 
+    **Arguments:** `data` a `Curve` or a mapping of arrays (SI units); `names` the
+    accepted column names; `what` the reader, for messages; `dimension` the dimension
+    the column's unit must have (`"time"`, `"length"`, ... of `DIMENSION`, or a tuple
+    of them), checked for a `Curve` (a mapping carries no units).
+
     **Raises:** `ValueError` naming the column (and file and line for a `Curve`) when
-    none is present, or the column is not 1-D, has fewer than two samples or holds a
-    NaN/inf.
+    none is present, its unit has another dimension, or the column is not 1-D, has
+    fewer than two samples or holds a NaN/inf.
     """
     for name in names:
         if name in data:
@@ -262,6 +364,10 @@ def record_column(data, names, what: str) -> np.ndarray:
     else:
         have = data.names if isinstance(data, Curve) else sorted(data)
         raise ValueError(f"{what} needs a column named one of {list(names)}; found {have}.")
+    if dimension is not None and isinstance(data, Curve):
+        line = data.lines.get("header")
+        check_dimension(f"{what}: {data.path}" + ("" if line is None else f", line {line}"),
+                        name, data.file_units.get(name, data.units[name]), dimension)
     try:
         values = np.asarray(data[name], dtype=float)
     except (TypeError, ValueError):

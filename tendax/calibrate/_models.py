@@ -37,8 +37,9 @@ TENDON_FREE = ("r_a", "r_f", "E_hat")
 MTU_FREE = ("muscle.F_max", "tendon.eta_t")
 
 
-def _column(data, names, what):
-    return record_column(data, names, what)  # finite, 1-D, >= 2 samples (_data.py)
+def _column(data, names, what, dimension):
+    # finite, 1-D, >= 2 samples, a unit of this dimension (_data.py)
+    return record_column(data, names, what, dimension)
 
 
 def _scale(values, noise, name):
@@ -164,8 +165,9 @@ def string_data(data, *, freq=None, t1=None, y0=None, noise=None) -> dict:
     **Raises:** `ValueError` for a missing column or frequency, `t` not starting at
     or after 0.
     """
-    t = _column(data, ("t",), "the string fit")
-    x1, x2 = _column(data, ("X1",), "the string fit"), _column(data, ("X2",), "the string fit")
+    t = _column(data, ("t",), "the string fit", "time")
+    x1 = _column(data, ("X1",), "the string fit", "length")
+    x2 = _column(data, ("X2",), "the string fit", "length")
     check_lengths(data, "the string fit", t=t, X1=x1, X2=x2)
     freq = record_freq(data, freq)
     if t[0] < 0:
@@ -261,15 +263,15 @@ def tendon_data(data, *, noise=None):
     """
     names = data.names if isinstance(data, Curve) else list(data)
     if "strain" in names and "stress" in names:
-        kind, pair = "stress", ("strain", "stress")
+        kind, pair, dims = "stress", ("strain", "stress"), ("dimensionless", "stress")
     elif "force" in names and "stiffness" in names:
-        kind, pair = "stiffness", ("force", "stiffness")
+        kind, pair, dims = "stiffness", ("force", "stiffness"), ("force", "stiffness")
     else:
         raise ValueError(
             "the tendon fit needs columns strain [-], stress [Pa] or force [N], "
             f"stiffness [N/m]; found {names}."
         )
-    x, y = (_column(data, (c,), "the tendon fit") for c in pair)
+    x, y = (_column(data, (c,), "the tendon fit", d) for c, d in zip(pair, dims, strict=True))
     check_lengths(data, "the tendon fit", **{pair[0]: x, pair[1]: y})
     d = {"x": jnp.asarray(x), "y": jnp.asarray(y), "scale": jnp.asarray(_scale(y, noise, kind))}
     return kind, d
@@ -373,8 +375,8 @@ class MTUResiduals:
 
 def mtu_data(data, *, t1=None, noise=None) -> dict:
     """Data pytree of `MTUResiduals` from a curve with `t` (s) and `force` (N)."""
-    t = _column(data, ("t",), "the mtu fit")
-    force = _column(data, ("force",), "the mtu fit")
+    t = _column(data, ("t",), "the mtu fit", "time")
+    force = _column(data, ("force",), "the mtu fit", "force")
     check_lengths(data, "the mtu fit", t=t, force=force)
     if t[0] < 0:
         raise ValueError(f"times must be >= 0, got t[0] = {t[0]}.")

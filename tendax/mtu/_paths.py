@@ -136,11 +136,13 @@ class SampledLength(LengthPath):
         """Read `time` and `length` columns of a `tendax.calibrate.load_curve` CSV
         (units in the header, converted to SI), e.g. `t [s], l_MT [mm]`.
 
-        **Raises:** `ValueError` from `load_curve` (missing file or column, bad unit, ...).
+        **Raises:** `ValueError` from `load_curve` (missing file or column, bad unit, a
+        time column not in a time unit or a length column not in a length unit, ...).
         """
         from ..calibrate._data import load_curve
 
-        curve = load_curve(path, required=(time, length), monotone=(time,))
+        curve = load_curve(path, required=(time, length), monotone=(time,),
+                           dimensions={time: "time", length: "length"})
         return cls(curve[time], curve[length])
 
     def __call__(self, t):
@@ -164,7 +166,8 @@ def excitation_from_csv(path, *, time="t", value="u", hold="linear") -> Samples:
     """
     from ..calibrate._data import load_curve
 
-    curve = load_curve(path, required=(time, value), monotone=(time,))
+    curve = load_curve(path, required=(time, value), monotone=(time,),
+                       dimensions={time: "time", value: "dimensionless"})
     u = curve[value]
     if np.any(u < 0) or np.any(u > 1):
         raise ValueError(f"{path}: the excitation column {value!r} must lie in [0, 1] "
