@@ -154,6 +154,31 @@ class TestString:
         _good_runs("string.simulate", mode)
 
 
+    @pytest.mark.parametrize("mode", MODES)
+    def test_unit_mistake_warns(self, mode):
+        # E = 20 meant as 20 MPa: a UnitWarning eagerly, and from the host once the
+        # traced value is known inside jit, vmap (per member) and grad.
+        good = ENTRIES["string.simulate"][1]
+        with pytest.warns(tendax.UnitWarning, match=r"StringParams\.E = 20\.0 lies outside"):
+            jax.block_until_ready(_programs("string.simulate").call(mode, good, "E", 20.0))
+
+
+def test_check_units_names_the_batch_members():
+    batch = eqx.tree_at(lambda q: q.E, string.StringParams(), jnp.array([24e6, 20.0, 24e6, 9.0]))
+    with pytest.warns(tendax.UnitWarning, match=r"StringParams\.E: 2 of 4 batch members "
+                                                r"\(\[1\] = 20\.0, \[3\] = 9\.0\) lie"):
+        found = tendax.check_units(batch)
+    assert len(found) == 1
+    unit = mtu.MuscleTendonUnit(eqx.tree_at(lambda m: m.tau_a, muscle.ThelenParams(), 15.0),
+                                mtu.ThelenTendon())
+    assert [f.split(" =")[0] for f in tendax.check_units(unit, warn=False)] == [
+        "ThelenParams.tau_a"]
+    assert tendax.check_units(tendax.MuscleParams.cat_soleus(), warn=False) == []
+    with pytest.raises(TypeError, match="call check_units on the concrete parameters"):
+        jax.jit(lambda E: tendax.check_units(eqx.tree_at(lambda q: q.E, string.StringParams(),
+                                                          E)))(1.0)
+
+
 class TestSweep:
     @pytest.mark.parametrize("entry,name,mode", _cases("string.sweep"))
     def test_bad_value_raises(self, entry, name, mode):
