@@ -14,7 +14,10 @@ process compiled the chunk solve in a warm-up grid first), the scaling efficienc
 (2-worker rate / (2 x 1-worker rate)), the driver's peak RSS above its level before
 the run (sampled every 5 ms), each worker's peak RSS (`ru_maxrss`, its lifetime) and
 the store size on disk. Then the driver's memory at 10^4 and 10^5 string members
-(the latter stopped after `--max-chunks` chunks): it holds only the run order.
+(the latter stopped after `--max-chunks` chunks): it holds only the run order. First,
+the dask driver's peak RSS over a whole 10^5-member string grid in 1,000 chunks on 2
+workers, for the driver as it is (event-driven, a bounded window of futures) and for
+the polling driver before 0.4 (`--dask-memory-only`: that table alone).
 
 The machine is shared (other jobs run beside this one), so the timings are noisy.
 Run from the repository root: `python benchmarks/grid_scaling.py [--quick]`.
@@ -140,6 +143,71 @@ def run_one(name, model, axes, chunk, client, workers, tmp, max_chunks=None):
     return row
 
 
+# The driver loop before 0.4, kept as the baseline of the driver-memory table: every
+# chunk submitted at once, completion polled with `wait` over all pending futures.
+def _polling_run_dask(client, target, model, axes, cs, todo, bar, stop, path) -> int:
+    from distributed import wait
+
+    from tendax.grid._run import GridInterrupted, run_chunk
+
+    # Most expensive chunks first (the sorted order's tail) so that a worker does not
+    # end the run alone on a costly chunk; the results do not depend on the order.
+    futures = {
+        client.submit(run_chunk, target, model, axes, cs, int(k), pure=False,
+                      priority=int(k), key=f"tendax-grid-chunk-{k}-{os.getpid()}-"
+                                          f"{time.monotonic_ns()}"): int(k)
+        for k in todo
+    }
+    pending, failed = set(futures), 0
+    try:
+        while pending:
+            try:  # a short wait, so that a signal is seen between chunks
+                finished, pending = wait(pending, timeout=0.25, return_when="FIRST_COMPLETED")
+            except TimeoutError:
+                finished = ()
+            for f in finished:
+                info = f.result()  # a chunk's exception is raised here
+                failed += info["failed"]
+                bar.update(info["members"])
+                bar.set_postfix(chunk_steps=info["max_steps"])
+            if stop.count:
+                client.cancel(list(pending))
+                raise stop.interrupted(path, bar.n, bar.total)
+    except GridInterrupted:
+        raise
+    except KeyboardInterrupt:
+        client.cancel(list(pending))
+        raise stop.interrupted(path, bar.n, bar.total, abandoned=True) from None
+    except BaseException:
+        client.cancel(list(pending))
+        raise
+    return failed
+
+
+def dask_driver_memory(model, n, chunk, driver, tmp):
+    """Driver peak RSS above its start for a whole `n`-member string grid on a
+    2-worker LocalCluster, with the current driver or the polling one."""
+    from distributed import Client, LocalCluster
+
+    from tendax.grid import _run
+
+    original = _run._run_dask
+    if driver == "polling (before 0.4)":
+        _run._run_dask = _polling_run_dask
+    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                           dashboard_address=None)
+    client = Client(cluster)
+    try:
+        row = run_one("string-dask-memory", model, string_axes(n), chunk, client, 2, tmp)
+    finally:
+        _run._run_dask = original
+        client.close()
+        cluster.close()
+    row["driver"] = driver
+    row["chunks"] = -(-row["members"] // chunk)
+    return row
+
+
 def _table(rows, cols):
     def cell(v):
         return [round(x) for x in v] if isinstance(v, list) else v
@@ -154,6 +222,8 @@ def main():
     ap.add_argument("--mtu-n", type=int, default=None)
     ap.add_argument("--max-chunks", type=int, default=8, help="chunks of the 10^5 run")
     ap.add_argument("--workers", default="0,1,2", help="0 = in-process")
+    ap.add_argument("--dask-memory-only", action="store_true",
+                    help="only the dask driver-memory table (10^5 members, 1,000 chunks)")
     args = ap.parse_args()
     n_string = args.string_n or (1000 if args.quick else 10_000)
     n_mtu = args.mtu_n or (125 if args.quick else 1000)
@@ -161,8 +231,15 @@ def main():
     tmp = tempfile.mkdtemp(prefix="grid_scaling_")
     string = grid.string_model(**STRING)
     mtu = grid.mtu_model(t1=0.3, n_save=301)
-    rows = []
+    rows, dmem = [], []
     start = time.perf_counter()
+    # The dask driver's memory over a whole run of many chunks, current against polling.
+    n_dask = 1000 if args.quick else 100_000
+    for driver in ("as_completed, bounded window", "polling (before 0.4)"):
+        dmem.append(dask_driver_memory(string, n_dask, max(n_dask // 1000, 1), driver, tmp))
+        print(dmem[-1], flush=True)
+    if args.dask_memory_only:
+        workers = []
     for w, client in clients(workers):
         rows.append(run_one("string", string, string_axes(n_string), 256, client, w, tmp))
         print(rows[-1], flush=True)
@@ -170,7 +247,8 @@ def main():
         print(rows[-1], flush=True)
     # Driver memory against grid size (in-process; the 10^5 grid stopped early).
     mem = []
-    for n, max_chunks in ((10_000, args.max_chunks), (100_000, args.max_chunks)):
+    for n, max_chunks in (() if args.dask_memory_only else
+                          ((10_000, args.max_chunks), (100_000, args.max_chunks))):
         r = run_one("string-memory", string, string_axes(n), 256, None, 0, tmp,
                     max_chunks=max_chunks)
         mem.append(r)
@@ -196,9 +274,13 @@ def main():
         f"{args.max_chunks} chunks)\n",
         _table(mem, ["grid", "members", "chunk", "driver_peak_extra_mb",
                              "store_mb", "members_per_s"]),
+        "\n## Dask driver memory over a whole run (LocalCluster of 2 workers)\n",
+        _table(dmem, ["driver", "members", "chunks", "wall_s", "driver_peak_extra_mb",
+                      "driver_maxrss_mb"]),
         f"\nWhole benchmark: {time.perf_counter() - start:.0f} s.\n",
     ]
-    write_results("grid_scaling", {"rows": rows, "memory": mem, "loadavg": load,
+    write_results("grid_scaling_dask_memory" if args.dask_memory_only else "grid_scaling",
+                  {"rows": rows, "memory": mem, "dask_memory": dmem, "loadavg": load,
                                    "string_settings": STRING}, "\n".join(md))
     print("\n".join(md))
     shutil.rmtree(tmp, ignore_errors=True)

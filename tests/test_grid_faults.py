@@ -342,6 +342,29 @@ def test_dask_workers_write_the_same_store(client, spin_reference, tmp_path, cap
     _no_leftovers(out)
 
 
+def test_dask_driver_holds_a_bounded_window_of_futures(client, tmp_path, monkeypatch):
+    # The driver once submitted every chunk at once and polled them all: its memory grew
+    # with chunks x time. Now at most IN_FLIGHT_PER_THREAD chunks per worker thread are
+    # in flight; 100 chunks of 2 members on 2 threads: never more than 4 futures.
+    from tendax.grid import _run
+
+    submitted, peak = [], [0]
+    real_submit = client.submit
+
+    def counting_submit(*args, **kwargs):
+        future = real_submit(*args, **kwargs)
+        submitted.append(future)
+        peak[0] = max(peak[0], sum(not f.done() for f in submitted))
+        return future
+
+    monkeypatch.setattr(client, "submit", counting_submit)
+    res = grid.run_grid(MODEL, AXES, chunk_size=CHUNK, out=tmp_path / "window.zarr",
+                        executor=client, progress=False)
+    window = _run.IN_FLIGHT_PER_THREAD * sum(client.nthreads().values())
+    assert len(submitted) == 100 and 2 <= peak[0] <= window
+    _same(res, grid.run_grid(MODEL, AXES, chunk_size=CHUNK, progress=False))
+
+
 def test_sigkill_of_a_worker_mid_run_completes_equal(client, spin_reference, tmp_path):
     out = tmp_path / "worker-kill.zarr"
     pids = client.run(os.getpid)

@@ -167,7 +167,10 @@ def _warn_unit_traced(cls: str, name: str, spec: dict, v) -> None:
         return
 
     def warn(value):
-        _warn_unit(cls, name, spec, np.asarray(value, dtype=np.float64), stacklevel=2)
+        v = np.asarray(value, dtype=np.float64)
+        # A value outside the domain raises (its `eqx.error_if`); no unit advice for it.
+        v = np.where(_violations(spec["domain"], v), np.nan, v)
+        _warn_unit(cls, name, spec, v, stacklevel=2)
 
     jax.debug.callback(warn, v)
 

@@ -325,39 +325,59 @@ def _run_local(target, model, axes, cs, todo, bar, stop, path) -> int:
     return failed
 
 
-def _run_dask(client, target, model, axes, cs, todo, bar, stop, path) -> int:
-    from distributed import wait
+#: Chunks in flight per worker thread on dask: enough that no worker waits for the
+#: driver, few enough that the driver holds a handful of futures whatever the grid's size.
+IN_FLIGHT_PER_THREAD = 2
 
+
+def _run_dask(client, target, model, axes, cs, todo, bar, stop, path) -> int:
+    """Run the chunks `todo` on a dask client, at most `IN_FLIGHT_PER_THREAD` per worker
+    thread at a time, and return the number of failed members.
+
+    Completion is event-driven (`distributed.as_completed`): the driver submits the next
+    chunk when one finishes and releases the finished future, so its memory does not
+    grow with the number of chunks or the run time (polling `wait` over every pending
+    future did: +601 MiB for 1,000 chunks).
+    """
+    from distributed import as_completed
+
+    threads = sum(client.nthreads().values()) or 1
+    window = max(2, IN_FLIGHT_PER_THREAD * threads)
     # Most expensive chunks first (the sorted order's tail) so that a worker does not
     # end the run alone on a costly chunk; the results do not depend on the order.
-    futures = {
-        client.submit(run_chunk, target, model, axes, cs, int(k), pure=False,
-                      priority=int(k), key=f"tendax-grid-chunk-{k}-{os.getpid()}-"
-                                          f"{time.monotonic_ns()}"): int(k)
-        for k in todo
-    }
-    pending, failed = set(futures), 0
+    queue = iter(sorted((int(k) for k in todo), reverse=True))
+    tag = f"{os.getpid()}-{time.monotonic_ns()}"
+
+    def submit(k):
+        return client.submit(run_chunk, target, model, axes, cs, k, pure=False,
+                             key=f"tendax-grid-chunk-{k}-{tag}")
+
+    in_flight = {submit(k) for _, k in zip(range(window), queue, strict=False)}
+    done_in_order = as_completed(list(in_flight))
+    failed = 0
     try:
-        while pending:
-            try:  # a short wait, so that a signal is seen between chunks
-                finished, pending = wait(pending, timeout=0.25, return_when="FIRST_COMPLETED")
-            except TimeoutError:
-                finished = ()
-            for f in finished:
-                info = f.result()  # a chunk's exception is raised here
-                failed += info["failed"]
-                bar.update(info["members"])
-                bar.set_postfix(chunk_steps=info["max_steps"])
+        for f in done_in_order:
+            info = f.result()  # a chunk's exception is raised here
+            in_flight.discard(f)
+            f.release()
+            failed += info["failed"]
+            bar.update(info["members"])
+            bar.set_postfix(chunk_steps=info["max_steps"])
             if stop.count:
-                client.cancel(list(pending))
                 raise stop.interrupted(path, bar.n, bar.total)
+            k = next(queue, None)
+            if k is not None:
+                nxt = submit(k)
+                in_flight.add(nxt)
+                done_in_order.add(nxt)
     except GridInterrupted:
+        client.cancel(list(in_flight))
         raise
     except KeyboardInterrupt:
-        client.cancel(list(pending))
+        client.cancel(list(in_flight))
         raise stop.interrupted(path, bar.n, bar.total, abandoned=True) from None
     except BaseException:
-        client.cancel(list(pending))
+        client.cancel(list(in_flight))
         raise
     return failed
 
