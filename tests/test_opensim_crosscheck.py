@@ -36,7 +36,7 @@ L_MT0 = 0.3
 ALPHA, A_0 = 0.2, 0.02
 
 
-def _model(speed, cls="DeGrooteFregly2016Muscle"):
+def _model(speed, cls="DeGrooteFregly2016Muscle", excitation=1.0):
     model = osim.Model()
     model.setName("one_muscle")
     body = osim.Body("b", 1.0, osim.Vec3(0), osim.Inertia(1))
@@ -58,14 +58,14 @@ def _model(speed, cls="DeGrooteFregly2016Muscle"):
     model.addForce(m)
     ctrl = osim.PrescribedController()
     ctrl.addActuator(m)
-    ctrl.prescribeControlForActuator("m", osim.Constant(1.0))
+    ctrl.prescribeControlForActuator("m", osim.Constant(float(excitation)))
     model.addController(ctrl)
     model.finalizeConnections()
     return model, m
 
 
-def _simulate(speed, cls="DeGrooteFregly2016Muscle", fiber_length=None):
-    model, m = _model(speed, cls)
+def _simulate(speed, cls="DeGrooteFregly2016Muscle", fiber_length=None, excitation=1.0):
+    model, m = _model(speed, cls, excitation)
     state = model.initSystem()
     model.equilibrateMuscles(state)
     if fiber_length is not None:
@@ -141,3 +141,20 @@ def test_thelen_against_opensim(thelen_runs, i, label):
     # peak, fiber length 2e-9-3e-8 relative, velocity 8e-8-2.1e-6 of its largest value,
     # activation 4-7e-9. Asserted with >= 10x margin (the asked 1 % is far above).
     _compare(*thelen_runs, i, label, tol_force=1e-5, tol_length=1e-6, tol_velocity=5e-5)
+
+
+def test_thelen_passive_stretch_against_opensim(tmp_path):
+    # Zero excitation, stretched at 0.1 m/s: OpenSim clamps the activation at its
+    # minimum_activation (0.01) and reports it clamped; tendax's state dips below it
+    # (the rate is OpenSim's, unclamped excitation) but the curves and the reported
+    # activation see the clamped value. Same tolerances as the active runs.
+    path = tmp_path / "thelen.osim"
+    _model(0.0, "Thelen2003Muscle")[0].printToXML(str(path))
+    unit = from_osim(path, "m")
+    ours = simulate_contraction(
+        unit, Isokinetic(length=L_MT0, speed=np.array([0.1]), t_start=0.0, duration=T1),
+        t1=T1, ts=TS, excitation=0.0, rtol=1e-10, atol=1e-12)
+    theirs = [_simulate(0.1, "Thelen2003Muscle", ours.fiber_length[0, 0], excitation=0.0)]
+    assert np.min(ours.activation) >= float(unit.muscle.a_min)
+    _compare(ours, theirs, 0, "passive stretch", tol_force=1e-5, tol_length=1e-6,
+             tol_velocity=5e-5)

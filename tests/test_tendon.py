@@ -323,3 +323,23 @@ def test_public_surface():
     assert tendax.TendonParams is tendax.tendon.TendonParams
     p = TendonParams.human_patellar()
     assert (float(p.L_o), float(p.r_f), float(p.A_t)) == (100e-6, 10e-6, 84.0e-6)
+
+
+def test_stress_strain_and_load_cycle_report_their_result():
+    # `throw=False` leaves NaN where the solve stopped; `.result` says why.
+    import diffrax
+
+    from tendax.tendon import load_cycle, stress_strain
+
+    p = TendonParams.cat_soleus()
+    eps = np.linspace(0.0, 0.08, 5)
+    ok = stress_strain(p, eps)
+    assert ok.result == diffrax.RESULTS.successful
+    short = stress_strain(p, eps, max_steps=2, throw=False)
+    assert short.result == diffrax.RESULTS.max_steps_reached
+    assert np.isnan(np.asarray(short.sigma_t)[-1])
+    ts = np.linspace(0.0, 0.1, 4)
+    cycle = load_cycle(p, lambda t: 50.0 * t, 0.1, ts=ts)
+    assert cycle.result == diffrax.RESULTS.successful
+    cut = load_cycle(p, lambda t: 50.0 * t, 0.1, ts=ts, max_steps=2, throw=False)
+    assert cut.result == diffrax.RESULTS.max_steps_reached

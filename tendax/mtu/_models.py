@@ -134,6 +134,9 @@ def activation_rates(muscle, u, z):
 
 
 def activation_of(muscle, z):
-    """The activation (-) in the state `z` (its last component)."""
-    del muscle
+    """The activation (-) in the state `z` (its last component), as the curves see it:
+    Thelen's clipped to `[a_min, 1]` as OpenSim reports it (its state may dip below
+    `a_min` under a zero excitation; the curves never see that)."""
+    if _kind(muscle) == "thelen":
+        return muscle.clamp_activation(z[..., -1])
     return z[..., -1]

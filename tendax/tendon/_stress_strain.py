@@ -73,6 +73,10 @@ class StressStrain(eqx.Module):
     """Mean axial material strain of the collagen `eps_c` (-)."""
     num_steps: Array
     """ODE steps (or increments) taken."""
+    result: diffrax.RESULTS | None = None
+    """diffrax result code of the strain ODE, one per batch member (success for method
+    `"increment"`): with `throw=False`, why the stresses it did not reach are NaN
+    (compare with `diffrax.RESULTS.successful`)."""
 
     def to_xarray(self):  # an xarray.Dataset: tendax/_internal/_xarray.py
         return _xarray.stress_strain_to_xarray(self)
@@ -309,7 +313,8 @@ def stress_strain(
     if throw and eager:
         raise_if_failed(result, what="tendax.tendon.stress_strain", max_steps=max_steps)
     lead = batch_shape(p)
-    return jax.tree.map(lambda v: jnp.take(v, inverse, axis=-1).reshape(lead + shape), out)
+    out = jax.tree.map(lambda v: jnp.take(v, inverse, axis=-1).reshape(lead + shape), out)
+    return eqx.tree_at(lambda s: s.result, out, result, is_leaf=lambda x: x is None)
 
 
 def _at_lengths(params: TendonParams, x: ArrayLike, kwargs, value):

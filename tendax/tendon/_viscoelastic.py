@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 
+import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -75,6 +76,9 @@ class LoadCycle(eqx.Module):
     """`int_0^t F max(x', 0) dt` (J), area beneath the loading branch."""
     stored: Array
     """Elastic energy `int_{x_o}^x F_kt dq` (J)."""
+    result: diffrax.RESULTS | None = None
+    """diffrax result code of the solve (success for an undamped tendon, which has no
+    ODE): with `throw=False`, why the values it did not reach are NaN."""
 
     @property
     def hysteresis(self):
@@ -206,7 +210,7 @@ def load_cycle(
     return LoadCycle(
         ts=ts, force=f, elongation=ys[:, 0], strain=ys[:, 0] / p.x_o, velocity=v,
         elastic_force=fk, work=ys[:, 1], dissipated=ys[:, 2], loading_work=ys[:, 3],
-        stored=stored,
+        stored=stored, result=result,
     )
 
 
@@ -221,7 +225,7 @@ def _elastic(p, table, f, ts, law_kwargs):
         ts=ts, force=f, elongation=x - p.x_o, strain=eps,
         velocity=jnp.gradient(x, ts), elastic_force=f, work=stored,
         dissipated=jnp.zeros_like(ts), loading_work=jax.lax.cummax(stored),
-        stored=stored,
+        stored=stored, result=diffrax.RESULTS.successful,
     )
 
 
