@@ -230,6 +230,18 @@ def test_estimate_scales_with_members():
     assert big["driver_bytes"] - small["driver_bytes"] == 32 * 90_000
 
 
+@pytest.mark.parametrize("chunk", [1, CHUNK, 64])
+def test_store_estimate_bounds_the_store_on_disk(tmp_path, chunk):
+    # It once counted the numbers only: 70 KB estimated, 1.58 MB on disk for small
+    # chunks (each file takes a disk block), so the disk check passed and the disk then
+    # filled mid-run. Now an upper bound within a small factor of what du reports.
+    out = tmp_path / "size.zarr"
+    grid.run_grid(MODEL, AXES, chunk_size=chunk, out=out, progress=False)
+    on_disk = sum(f.stat().st_blocks * 512 for f in out.rglob("*")) + out.stat().st_blocks * 512
+    est = grid._store.estimate(MODEL, 200, chunk)["store_bytes"]
+    assert on_disk <= est <= 2.5 * on_disk, (chunk, on_disk, est)
+
+
 # -- read-only and full disks (tmpfs mounts; root in CI) --------------------------
 
 
@@ -263,7 +275,7 @@ def test_read_only_directory_is_refused_before_any_chunk(tmp_path):
 
 
 def test_full_disk_is_refused_with_the_estimate_and_data_kept(reference, tmp_path):
-    disk = _mount_tmpfs(tmp_path / "disk", "size=512k")
+    disk = _mount_tmpfs(tmp_path / "disk", "size=1m")  # the 40-member store fits
     try:
         small = disk / "small.zarr"
         axes = {"E_hat": AXES["E_hat"], "V_f": AXES["V_f"]}  # 40 members, fits
@@ -271,7 +283,7 @@ def test_full_disk_is_refused_with_the_estimate_and_data_kept(reference, tmp_pat
                       max_chunks=2)
         before = _snapshot(small)
         # A grid whose estimate exceeds the free space: refused, nothing created.
-        big = {"E_hat": np.linspace(0.8e9, 1.2e9, 2000), **{"V_f": AXES["V_f"]}}
+        big = {"E_hat": np.linspace(0.8e9, 1.2e9, 20_000), **{"V_f": AXES["V_f"]}}
         with pytest.raises(ValueError, match="needs up to .* free on its disk"):
             grid.run_grid(MODEL, big, chunk_size=500, out=disk / "big.zarr", progress=False)
         assert not (disk / "big.zarr").exists()

@@ -40,9 +40,35 @@ def canonical(obj):
     return json.loads(json.dumps(obj))
 
 
-def estimate(model, n: int, chunk_size: int) -> dict:
-    """Store size (uncompressed upper bound), file count and memory of a grid run.
+#: Allocation unit of a file or directory on disk (ext4, xfs, tmpfs, APFS: 4 KiB): the
+#: store-size bound rounds every file up to it and counts every directory as one.
+BLOCK = 4096
+#: Bytes a chunk file may carry beyond its data (codec header) and a metadata file.
+_CHUNK_HEADER, _METADATA = 64, BLOCK
 
+
+def _blocks(nbytes: int) -> int:
+    return -(-nbytes // BLOCK) * BLOCK
+
+
+def _array_bytes(n: int, chunk: int, shape: tuple, itemsize: int) -> tuple[int, int]:
+    """`(bytes on disk, files)` bound of one zarr v3 array of `n` members in chunks of
+    `chunk`: every chunk stored whole (zarr v3 keeps edge chunks full size), rounded
+    up to `BLOCK`, in a directory per leading key (`c/k/0/...`: `len(shape)` levels),
+    plus the array's directory, its `c/` directory and its metadata file."""
+    n_chunks = -(-n // chunk)
+    data = chunk * int(np.prod(shape, dtype=np.int64)) * itemsize
+    per_chunk = _blocks(data + _CHUNK_HEADER) + len(shape) * BLOCK
+    return n_chunks * per_chunk + 2 * BLOCK + _METADATA, n_chunks + 1
+
+
+def estimate(model, n: int, chunk_size: int) -> dict:
+    """Store size (an upper bound), file count and memory of a grid run.
+
+    The store bound takes the arrays uncompressed (zarr's compression only shrinks
+    them), every chunk whole, every file rounded up to a `BLOCK` and every directory
+    as one: with small chunks the file overhead, not the data, is most of a store
+    (100 chunks of 2 linear-tendon members: 1.6 MB on disk for 10 KB of numbers).
     The driver holds the expected cost and the run order of every member (float64
     and int64) and the argsort's temporary, plus one chunk's inputs and outputs; a
     worker (or the driver, in-process) one chunk's solve, bounded by XLA's buffers
@@ -51,10 +77,16 @@ def estimate(model, n: int, chunk_size: int) -> dict:
     """
     per_member = sum(o.nbytes for o in model.outputs) + 1 + 8  # + done + order
     n_chunks = -(-n // chunk_size)
-    files = n_chunks * (len(model.outputs) + 1) + -(-n // ORDER_CHUNK) + 8
+    arrays = [_array_bytes(n, chunk_size, o.shape, np.dtype(o.dtype).itemsize)
+              for o in model.outputs]
+    arrays.append(_array_bytes(n, chunk_size, (), 1))  # done
+    oc = min(chunk_size * max(1, ORDER_CHUNK // chunk_size), max(n, 1))
+    arrays.append(_array_bytes(n, oc, (), 8))  # order
+    store_bytes = sum(b for b, _ in arrays) + BLOCK + _METADATA  # the group: dir, json
+    files = sum(f for _, f in arrays) + 1
     chunk_bytes = chunk_size * (per_member * 64 + 4096)
     return {
-        "members": n, "chunks": n_chunks, "store_bytes": n * per_member + files * 64,
+        "members": n, "chunks": n_chunks, "store_bytes": store_bytes,
         "files": files, "driver_bytes": 32 * n + _BASE_MEMORY + chunk_bytes,
         "chunk_bytes": chunk_bytes,
     }
@@ -92,7 +124,7 @@ def check_disk(path, est: dict, fraction: float = 1.0) -> None:
     if need > usage.free:
         raise ValueError(
             f"grid store {os.fspath(path)!r} needs up to {_gib(need)} (uncompressed, "
-            f"{est['members']:,} members), more than the {_gib(usage.free)} free on its "
+            f"with its files' overhead, {est['members']:,} members), more than the {_gib(usage.free)} free on its "
             "disk. Free space, choose another out, or split the grid."
         )
     st = os.statvfs(probe)
