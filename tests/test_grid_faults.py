@@ -230,6 +230,43 @@ def test_estimate_scales_with_members():
     assert big["driver_bytes"] - small["driver_bytes"] == 32 * 90_000
 
 
+def test_two_drivers_started_at_once_on_a_new_path(tmp_path, monkeypatch, reference):
+    # Both see no store and build one; the second rename once died with a raw
+    # "OSError: [Errno 39] Directory not empty". Now the loser joins as a resume.
+    from tendax.grid import _run
+
+    out = tmp_path / "race.zarr"
+    barrier = threading.Barrier(2, timeout=60)
+    real = _run._store.create_on_disk
+
+    def racing_create(*args, **kwargs):
+        barrier.wait()  # both drivers are past the existence check
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(_run._store, "create_on_disk", racing_create)
+    results, errors = [], []
+
+    def driver():
+        try:
+            results.append(grid.run_grid(MODEL, AXES, chunk_size=CHUNK, out=out,
+                                         progress=False))
+        except Exception:  # noqa: BLE001 - reported below
+            import traceback
+
+            errors.append(traceback.format_exc())
+
+    threads = [threading.Thread(target=driver) for _ in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert not errors, errors
+    for res in results:
+        _same(res, reference)
+    _no_leftovers(out)
+    assert not list(tmp_path.glob(".race.zarr.creating-*"))
+
+
 @pytest.mark.parametrize("chunk", [1, CHUNK, 64])
 def test_store_estimate_bounds_the_store_on_disk(tmp_path, chunk):
     # It once counted the numbers only: 70 KB estimated, 1.58 MB on disk for small

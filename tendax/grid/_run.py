@@ -250,13 +250,18 @@ def _prepare_store(model, axes, defn, est, cs, out, resume, sort):
         order = run_order(model, axes, sort)
         return _store.create(zarr.storage.MemoryStore(), model, axes, defn, order, cs), None
     path = pathlib.Path(out)
-    if path.exists() and (resume or not _store.is_grid_store(path)):
+
+    def join(tidy=True):
         g = _store.open_checked(path, mode="r", definition=defn)
         _store.check_writable(path)
-        _store.remove_partials(path)
+        if tidy:  # not beside a live writer, whose temporary files these may be
+            _store.remove_partials(path)
         done = _store.read_done(g, path)
         _store.check_disk(path, est, fraction=1.0 - done.mean())
         return _store.open_checked(path, mode="r+"), path
+
+    if path.exists() and (resume or not _store.is_grid_store(path)):
+        return join()
     if path.exists():  # resume=False on a tendax grid store: replace it
         _store.check_writable(path.parent)
         shutil.rmtree(path)
@@ -264,7 +269,13 @@ def _prepare_store(model, axes, defn, est, cs, out, resume, sort):
     _store.check_writable(path.parent)
     _store.check_disk(path, est)
     order = run_order(model, axes, sort)
-    return _store.create_on_disk(path, model, axes, defn, order, cs), path
+    try:
+        return _store.create_on_disk(path, model, axes, defn, order, cs), path
+    except FileExistsError:
+        # Two drivers started at once on a new path: the other created the store first.
+        # Chunk writes are independent and atomic, so this one joins it as a resume
+        # (the same grid) or is refused by the definition check (another grid).
+        return join(tidy=False)
 
 
 class _Stop:

@@ -124,8 +124,9 @@ def check_disk(path, est: dict, fraction: float = 1.0) -> None:
     if need > usage.free:
         raise ValueError(
             f"grid store {os.fspath(path)!r} needs up to {_gib(need)} (uncompressed, "
-            f"with its files' overhead, {est['members']:,} members), more than the {_gib(usage.free)} free on its "
-            "disk. Free space, choose another out, or split the grid."
+            f"with its files' overhead, {est['members']:,} members), more than the "
+            f"{_gib(usage.free)} free on its disk. Free space, choose another out, or "
+            "split the grid."
         )
     st = os.statvfs(probe)
     files = int(est["files"] * fraction)
@@ -181,19 +182,27 @@ def create(store, model, axes: dict, definition: dict, order: np.ndarray, chunk_
 
 def create_on_disk(path, model, axes, definition, order, chunk_size):
     """Create the store in a temporary directory beside `path`, then rename it there:
-    a kill during creation leaves no half store at `path`."""
+    a kill during creation leaves no half store at `path`.
+
+    **Raises:** `FileExistsError` when another driver renamed its store to `path`
+    first (the caller joins it as a resume); `ValueError` for a full or read-only disk.
+    """
     path = pathlib.Path(path)
     for stale in path.parent.glob(f".{path.name}.creating-*"):
-        pid = int(stale.name.rsplit("-", 1)[-1]) if stale.name.rsplit("-", 1)[-1].isdigit() \
-            else 0
-        if not _alive(pid):
+        # `.creating-<pid>-<token>` (a token, so that two threads of one process differ)
+        owner = stale.name.rsplit(".creating-", 1)[-1].split("-")[0]
+        if not _alive(int(owner) if owner.isdigit() else 0):
             shutil.rmtree(stale, ignore_errors=True)
-    tmp = path.parent / f".{path.name}.creating-{os.getpid()}"
+    tmp = path.parent / f".{path.name}.creating-{os.getpid()}-{uuid.uuid4().hex[:8]}"
     try:
         create(str(tmp), model, axes, definition, order, chunk_size)
         os.rename(tmp, path)
     except OSError as err:
         shutil.rmtree(tmp, ignore_errors=True)
+        if err.errno in (errno.ENOTEMPTY, errno.EEXIST):
+            # Another driver created the store between our check and our rename.
+            raise FileExistsError(errno.EEXIST, "created by another driver", str(path)) \
+                from err
         raise disk_error(err, path, "creating the store") from err
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
