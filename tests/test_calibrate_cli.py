@@ -64,3 +64,20 @@ def test_cli_bad_file_names_the_line(tmp_path, capsys):
     rc = main(["calibrate", "tendon", "--data", str(path), "--no-progress", "--no-figures"])
     assert rc == 2
     assert "line 3, column 'stress': 'oops' is not a number" in capsys.readouterr().err
+
+
+def test_cli_noise_takes_one_value_per_channel(tmp_path, capsys):
+    # The string record's two channels differ in noise (7x in the adversarial record):
+    # `--noise X1,X2`; one value still means both; a wrong count is refused up front.
+    from tendax.cli._calibrate import _noise
+
+    assert _noise("1e-5,7e-5", 2) == (1e-5, 7e-5)
+    assert _noise("2e-5", 2) == (2e-5, 2e-5)
+    assert _noise("3.5", 1) == 3.5 and _noise(None, 2) is None
+    path = tmp_path / "s.csv"
+    save_curve(path, {"t": [0.0, 0.5, 1.0], "X1": [0.0, 1e-3, 2e-3], "X2": [0.0, 1e-3, 0.0]},
+               units={"t": "s", "X1": "m", "X2": "m"}, meta={"freq": "1.25 Hz"})
+    rc = main(["calibrate", "string", "--data", str(path), "--noise", "1e-5,2e-5,3e-5",
+               "--out", str(tmp_path / "out"), "--no-progress", "--no-figures"])
+    assert rc == 2
+    assert "--noise takes one value or 2 (X1,X2), each > 0" in capsys.readouterr().err

@@ -65,6 +65,17 @@ def test_multiple_shooting_finds_the_truth(record):
     assert abs(res.verdict.reduced_chi2 - 1) < 4 * np.sqrt(2 / (res.verdict.n - res.verdict.p))
 
 
+def test_without_a_noise_level_finds_the_truth(record):
+    # Most users do not know their noise level. Without it the shooting stage once
+    # weighed continuity 100x above the data and stopped at 20.70 +- 0.03 MPa (-104 se)
+    # from 12 MPa; now it finds the truth and estimates each channel's noise.
+    data, sig = record
+    res = cal.fit_string(data, tendax.StringParams(E=12e6), free=("E",), freq=FREQ,
+                         progress=False)
+    assert res.method == "multiple shooting" and res.converged and res.fit_ok, res.summary()
+    assert abs(res.values[0] - TRUTH_E) <= K_SE * res.uncertainty.stderr[0], res.summary()
+
+
 class Oscillator(eqx.Module):
     k: float = 30.0
     c: float = 0.4

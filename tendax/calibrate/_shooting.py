@@ -198,6 +198,21 @@ def shooting_data(residuals, params0, data, n_segments: int) -> dict:
     }
 
 
+def channel_noise(sres, sp, sd, *, n_free: int) -> np.ndarray:
+    """Per-channel noise level (the channel's units) estimated from the data residuals
+    of a multiple-shooting fit: the RMS misfit of each channel, with the degrees of
+    freedom the fit used (its free values) taken from the sample count."""
+    r = np.asarray(sres(sp, sd))
+    mask = np.asarray(sd["mask"])
+    k, m = mask.shape
+    c = int(np.size(sd["scale"]))
+    r_data = r[: k * m * c].reshape(k, m, c) * np.asarray(sd["scale"])[None, None, :]
+    n = mask.sum()
+    dof = max(n * c - n_free, 1.0) / c  # degrees of freedom per channel
+    sigma = np.sqrt(np.sum(np.square(r_data) * mask[:, :, None], axis=(0, 1)) / dof)
+    return np.where(sigma > 0, sigma, np.asarray(sd["scale"]))
+
+
 def _stage_kwargs(kwargs):
     """Settings of an inner stage: no covariance, and looser convergence tests, since a
     stage only has to reach the basin of the optimum; the final plain fit polishes it
@@ -258,6 +273,15 @@ def fit_shooting(residuals, params0, data, *, free, method: str = "shooting",
     stages = []
     if method == "shooting":
         sd = shooting_data(residuals, params0, data, n_segments)
+        noise_known = kwargs.get("noise_known", True)
+        if not noise_known:
+            # Without a noise level the channels are scaled by their own size (RMS), so
+            # a one-noise-level misfit is ~continuity_tol, not 1: scale the data
+            # residuals to the noise the continuity weight assumes (a 1 %-noise record
+            # by default), or the continuity penalty outweighs the data 1/continuity_tol
+            # times and the stage falls back into single shooting's side lobes
+            # (measured: 20.70 MPa for a 24 MPa truth from 12 MPa).
+            sd = {**sd, "scale": sd["scale"] * continuity_tol}
         sp0 = ShootingParams(model=params0, delta=jnp.zeros_like(sd["s_guess"]))
         sfree = tuple(f"model.{f}" for f in free) + ("delta",)
         kinds = {f"model.{k}": v for k, v in (kwargs.pop("kinds", None) or {}).items()}
@@ -273,6 +297,12 @@ def fit_shooting(residuals, params0, data, *, free, method: str = "shooting",
             first = fit(sres, sp0, sd, free=sfree, kinds=kinds, **skw)
         stages.append(first)
         start = first.params.model
+        if not noise_known and isinstance(data, dict) and "scale" in data:
+            # The final fit weighs each channel by its noise, estimated from the
+            # shooting stage's misfit (its segments follow the data; what is left is
+            # noise), instead of by the channel's size.
+            data = {**data, "scale": jnp.asarray(
+                channel_noise(sres, first.params, sd, n_free=int(np.size(first.values))))}
         user_kinds = {k[len("model."):]: v for k, v in kinds.items() if k != "delta"}
         if user_kinds:
             kwargs["kinds"] = user_kinds

@@ -34,8 +34,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     cal.add_argument("--workers", type=int, default=None,
                      help="multi-start: threads evaluating the starts (default: the "
                           "cores this process may use)")
-    cal.add_argument("--noise", type=float, default=None,
-                     help="noise sd of the data (SI; default: estimated from the fit)")
+    cal.add_argument("--noise", default=None,
+                     help="noise sd of the data (SI), one value per channel, comma-separated "
+                          "(string: X1,X2, e.g. 1e-5,7e-5; one value: both); default "
+                          "estimated (string: per channel, from the shooting stage's misfit)")
     cal.add_argument("--freq", type=float, default=None,
                      help="string: forcing frequency (Hz), default '# freq = ...' in the file")
     cal.add_argument("--method", default="auto",
@@ -79,7 +81,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
     from ..calibrate import load_curve
 
     curve = load_curve(args.data)
-    noise = args.noise
+    noise = _noise(args.noise, 2 if args.model == "string" else 1)
     kw = dict(steps=args.steps, n_starts=args.starts,
               progress=False if args.no_progress else None)
     if args.starts > 1:
@@ -91,7 +93,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
         residuals = models.TendonResiduals(kind=models.tendon_data(curve)[0])
         data = models.tendon_data(curve, noise=noise)[1]
     elif args.model == "string":
-        n = None if noise is None else (noise, noise)
+        n = noise
         res = models.fit_string(curve, freq=args.freq, noise=n, method=args.method,
                                 n_segments=args.segments, **kw)
         residuals = models.StringResiduals()
@@ -189,3 +191,20 @@ def _figures(model, curve, pred, res, out):
     fig.tight_layout()
     fig.savefig(os.path.join(out, "loss.png"), dpi=120)
     plt.close(fig)
+
+
+def _noise(text, channels: int):
+    """`--noise`: None, one float (a one-channel fit), or a tuple of `channels` floats
+    (one value repeated for every channel)."""
+    if text is None:
+        return None
+    try:
+        values = [float(v) for v in str(text).split(",") if v.strip()]
+    except ValueError:
+        values = []
+    if not values or len(values) not in (1, channels) or not all(v > 0 for v in values):
+        want = "one value" if channels == 1 else f"one value or {channels} (X1,X2)"
+        raise ValueError(f"--noise takes {want}, each > 0 in SI units; got {text!r}.")
+    if channels == 1:
+        return values[0]
+    return tuple(values * channels) if len(values) == 1 else tuple(values)
