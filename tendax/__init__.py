@@ -36,6 +36,7 @@ _SUBPACKAGES = ("calibrate", "cli", "dynamics", "grid", "mtu", "muscle", "plot",
 _NAMES = {
     "GridResult": "grid",
     "MuscleParams": "muscle._params",
+    "PlausibilityWarning": "_internal._errors",
     "SolverError": "_internal._errors",
     "StringParams": "string._params",
     "TRBDF2": "solvers",
@@ -78,6 +79,7 @@ if TYPE_CHECKING:  # the same names, eagerly, for type checkers and IDEs
     from . import solvers as solvers
     from . import string as string
     from . import tendon as tendon
+    from ._internal._errors import PlausibilityWarning as PlausibilityWarning
     from ._internal._errors import SolverError as SolverError
     from ._internal._params import UnitWarning as UnitWarning
     from ._internal._params import check_units as check_units

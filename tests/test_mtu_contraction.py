@@ -7,6 +7,8 @@ and DeGroote's tendon, in fixed-end, isokinetic stretch and shortening (one batc
 solve). Both at tolerances set by the integrators (stated at each assert).
 """
 
+import warnings
+
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
@@ -288,3 +290,41 @@ def test_thelen_with_collagen_tendon_forward_gradient():
     assert np.all(np.asarray(values) > 100.0)  # a loaded tendon, not a slack one
     # Measured 9e-8 and 5e-8 relative.
     np.testing.assert_allclose(slopes, fd, rtol=1e-6)
+
+
+def test_an_implausible_contraction_warns_with_the_numbers():
+    # A path 0.1 m longer than optimal fiber + slack tendon: fiber and tendon are held
+    # far stretched and pull 4.5 F_max. Such a result once passed
+    # without a word (21,170 N from a 3,549 N muscle); now it warns with the peak, the
+    # ratio to F_max, the strain and what to check.
+    import tendax
+
+    unit = MuscleTendonUnit(DeGrooteParams(F_max=1000.0, l_opt=0.1), DeGrooteTendon(l_s=0.2))
+    path = FixedLength(0.1 + 0.25 * 1.2)
+    with pytest.warns(tendax.PlausibilityWarning) as record:
+        res = simulate_contraction(unit, path, t1=0.05, ts=np.linspace(0.0, 0.05, 6),
+                                   excitation=0.5)
+    message = str(record[0].message)
+    peak = float(np.max(res.tendon_force))
+    assert peak > 2 * 1000.0
+    assert f"the peak force {peak:.6g} N is {peak / 1000.0:.3g} x F_max = 1000 N" in message
+    # The fiber takes most of the stretch: the tendon's 8.7 % is within the range.
+    assert float(np.max(np.asarray(res.tendon_length) / 0.2 - 1)) < 0.15
+    assert "strain" not in message
+    assert "slack (rest) length suits the muscle and the path" in message
+
+
+def test_plausibility_check_names_the_batch_member_and_the_strain():
+    import tendax
+    from tendax._internal._errors import warn_if_implausible
+
+    force = np.array([[0.0, 900.0, 1000.0], [0.0, 2500.0, 100.0]])  # member 1: 2.5 F_max
+    with pytest.warns(tendax.PlausibilityWarning,
+                      match=r"2500 N is 2\.5 x F_max = 1000 N \(batch member \(1,\)\)"):
+        warn_if_implausible("x", force=force, F_max=1000.0)
+    with pytest.warns(tendax.PlausibilityWarning, match=r"strain of 0\.2 \(20 %\)"):
+        warn_if_implausible("x", tendon_length=np.array([[0.2, 0.24]]), rest_length=[0.2])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        warn_if_implausible("x", force=force[:1], F_max=1000.0,
+                            tendon_elongation=np.array([[0.0, 0.01]]), rest_length=0.2)

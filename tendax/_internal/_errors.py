@@ -127,6 +127,66 @@ def warn_if_below_atol(ys, atol, what: str, *, components=None, stacklevel: int 
             return
 
 
+#: Peak force, in units of the muscle's `F_max`, above which a contraction is implausible:
+#: eccentric force plateaus near 1.4-1.8 `F_max` (Thelen 2003's `F_len` 1.4 to 1.8).
+PLAUSIBLE_FORCE_RATIO = 2.0
+#: Tendon strain above which a result is past the physiological range: tendons work
+#: below ~4-10 % strain and rupture near 10-20 % [M12 §2; Marino's lessons].
+PLAUSIBLE_TENDON_STRAIN = 0.15
+
+
+class PlausibilityWarning(UserWarning):
+    """A result that is physically implausible (a force many times `F_max`, a tendon far
+    past its strain range): the inputs are probably inconsistent."""
+
+
+def warn_if_implausible(what: str, *, force=None, F_max=None, tendon_length=None,
+                        tendon_elongation=None, rest_length=None, hint: str = "",
+                        stacklevel: int = 3) -> None:
+    """Warn (`PlausibilityWarning`) when concrete results leave the physiological range.
+
+    **Arguments:**
+
+    - `what`: the solve, for the message.
+    - `force`, `F_max`: forces (N) with the batch in front and time last, and the
+      muscle's maximum isometric force (N, scalar or of the batch shape): warns when
+      the peak exceeds `PLAUSIBLE_FORCE_RATIO` times `F_max`.
+    - `tendon_length` or `tendon_elongation` (m, batch in front, time last) and the
+      tendon's `rest_length` (m, scalar or of the batch shape): warns when the strain
+      exceeds `PLAUSIBLE_TENDON_STRAIN`.
+    - `hint`: what to check, appended to the message.
+
+    Traced values (inside the caller's transform) and NaN (a failed solve, reported
+    by its result code) are let through.
+    """
+    checks = []
+    if force is not None and F_max is not None and is_concrete(force) and is_concrete(F_max):
+        f = np.asarray(force, dtype=float)
+        fm = np.broadcast_to(np.asarray(F_max, dtype=float), f.shape[:-1] or ())
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ratio = np.nanmax(np.abs(f), axis=-1, initial=0.0) / fm
+        if np.any(ratio > PLAUSIBLE_FORCE_RATIO):
+            i = np.unravel_index(int(np.nanargmax(ratio)), np.shape(ratio))
+            member = f" (batch member {tuple(int(j) for j in i)})" if np.ndim(ratio) else ""
+            checks.append(
+                f"the peak force {float(np.nanmax(np.abs(f[i]))):.6g} N is "
+                f"{float(ratio[i]):.3g} x F_max = {float(fm[i]):.6g} N{member}, above the "
+                f"{PLAUSIBLE_FORCE_RATIO:g} x F_max a muscle can bear")
+    stretch = tendon_elongation if tendon_length is None else tendon_length
+    if stretch is not None and is_concrete(stretch) and is_concrete(rest_length):
+        rest = np.asarray(rest_length, dtype=float)[..., None]
+        e = np.asarray(stretch, dtype=float) / rest - (tendon_length is not None)
+        with np.errstate(invalid="ignore"):
+            peak = float(np.nanmax(e, initial=-np.inf))
+        if peak > PLAUSIBLE_TENDON_STRAIN:
+            checks.append(f"the tendon reaches a strain of {peak:.3g} "
+                          f"({100 * peak:.3g} %), past the physiological range (tendons "
+                          f"rupture near 10-20 %; warned above {PLAUSIBLE_TENDON_STRAIN:g})")
+    if checks:
+        warnings.warn(f"{what}: " + "; ".join(checks) + (f". Check {hint}." if hint else "."),
+                      PlausibilityWarning, stacklevel=stacklevel)
+
+
 # The process-wide state below is equinox's (`eqx.error_if` looks its jitted
 # implementation up at each call), so two threads must not swap it at once.
 _CHECKS_LOCK = threading.RLock()

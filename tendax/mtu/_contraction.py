@@ -23,7 +23,12 @@ import jax.numpy as jnp
 from jaxtyping import Array
 
 from .._internal._batching import as_arrays, floats_as_arrays, map_over_batch
-from .._internal._errors import checked_jit, host_checked, raise_if_failed
+from .._internal._errors import (
+    checked_jit,
+    host_checked,
+    raise_if_failed,
+    warn_if_implausible,
+)
 from .._internal._root import bracketed_newton
 from .._internal._validate import tolerance_arrays
 from ..muscle._activation import Command, Pulse
@@ -358,4 +363,10 @@ def simulate_contraction(unit: MuscleTendonUnit, path: LengthPath | None = None,
     if throw and eager:
         raise_if_failed(res.result, what="tendax.mtu.simulate_contraction",
                         max_steps=max_steps)
+    warn_if_implausible(
+        "tendax.mtu.simulate_contraction", force=res.tendon_force, F_max=unit.muscle.F_max,
+        tendon_length=res.tendon_length, rest_length=unit.slack_length(),
+        hint="that the tendon's slack (rest) length suits the muscle and the path "
+             "(a tendon shorter than the slack length of the muscle it replaces starts "
+             "stretched), and the units of the lengths")
     return res

@@ -25,7 +25,12 @@ from jaxtyping import Array
 
 from .._internal import _xarray
 from .._internal._batching import as_arrays, floats_as_arrays, map_over_batch, require
-from .._internal._errors import checked_jit, host_checked, raise_if_failed
+from .._internal._errors import (
+    checked_jit,
+    host_checked,
+    raise_if_failed,
+    warn_if_implausible,
+)
 from .._internal._validate import (
     check_choice,
     check_positive,
@@ -359,4 +364,9 @@ def fixed_end_contraction(
     if throw and eager:
         raise_if_failed(res.result, what="tendax.mtu.fixed_end_contraction",
                         max_steps=max_steps)
+    warn_if_implausible(
+        "tendax.mtu.fixed_end_contraction", force=res.force, F_max=params.muscle.F_max,
+        tendon_elongation=res.tendon_elongation, rest_length=params.tendon.x_o,
+        hint="the muscle's F_max and the tendon's rest length x_o, area A_t and law "
+             "parameters, and their units")
     return res
