@@ -168,7 +168,7 @@ def test_paths_and_files(tmp_path):
 
 def test_bad_inputs():
     unit = MuscleTendonUnit(DeGrooteParams(), DeGrooteTendon())
-    with pytest.raises(TypeError, match="muscle must be one of"):
+    with pytest.raises(TypeError, match="muscle must be a tendax.muscle.AbstractMuscle"):
         MuscleTendonUnit(TendonParams(), DeGrooteTendon())
     with pytest.raises(TypeError, match="tendon must be"):
         MuscleTendonUnit(DeGrooteParams(), TendonParams())
@@ -193,7 +193,6 @@ def test_fiber_velocity_root_and_derivatives(muscle, c):
     import jax.numpy as jnp
 
     from tendax.mtu import fiber_velocity_root
-    from tendax.mtu._models import force_velocity
 
     scale = 30.0 if isinstance(muscle, MuscleParams) else 800.0
     # Thelen's f_V depends on the activation too (0.4 here); G spans shortening,
@@ -205,7 +204,7 @@ def test_fiber_velocity_root_and_derivatives(muscle, c):
     grads = jax.jit(jax.vmap(jax.grad(lambda a, g: fiber_velocity_root(a, g, c, muscle, act),
                                       argnums=(0, 1))))
     v = root(A, G)
-    resid = A * force_velocity(muscle, v, act) + G + c * v
+    resid = A * muscle.force_velocity_multiplier(v, act) + G + c * v
     assert np.max(np.abs(resid)) < 1e-10 * scale
     dA, dG = grads(A, G)
     h = 1e-6 * scale
@@ -228,7 +227,6 @@ def test_any_muscle_with_any_tendon_balances(unit):
 
     from tendax.mtu import Sinusoid
     from tendax.mtu._contraction import _state_of
-    from tendax.mtu._models import activation_of, force_parts, force_velocity
 
     table = unit.tendon.prepare()
     l_opt = float(unit.muscle.l_opt)
@@ -240,8 +238,8 @@ def test_any_muscle_with_any_tendon_balances(unit):
     def balance(t, ln):
         y = jnp.concatenate([jnp.reshape(ln, (1,)), z])
         v, cos, l_T, _, F_T, a = _state_of(unit, table, path, t, y)
-        A, P, c = force_parts(unit.muscle, activation_of(unit.muscle, z), ln * l_opt)
-        F_M = A * force_velocity(unit.muscle, v, activation_of(unit.muscle, z)) + P + c * v
+        # The fiber force the OpenSim checks test (`fiber_force`), not the solver's parts.
+        F_M = unit.muscle.fiber_force(unit.muscle.activation(z), ln * l_opt, v)
         v_T = path.velocity(t) - v / cos
         return F_M * cos - (table.elastic_force(l_T, unit.muscle.F_max)
                             + table.damping() * v_T), F_T
@@ -328,3 +326,26 @@ def test_plausibility_check_names_the_batch_member_and_the_strain():
         warnings.simplefilter("error")
         warn_if_implausible("x", force=force[:1], F_max=1000.0,
                             tendon_elongation=np.array([[0.0, 0.01]]), rest_length=0.2)
+
+
+def test_the_unit_takes_declared_interfaces_only():
+    # Muscles and tendon laws are recognised by their abstract base, not by a list of
+    # classes: an incomplete model cannot be built, a foreign object is refused by name.
+    from tendax.mtu import AbstractTendonLaw
+    from tendax.muscle import AbstractMuscle
+
+    class Half(AbstractMuscle):
+        F_max: float = 1.0
+
+        def optimal_fiber_length(self):
+            return 0.1
+
+    with pytest.raises(TypeError, match="abstract"):
+        Half()
+    for m in (MuscleParams(), DeGrooteParams(), ThelenParams()):
+        assert isinstance(m, AbstractMuscle)
+    assert isinstance(CollagenTendon(TendonParams.cat_soleus()), AbstractTendonLaw)
+    with pytest.raises(TypeError, match=r"muscle must be a tendax\.muscle\.AbstractMuscle"):
+        MuscleTendonUnit(TendonParams.cat_soleus(), DeGrooteTendon())
+    with pytest.raises(TypeError, match=r"tendon must be a tendax\.mtu\.AbstractTendonLaw"):
+        MuscleTendonUnit(DeGrooteParams(), TendonParams.cat_soleus())

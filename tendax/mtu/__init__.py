@@ -1,9 +1,9 @@
 """The muscle-tendon unit: the [M12 §3.3] fixed-end contraction and the general MTU.
 
 Public namespace; see `docs/mtu.md`. The general MTU (`simulate_contraction`, its core
-`solve_contraction`) puts any muscle model (`MuscleParams`, `DeGrooteParams`,
-`ThelenParams`) in series with any tendon law (`DeGrooteTendon`, `ThelenTendon`,
-`CollagenTendon`) along a prescribed
+`solve_contraction`) puts any muscle model (a `tendax.muscle.AbstractMuscle`:
+`MuscleParams`, `DeGrooteParams`, `ThelenParams`) in series with any tendon law (an
+`AbstractTendonLaw`: `DeGrooteTendon`, `ThelenTendon`, `CollagenTendon`) along a prescribed
 length. The tendon force tables are
 `tendax.tendon.TendonTable`s (`tendax.tendon.force_table`, `linear_force_table`);
 the linear stiffness [M12, eq. 11] is `tendax.tendon.linear_stiffness`; the trained
@@ -19,6 +19,7 @@ from ..muscle._activation import twitch as twitch
 from ..muscle._hill import solve_velocity as solve_velocity
 from ..tendon._training import TRAINED_CHANGES as TRAINED_CHANGES
 from ..tendon._training import trained_tendon as trained_tendon
+from ._contraction import MUSCLE_MODELS as MUSCLE_MODELS
 from ._contraction import ContractionResult as ContractionResult
 from ._contraction import MuscleTendonUnit as MuscleTendonUnit
 from ._contraction import contraction_vector_field as contraction_vector_field
@@ -35,7 +36,6 @@ from ._fixed_end import fixed_end_contraction as fixed_end_contraction
 from ._fixed_end import muscle_velocity as muscle_velocity
 from ._fixed_end import solve as solve
 from ._fixed_end import tendon_table as tendon_table
-from ._models import MUSCLE_MODELS as MUSCLE_MODELS
 from ._params import MTUParams as MTUParams
 from ._paths import FixedLength as FixedLength
 from ._paths import Isokinetic as Isokinetic
@@ -43,6 +43,7 @@ from ._paths import LengthPath as LengthPath
 from ._paths import SampledLength as SampledLength
 from ._paths import Sinusoid as Sinusoid
 from ._paths import excitation_from_csv as excitation_from_csv
+from ._tendons import AbstractTendonLaw as AbstractTendonLaw
 from ._tendons import CollagenTendon as CollagenTendon
 from ._tendons import DeGrooteTendon as DeGrooteTendon
 from ._tendons import TabulatedTendon as TabulatedTendon

@@ -33,13 +33,22 @@ from .._internal._root import bracketed_newton
 from .._internal._validate import tolerance_arrays
 from ..muscle._activation import Command, Pulse
 from ..muscle._degroote import DeGrooteParams
+from ..muscle._interface import AbstractMuscle
 from ..muscle._params import MuscleParams
 from ..muscle._thelen import ThelenParams
 from ..solvers import integrate, make_solver
-from . import _models as models
 from ._fixed_end import all_concrete, check_dampers, check_save_times
 from ._paths import FixedLength, LengthPath, SampledLength
-from ._tendons import TENDON_LAWS, CollagenTendon, DeGrooteTendon, ThelenTendon
+from ._tendons import (
+    TENDON_LAWS,
+    AbstractTendonLaw,
+    CollagenTendon,
+    DeGrooteTendon,
+    ThelenTendon,
+)
+
+MUSCLE_MODELS = (MuscleParams, DeGrooteParams, ThelenParams)
+"""The muscle models tendax has (each an `AbstractMuscle`)."""
 
 SOLVER_PRESET = "newton"
 """Solver preset (as the fixed-end contraction: Kvaerno5 with full Newton stages)."""
@@ -57,11 +66,14 @@ class MuscleTendonUnit(eqx.Module):
     tendon: DeGrooteTendon | ThelenTendon | CollagenTendon
 
     def __check_init__(self):
-        models._kind(self.muscle)
-        if not isinstance(self.tendon, TENDON_LAWS):
-            raise TypeError("tendon must be one of "
+        if not isinstance(self.muscle, AbstractMuscle):
+            raise TypeError("muscle must be a tendax.muscle.AbstractMuscle ("
+                            + ", ".join(c.__name__ for c in MUSCLE_MODELS)
+                            + f"); got {type(self.muscle).__name__}.")
+        if not isinstance(self.tendon, AbstractTendonLaw):
+            raise TypeError("tendon must be a tendax.mtu.AbstractTendonLaw ("
                             + ", ".join(c.__name__ for c in TENDON_LAWS)
-                            + f"; got {type(self.tendon).__name__}.")
+                            + f"); got {type(self.tendon).__name__}.")
 
     def check(self) -> MuscleTendonUnit:
         """Check both parts (see `Params.check`)."""
@@ -73,8 +85,8 @@ class MuscleTendonUnit(eqx.Module):
 
     def fiber_width(self):
         """`h = l_opt sin(alpha_opt)` (m), constant (the constant-thickness model)."""
-        return models.optimal_length(self.muscle) * jnp.sin(
-            models.pennation_at_optimal(self.muscle))
+        return self.muscle.optimal_fiber_length() * jnp.sin(
+            self.muscle.pennation_at_optimal())
 
     def slack_length(self):
         """Tendon slack length (m)."""
@@ -116,7 +128,7 @@ def _geometry(h, l, l_MT):
 
 
 def _residual(v, A, G, c, muscle, a):
-    return A * models.force_velocity(muscle, v, a) + G + c * v
+    return A * muscle.force_velocity_multiplier(v, a) + G + c * v
 
 
 def _newton(A, G, c, muscle, a):
@@ -127,20 +139,20 @@ def _newton(A, G, c, muscle, a):
     `f_v^{-1}(-G/A)` (DeGroote, Thelen). Bisection replaces a Newton step that leaves it.
     """
     w = -(A + G) / c
-    v_a = models.force_velocity_inverse(muscle, -G / jnp.where(A > 0, A, 1.0), a)
+    v_a = muscle.undamped_fiber_velocity(-G / jnp.where(A > 0, A, 1.0), a)
     v_a = jnp.where((A > 0) & jnp.isfinite(v_a), v_a, w)
     lo = jnp.where(w < 0, jnp.maximum(w, jnp.minimum(v_a, 0.0)), 0.0)
     hi = jnp.where(w > 0, jnp.minimum(w, jnp.maximum(v_a, 0.0)), 0.0)
     tol = 4 * jnp.finfo(float).eps * (jnp.abs(lo) + jnp.abs(hi) + 1e-300)
     return bracketed_newton(
         lambda v: _residual(v, A, G, c, muscle, a),
-        lambda v: A * models.force_velocity_slope(muscle, v, a) + c,
+        lambda v: A * muscle.force_velocity_multiplier_slope(v, a) + c,
         lo, hi, 0.5 * (lo + hi), tol=tol, max_iter=100)
 
 
 @jax.custom_jvp
 def _velocity_root(A, G, c, muscle, a):
-    undamped = models.force_velocity_inverse(muscle, -G / A, a)
+    undamped = muscle.undamped_fiber_velocity(-G / A, a)
     return jnp.where(c > 0, _newton(A, G, jnp.where(c > 0, c, 1.0), muscle, a), undamped)
 
 
@@ -149,7 +161,7 @@ def _velocity_root_jvp(primals, tangents):
     A, G, c, muscle, a = primals
     v = _velocity_root(A, G, c, muscle, a)
     _, de = jax.jvp(lambda *p: _residual(v, *p), primals, tangents)
-    return v, -de / (A * models.force_velocity_slope(muscle, v, a) + c)
+    return v, -de / (A * muscle.force_velocity_multiplier_slope(v, a) + c)
 
 
 def fiber_velocity_root(A, G, c, muscle, a=1.0):
@@ -168,17 +180,17 @@ def fiber_velocity_root(A, G, c, muscle, a=1.0):
 def _state_of(unit, table, path, t, y):
     """Everything at time `t` and state `y`: `(v, cos, l_T, l_MT, F_T, a)`."""
     muscle = unit.muscle
-    l_opt = models.optimal_length(muscle)
-    l = models.clamp_fiber_length(muscle, y[0] * l_opt)
-    a = models.activation_of(muscle, y[1:])
+    l_opt = muscle.optimal_fiber_length()
+    l = muscle.clamp_fiber_length(y[0] * l_opt)
+    a = muscle.activation(y[1:])
     l_MT, v_MT = path(t), path.velocity(t)
     cos, l_T = _geometry(unit.fiber_width(), l, l_MT)
     eta_t = table.damping()
     F_el = table.elastic_force(l_T, muscle.F_max)
-    A, P, c_m = models.force_parts(muscle, a, l)
+    A, P, c_m = muscle.fiber_force_parts(a, l)
     v = _velocity_root(A * cos, P * cos - F_el - eta_t * v_MT,
                        c_m * cos + eta_t / cos, muscle, a)
-    v = models.clamp_fiber_velocity(muscle, y[0] * l_opt, v)
+    v = muscle.clamp_fiber_velocity(y[0] * l_opt, v)
     F_T = F_el + eta_t * (v_MT - v / cos)
     return v, cos, l_T, l_MT, F_T, a
 
@@ -188,8 +200,8 @@ def contraction_vector_field(t, y, args):
     `args = (unit, table, path, u_fn)` with `table = unit.tendon.prepare()`."""
     unit, table, path, u_fn = args
     v = _state_of(unit, table, path, t, y)[0]
-    dz = models.activation_rates(unit.muscle, u_fn(t), y[1:])
-    return jnp.concatenate([jnp.reshape(v / models.optimal_length(unit.muscle), (1,)), dz])
+    dz = unit.muscle.activation_state_rate(u_fn(t), y[1:])
+    return jnp.concatenate([jnp.reshape(v / unit.muscle.optimal_fiber_length(), (1,)), dz])
 
 
 def initial_fiber_length(unit, table, path, a, *, iterations=200):
@@ -207,9 +219,9 @@ def initial_fiber_length(unit, table, path, a, *, iterations=200):
     def residual(along):
         l = jnp.sqrt(along**2 + h**2)
         cos = along / l
-        A, P, c_m = models.force_parts(muscle, a, l)
+        A, P, c_m = muscle.fiber_force_parts(a, l)
         v = v_MT * cos
-        F_M = A * models.force_velocity(muscle, v, a) + P + c_m * v
+        F_M = A * muscle.force_velocity_multiplier(v, a) + P + c_m * v
         return F_M * cos - table.elastic_force(l_MT - along, muscle.F_max)
 
     hi0 = l_MT - l_s
@@ -279,9 +291,9 @@ def solve_contraction(unit: MuscleTendonUnit, path: LengthPath, ts, t1, *, excit
     u_fn = _as_excitation(excitation)
     table = unit.tendon.prepare(adjoint="reverse" if adjoint is None else adjoint,
                                 throw=table_throw)
-    z0 = models.activation_init(unit.muscle)
-    l0 = initial_fiber_length(unit, table, path, models.activation_of(unit.muscle, z0))
-    y0 = jnp.concatenate([jnp.reshape(l0 / models.optimal_length(unit.muscle), (1,)), z0])
+    z0 = unit.muscle.initial_activation_state()
+    l0 = initial_fiber_length(unit, table, path, unit.muscle.activation(z0))
+    y0 = jnp.concatenate([jnp.reshape(l0 / unit.muscle.optimal_fiber_length(), (1,)), z0])
     ys, num_steps, result = integrate(
         contraction_vector_field, y0, t1, ts, (unit, table, path, u_fn),
         solver=make_solver(solver, preset=SOLVER_PRESET), rtol=rtol, atol=atol,
@@ -291,8 +303,9 @@ def solve_contraction(unit: MuscleTendonUnit, path: LengthPath, ts, t1, *, excit
     v, cos, l_T, l_MT, F_T, a = jax.vmap(
         lambda t, y: _state_of(unit, table, path, t, y))(ts, ys)
     return ContractionResult(
-        ts=ts, tendon_force=F_T, fiber_length=models.clamp_fiber_length(
-            unit.muscle, ys[:, 0] * models.optimal_length(unit.muscle)),
+        ts=ts, tendon_force=F_T,
+        fiber_length=unit.muscle.clamp_fiber_length(
+            ys[:, 0] * unit.muscle.optimal_fiber_length()),
         fiber_velocity=v, pennation=jnp.arccos(jnp.clip(cos, -1.0, 1.0)), tendon_length=l_T,
         mtu_length=l_MT, activation=a, num_steps=num_steps, result=result,
     )
@@ -343,7 +356,7 @@ def simulate_contraction(unit: MuscleTendonUnit, path: LengthPath | None = None,
         raise TypeError(f"unit must be a MuscleTendonUnit, got {type(unit).__name__}.")
     unit = unit.check()
     if path is None:
-        path = FixedLength(unit.muscle.l_opt * jnp.cos(models.pennation_at_optimal(unit.muscle))
+        path = FixedLength(unit.muscle.l_opt * jnp.cos(unit.muscle.pennation_at_optimal())
                            + unit.slack_length())
     if not isinstance(path, LengthPath):
         raise TypeError(f"path must be a tendax.mtu LengthPath, got {type(path).__name__}.")

@@ -1,5 +1,5 @@
 """Tendon laws for the general muscle-tendon unit: DeGroote's and Thelen's curves, the
-[M12] tendon.
+[M12] tendon, and the interface they share, `AbstractTendonLaw`.
 
 A tendon law gives the elastic force `F_T(l_T)` (N) of a tendon of slack length
 `l_s` and its damping `eta_t` (N s/m); `prepare` turns it into the form evaluated
@@ -7,6 +7,8 @@ inside the vector field (for the collagen tendon: its force table, one ODE solve
 """
 
 from __future__ import annotations
+
+import abc
 
 import equinox as eqx
 from jaxtyping import ArrayLike
@@ -20,7 +22,37 @@ from ..tendon._params import TendonParams
 from ._fixed_end import N_TABLE, TENDON_MODELS, elastic_force, tendon_table
 
 
-class _OpenSimTendon(Params):
+class AbstractTendonLaw(Params):
+    """A tendon law of the muscle-tendon unit (abstract: implement every method).
+
+    `elastic_force(l_T, F_max)` (N) and `stiffness(l_T, F_max)` (N/m) at tendon length
+    `l_T` (m), `slack_length()` (m), `damping()` (N s/m), and `prepare()`: the law in
+    the form the vector field evaluates (itself, or a table). `check()` is `Params`'.
+    """
+
+    @abc.abstractmethod
+    def slack_length(self):
+        """Length (m) below which the tendon carries no elastic force."""
+
+    @abc.abstractmethod
+    def damping(self):
+        """Tendon damping `eta_t` (N s/m), in parallel with the elastic force."""
+
+    @abc.abstractmethod
+    def elastic_force(self, l_T, F_max):
+        """Elastic force (N) at length `l_T` (m); `F_max` (N) scales the OpenSim curves."""
+
+    @abc.abstractmethod
+    def stiffness(self, l_T, F_max):
+        """`d elastic_force / d l_T` (N/m)."""
+
+    def prepare(self, *, adjoint="reverse", throw=True):
+        """The law as the vector field evaluates it (default: itself)."""
+        del adjoint, throw
+        return self
+
+
+class _OpenSimTendon(AbstractTendonLaw):
     """An undamped tendon curve scaled by the muscle's `F_max`, slack length `l_s`: the
     tendon-law interface shared by the OpenSim muscles' own tendons (no table to build)."""
 
@@ -29,9 +61,6 @@ class _OpenSimTendon(Params):
 
     def damping(self):
         return 0.0
-
-    def prepare(self, **_):
-        return self
 
 
 class DeGrooteTendon(_OpenSimTendon):
@@ -74,7 +103,7 @@ class ThelenTendon(_OpenSimTendon):
         return F_max * thelen_tendon_force_length_slope(l_T / self.l_s - 1.0, self.eps0) / self.l_s
 
 
-class CollagenTendon(eqx.Module):
+class CollagenTendon(AbstractTendonLaw):
     """The [M12] tendon as a tendon law: multiscale collagen [M12 §2] or linear [M12, eq. 11].
 
     `F_T = A_t sigma_t((l_T - x_o)/x_o) + eta_t v_T`: the slack length is the rest
@@ -103,8 +132,17 @@ class CollagenTendon(eqx.Module):
         table = tendon_table(self.params, self.law, n=N_TABLE, adjoint=adjoint, throw=throw)
         return TabulatedTendon(table, self.params.eta_t)
 
+    def elastic_force(self, l_T, F_max):
+        """`A_t sigma_t(l_T / x_o - 1)` (N) [M12, eq. 10], through `prepare()` (one table
+        solve per call: prepare once to evaluate it often)."""
+        return self.prepare().elastic_force(l_T, F_max)
 
-class TabulatedTendon(eqx.Module):
+    def stiffness(self, l_T, F_max):
+        """`(A_t / x_o) E_t` (N/m), through `prepare()`."""
+        return self.prepare().stiffness(l_T, F_max)
+
+
+class TabulatedTendon(AbstractTendonLaw):
     """A `CollagenTendon` with its force table built (what the vector field evaluates)."""
 
     table: TendonTable

@@ -3,7 +3,8 @@ Thelen 2003 [T03] as OpenSim implements them.
 
 The Hill muscle: parameters, force functions, commands, activation. DeGroote–Fregly:
 `DeGrooteParams` and its curves under `degroote_*` names; Thelen: `ThelenParams` and
-`thelen_*`; `from_osim` reads an OpenSim model file.
+`thelen_*`; `from_osim` reads an OpenSim model file. Each is an `AbstractMuscle`, the
+interface the muscle-tendon unit calls.
 
 Public namespace; see `docs/muscle.md`.
 """
@@ -34,6 +35,7 @@ from ._hill import force_velocity_slope as force_velocity_slope
 from ._hill import muscle_force as muscle_force
 from ._hill import passive_force as passive_force
 from ._hill import solve_velocity as solve_velocity
+from ._interface import AbstractMuscle as AbstractMuscle
 from ._osim import OSIM_MUSCLES as OSIM_MUSCLES
 from ._osim import from_osim as from_osim
 from ._params import MuscleParams as MuscleParams

@@ -15,7 +15,8 @@ import math
 import jax.numpy as jnp
 from jaxtyping import ArrayLike
 
-from .._internal._params import Params, param
+from .._internal._params import param
+from ._interface import AbstractMuscle
 
 # Active force-length: three Gaussian-like terms `b1 exp(-(x - b2)^2 / (2 (b3 + b4 x)^2))`
 # [DeGroote 2016, Supplementary]; the third is OpenSim's b13..b43 (its b33 = sqrt(2)/4).
@@ -154,7 +155,7 @@ def degroote_activation_rate(params: DeGrooteParams, e, a):
     return rate * (e - a)
 
 
-class DeGrooteParams(Params):
+class DeGrooteParams(AbstractMuscle):
     """Parameters of the DeGroote–Fregly 2016 muscle (OpenSim `DeGrooteFregly2016Muscle`).
 
     Defaults are OpenSim 4.6's. The tendon (slack length, `tendon_strain_at_one_norm_force`)
@@ -200,10 +201,46 @@ class DeGrooteParams(Params):
         """`da/dt` (1/s), see `degroote_activation_rate`."""
         return degroote_activation_rate(self, e, a)
 
-    def fiber_force(self, a, l, v):
-        """Fiber force `F_max (a f_L f_V + f_PE + beta v_norm)` (N) along the fiber
-        [DeGroote 2016, Supplementary], at length `l` (m) and velocity `v` (m/s)."""
+    # -- the muscle-tendon unit's interface (`AbstractMuscle`)
+
+    def optimal_fiber_length(self):
+        """`l_opt` (m)."""
+        return self.l_opt
+
+    def pennation_at_optimal(self):
+        """`alpha_opt` (rad)."""
+        return self.alpha_opt
+
+    def _velocity_scale(self):
+        return self.v_max * self.l_opt
+
+    def fiber_force_parts(self, a, l):
+        """`(F_max a f_L, F_max f_PE, F_max beta / (v_max l_opt))` [DeGroote 2016,
+        Supplementary]: the fiber force is `F_max (a f_L f_V + f_PE + beta v_norm)`."""
         ln = l / self.l_opt
-        vn = v / (self.v_max * self.l_opt)
-        return self.F_max * (a * self.active_force_length(ln) * degroote_force_velocity(vn)
-                             + self.passive_force_length(ln) + self.beta * vn)
+        return (self.F_max * a * self.active_force_length(ln),
+                self.F_max * self.passive_force_length(ln),
+                self.F_max * self.beta / self._velocity_scale())
+
+    def force_velocity_multiplier(self, v, a):
+        """`f_V(v / (v_max l_opt))` (see `degroote_force_velocity`)."""
+        del a
+        return degroote_force_velocity(v / self._velocity_scale())
+
+    def force_velocity_multiplier_slope(self, v, a):
+        """`d f_V / d v` (s/m)."""
+        del a
+        return degroote_force_velocity_slope(v / self._velocity_scale()) / self._velocity_scale()
+
+    def undamped_fiber_velocity(self, f, a):
+        """`f_V^{-1}(f) v_max l_opt` (m/s), closed form (`degroote_force_velocity_inverse`)."""
+        del a
+        return degroote_force_velocity_inverse(f) * self._velocity_scale()
+
+    def initial_activation_state(self):
+        """`(a_0,)`."""
+        return jnp.reshape(jnp.asarray(self.a_0, dtype=float), (1,))
+
+    def activation_state_rate(self, u, z):
+        """`(da/dt,)` (1/s), see `degroote_activation_rate`."""
+        return jnp.reshape(self.activation_rate(u, z[0]), (1,))

@@ -9,11 +9,15 @@ arrays of lengths, velocities and batched parameters.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import jax
 import jax.numpy as jnp
 
 from .._internal._root import bracketed_newton
-from ._params import MuscleParams
+
+if TYPE_CHECKING:  # _params imports this module for the muscle's methods
+    from ._params import MuscleParams
 
 
 def force_length(params: MuscleParams, l):

@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import jax.numpy as jnp
 from jaxtyping import ArrayLike
 
-from .._internal._params import Params, param
+from .._internal._params import param
+from . import _hill
+from ._activation import activation_rate
+from ._interface import AbstractMuscle
 
 
-class MuscleParams(Params):
+class MuscleParams(AbstractMuscle):
     """Parameters of the Hill-type muscle [M12, Table 2] (cat soleus defaults).
 
     Every field may be a scalar or an array with a leading batch axis (a batch of
@@ -51,3 +55,33 @@ class MuscleParams(Params):
         """The cat soleus muscle of [M12, Table 2], with `l_o = l_opt` (the defaults);
         `overrides` replace fields, e.g. `MuscleParams.cat_soleus(F_max=40.0)`."""
         return cls(**overrides)
+
+    # -- the muscle-tendon unit's interface (`AbstractMuscle`); parallel-fibered
+
+    def optimal_fiber_length(self):
+        """`l_opt` (m)."""
+        return self.l_opt
+
+    def fiber_force_parts(self, a, l):
+        """`(F_max a f_l(l), F_km(l), eta_m)` [M12, eqs. 15-17]."""
+        return (self.F_max * a * _hill.force_length(self, l), _hill.passive_force(self, l),
+                self.eta_m)
+
+    def force_velocity_multiplier(self, v, a):
+        """`f_v(v)` [M12, eq. 18]; independent of the activation."""
+        del a
+        return _hill.force_velocity(self, v)
+
+    def force_velocity_multiplier_slope(self, v, a):
+        """`d f_v / d v` (s/m) [M12, eq. 18]."""
+        del a
+        return _hill.force_velocity_slope(self, v)
+
+    def initial_activation_state(self):
+        """`(n_e, n_a) = (0, 0)`: at rest [M12 §3.3]."""
+        return jnp.zeros(2)
+
+    def activation_state_rate(self, u, z):
+        """`(n_e', n_a')` (1/s) [M12, eqs. 13-14]."""
+        dn_e, dn_a = activation_rate(self, u, z[0], z[1])
+        return jnp.stack([dn_e, dn_a])

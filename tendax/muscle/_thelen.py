@@ -31,8 +31,9 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import ArrayLike
 
-from .._internal._params import Params, param
+from .._internal._params import param
 from .._internal._validate import is_concrete
+from ._interface import AbstractMuscle
 
 # Tendon toe region: F_toe = 0.33 at eps_toe, curvature k_toe = 3, and the exact toe
 # strain eps_toe / eps0 = 99 e^3 / (166 e^3 - 67) that makes the linear part reach
@@ -209,7 +210,7 @@ def thelen_activation_rate(params: ThelenParams, u, a):
     return (u - a_c) / tau
 
 
-class ThelenParams(Params):
+class ThelenParams(AbstractMuscle):
     """Parameters of the Thelen 2003 muscle (OpenSim `Thelen2003Muscle`) [T03].
 
     Defaults are OpenSim 4.6's. The tendon (slack length, `FmaxTendonStrain`) is a
@@ -290,3 +291,60 @@ class ThelenParams(Params):
     def activation_rate(self, u, a):
         """`da/dt` (1/s), see `thelen_activation_rate`."""
         return thelen_activation_rate(self, u, a)
+
+    # -- the muscle-tendon unit's interface (`AbstractMuscle`)
+
+    def optimal_fiber_length(self):
+        """`l_opt` (m)."""
+        return self.l_opt
+
+    def pennation_at_optimal(self):
+        """`alpha_opt` (rad)."""
+        return self.alpha_opt
+
+    def clamp_fiber_length(self, l):
+        """`max(l, minimum_fiber_length())` (m), as OpenSim."""
+        return jnp.maximum(l, self.minimum_fiber_length())
+
+    def clamp_fiber_velocity(self, l, v):
+        """As OpenSim: a fiber at its minimum length does not shorten (`v = 0`)."""
+        return jnp.where((l <= self.minimum_fiber_length()) & (v <= 0), 0.0, v)
+
+    def _velocity_scale(self):
+        return self.v_max * self.l_opt
+
+    def _fv_args(self, a):
+        return self.clamp_activation(a), self.A_f, self.F_len, self.fv_threshold
+
+    def fiber_force_parts(self, a, l):
+        """`(F_max a_c f_L, F_max f_PE, 0)` [T03] at the clamped activation `a_c`:
+        OpenSim's Thelen fiber is undamped."""
+        ln = l / self.l_opt
+        return (self.F_max * self.clamp_activation(a) * self.active_force_length(ln),
+                self.F_max * self.passive_force_length(ln), jnp.zeros_like(ln))
+
+    def force_velocity_multiplier(self, v, a):
+        """`f_V(v / (v_max l_opt), a)` (see `thelen_force_velocity`)."""
+        return thelen_force_velocity(v / self._velocity_scale(), *self._fv_args(a))
+
+    def force_velocity_multiplier_slope(self, v, a):
+        """`d f_V / d v` (s/m)."""
+        scale = self._velocity_scale()
+        return thelen_force_velocity_slope(v / scale, *self._fv_args(a)) / scale
+
+    def undamped_fiber_velocity(self, f, a):
+        """`f_V^{-1}(f, a) v_max l_opt` (m/s), OpenSim's `calcdlceN` in closed form."""
+        return thelen_force_velocity_inverse(f, *self._fv_args(a)) * self._velocity_scale()
+
+    def initial_activation_state(self):
+        """`(a_0,)`."""
+        return jnp.reshape(jnp.asarray(self.a_0, dtype=float), (1,))
+
+    def activation_state_rate(self, u, z):
+        """`(da/dt,)` (1/s), see `thelen_activation_rate`."""
+        return jnp.reshape(self.activation_rate(u, z[0]), (1,))
+
+    def activation(self, z):
+        """The state's activation clipped to `[a_min, 1]`, as OpenSim reports it (the
+        state may dip below `a_min` under a zero excitation; the curves never see it)."""
+        return self.clamp_activation(z[..., -1])
