@@ -349,3 +349,25 @@ def test_the_unit_takes_declared_interfaces_only():
         MuscleTendonUnit(TendonParams.cat_soleus(), DeGrooteTendon())
     with pytest.raises(TypeError, match=r"tendon must be a tendax\.mtu\.AbstractTendonLaw"):
         MuscleTendonUnit(DeGrooteParams(), TendonParams.cat_soleus())
+
+
+def test_passive_degroote_needs_fiber_damping_and_says_so():
+    # An undamped DeGroote fiber in an undamped tendon at zero excitation: its velocity
+    # f_V^-1((F_T/cos - P)/(a f_L)) diverges as a -> 0 (OpenSim fails too, at 0.14 s).
+    # tendax's error says so and what to change; with the fiber damped the same passive
+    # stretch runs, and the tendon force rises with the stretch.
+    from tendax import SolverError
+    from tendax.mtu import Isokinetic
+
+    stretch = Isokinetic(length=0.3, speed=0.1, t_start=0.0, duration=0.3)
+    ts = np.linspace(0.0, 0.3, 7)
+    undamped = MuscleTendonUnit(DeGrooteParams(alpha_opt=0.2, a_0=0.02), DeGrooteTendon())
+    with pytest.raises(SolverError, match=r"activation fell to .*\(DeGrooteParams\.beta"):
+        simulate_contraction(undamped, stretch, t1=0.3, ts=ts, excitation=0.0,
+                             max_steps=5000)
+    damped = MuscleTendonUnit(DeGrooteParams(alpha_opt=0.2, a_0=0.02, beta=0.01),
+                              DeGrooteTendon())
+    res = simulate_contraction(damped, stretch, t1=0.3, ts=ts, excitation=0.0)
+    F = np.asarray(res.tendon_force)
+    assert np.all(np.isfinite(F)) and float(np.asarray(res.activation)[-1]) < 1e-9
+    assert np.all(np.diff(F[2:]) > 0)  # passive: the force follows the stretch

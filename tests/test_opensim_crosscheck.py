@@ -64,7 +64,8 @@ def _model(speed, cls="DeGrooteFregly2016Muscle", excitation=1.0):
     return model, m
 
 
-def _simulate(speed, cls="DeGrooteFregly2016Muscle", fiber_length=None, excitation=1.0):
+def _simulate(speed, cls="DeGrooteFregly2016Muscle", fiber_length=None, excitation=1.0,
+              ts=TS):
     model, m = _model(speed, cls, excitation)
     state = model.initSystem()
     model.equilibrateMuscles(state)
@@ -74,7 +75,7 @@ def _simulate(speed, cls="DeGrooteFregly2016Muscle", fiber_length=None, excitati
     manager.setIntegratorAccuracy(1e-9)
     manager.initialize(state)
     out = []
-    for t in TS:
+    for t in ts:
         if t > 0:
             state = manager.integrate(float(t))
         model.realizeDynamics(state)
@@ -158,3 +159,23 @@ def test_thelen_passive_stretch_against_opensim(tmp_path):
     assert np.min(ours.activation) >= float(unit.muscle.a_min)
     _compare(ours, theirs, 0, "passive stretch", tol_force=1e-5, tol_length=1e-6,
              tol_velocity=5e-5)
+
+
+def test_degroote_passive_stretch_against_opensim(tmp_path):
+    # Zero excitation, stretched at 0.1 m/s, while the activation decays from 0.02 to
+    # 2e-5 (0.1 s). Both solve the explicit, undamped fiber; past ~0.14 s (activation
+    # 1e-6) OpenSim's integrator stops ("unable to advance time") and tendax runs out of
+    # steps with a message that says to damp the fiber (test_mtu_contraction.py).
+    # Measured: force 3e-10 of the peak, fiber length 1e-10, activation 3e-11.
+    path = tmp_path / "one.osim"
+    _model(0.0)[0].printToXML(str(path))
+    unit = from_osim(path, "m")
+    ts = np.array([0.0, 0.01, 0.02, 0.05, 0.08, 0.1])
+    ours = simulate_contraction(
+        unit, Isokinetic(length=L_MT0, speed=np.array([0.1]), t_start=0.0, duration=T1),
+        t1=0.1, ts=ts, excitation=0.0, rtol=1e-10, atol=1e-12)
+    force, l_f, _, a, _ = _simulate(0.1, excitation=0.0, ts=ts)
+    assert float(np.min(a)) < 1e-4  # well into the passive regime
+    assert np.max(np.abs(ours.tendon_force[0] - force)) / np.max(force) < 1e-6
+    np.testing.assert_allclose(ours.fiber_length[0], l_f, rtol=1e-7)
+    np.testing.assert_allclose(ours.activation[0], a, rtol=1e-6, atol=1e-12)

@@ -20,10 +20,12 @@ import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array
 
 from .._internal._batching import as_arrays, floats_as_arrays, map_over_batch
 from .._internal._errors import (
+    SolverError,
     checked_jit,
     host_checked,
     raise_if_failed,
@@ -311,6 +313,32 @@ def solve_contraction(unit: MuscleTendonUnit, path: LengthPath, ts, t1, *, excit
     )
 
 
+#: Activation below which an undamped fiber in an undamped tendon is called passive.
+PASSIVE_ACTIVATION = 1e-3
+
+
+def _passive_hint(unit, res) -> str:
+    """Why a solve of an undamped fiber in an undamped tendon may have failed.
+
+    Such a fiber's velocity is the closed form `f_v^{-1}((F_T/cos - P) / A)` with
+    `A = F_max a f_l`: as the activation falls toward 0 (zero excitation, a passive
+    stretch) it diverges and no step size resolves it. OpenSim 4.6's explicit
+    DeGroote-Fregly muscle fails the same way (measured: at t = 0.142 s of a passive
+    stretch, activation 1e-6). A fiber damping `c > 0` bounds the velocity (the
+    bracketed Newton solve then runs; 94 steps for the same 0.3 s stretch)."""
+    a = np.asarray(res.activation, dtype=float)
+    low = np.isfinite(a) & (a < PASSIVE_ACTIVATION)
+    c = float(np.max(np.asarray(unit.muscle.fiber_force_parts(
+        0.0, unit.muscle.optimal_fiber_length())[2])))
+    if not np.any(low) or c > 0 or float(np.max(np.asarray(unit.tendon.damping()))) > 0:
+        return ""
+    return (f" The activation fell to {float(np.min(a[low])):.2g}: an undamped fiber in an "
+            "undamped tendon has no finite velocity as the activation goes to 0 (a passive "
+            "muscle; OpenSim's DeGroote-Fregly muscle fails likewise). Give the fiber "
+            "damping (DeGrooteParams.beta, OpenSim's fiber_damping, e.g. 0.01), a damped "
+            "tendon, or an excitation that keeps the activation above ~0.01.")
+
+
 class _Problem(eqx.Module):
     unit: MuscleTendonUnit
     path: LengthPath | None
@@ -374,8 +402,11 @@ def simulate_contraction(unit: MuscleTendonUnit, path: LengthPath | None = None,
                            rtol=rtol_, atol=atol_, max_steps=max_steps,
                            throw=throw and not eager, adjoint=adjoint)
     if throw and eager:
-        raise_if_failed(res.result, what="tendax.mtu.simulate_contraction",
-                        max_steps=max_steps)
+        try:
+            raise_if_failed(res.result, what="tendax.mtu.simulate_contraction",
+                            max_steps=max_steps)
+        except SolverError as err:
+            raise SolverError(str(err) + _passive_hint(unit, res)) from None
     warn_if_implausible(
         "tendax.mtu.simulate_contraction", force=res.tendon_force, F_max=unit.muscle.F_max,
         tendon_length=res.tendon_length, rest_length=unit.slack_length(),
