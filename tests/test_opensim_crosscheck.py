@@ -166,7 +166,7 @@ def test_degroote_passive_stretch_against_opensim(tmp_path):
     # 2e-5 (0.1 s). Both solve the explicit, undamped fiber; past ~0.14 s (activation
     # 1e-6) OpenSim's integrator stops ("unable to advance time") and tendax runs out of
     # steps with a message that says to damp the fiber (test_mtu_contraction.py).
-    # Measured: force 3e-10 of the peak, fiber length 1e-10, activation 3e-11.
+    # Measured: force 1.4e-9 of the peak; fiber length and activation agree to 9 digits.
     path = tmp_path / "one.osim"
     _model(0.0)[0].printToXML(str(path))
     unit = from_osim(path, "m")
