@@ -33,7 +33,7 @@ DRAWS, CHAINS = 500, 2
 
 
 @dataclasses.dataclass(frozen=True)
-class ODEResiduals:
+class ODEResiduals(cal.AbstractResiduals):
     """Residuals of the diffrax solve of `y' = a + b t + c t^2` in noise units."""
 
     jac_mode = "forward"
@@ -55,7 +55,7 @@ def quadratic_noise_free_units(p, d):
 
 
 @dataclasses.dataclass(frozen=True)
-class ForwardResiduals:
+class ForwardResiduals(cal.AbstractResiduals):
     """The closed-form model in noise units, declared forward-mode like the ready-made
     residuals: NUTS differentiates it by the custom VJP (`J^T ct`, `J` by
     `jax.linearize`), as it does through their diffrax solves."""

@@ -82,7 +82,7 @@ class Oscillator(eqx.Module):
 
 
 @dataclasses.dataclass(frozen=True)
-class OscillatorRecord:
+class OscillatorRecord(cal.AbstractShootingResiduals):
     """`x'' + c x' + k x = 0` observed as `(x, k x^2)`: an observation that depends on
     the params and a state that is not observed whole, the general case of
     `fit_shooting`'s record interface (the MTU's force is such an observation)."""
@@ -96,8 +96,14 @@ class OscillatorRecord:
         )
         return jnp.stack([sol.ys[:, 0], p.k * sol.ys[:, 0] ** 2], axis=-1), sol.ys
 
+    def __call__(self, p, data):  # single shooting: not used by this test
+        raise NotImplementedError
+
     def record(self, data):
         return data
+
+    def window(self, data, n):
+        raise NotImplementedError
 
     def shooting_guess(self, p, data, idx):
         return np.tile([0.5, -1.0], (len(idx), 1))

@@ -39,6 +39,10 @@ from ._posterior import sample_posterior as sample_posterior
 from ._profile import Profile as Profile
 from ._profile import ProfileResult as ProfileResult
 from ._profile import profile as profile
+from ._residuals import AbstractRecordResiduals as AbstractRecordResiduals
+from ._residuals import AbstractResiduals as AbstractResiduals
+from ._residuals import AbstractShootingResiduals as AbstractShootingResiduals
+from ._residuals import FunctionResiduals as FunctionResiduals
 from ._transforms import KIND_OF_DOMAIN as KIND_OF_DOMAIN
 from ._transforms import field_kind as field_kind
 from ._transforms import to_natural as to_natural

@@ -18,6 +18,7 @@ import numpy as np
 
 from .._internal._errors import runtime_checks
 from ._optimizer import Point
+from ._residuals import as_residuals
 from ._transforms import make_spec, natural_values, pack, real_scales, unpack
 
 
@@ -177,27 +178,10 @@ class Evaluator:
 
         def residuals_and_jacobian(z, ctx, data):
             params0, scales = ctx[0], ctx[1]
-
-            def f(zz):
-                return residuals(unpack(zz, params0, spec, scales), data)
-
-            if hasattr(residuals, "residuals_and_jacobian"):
-                # A residual with structure (multiple shooting: block-sparse J) builds
-                # its own J = dr/dz from the map z -> params.
-                return residuals.residuals_and_jacobian(
-                    z, lambda zz: unpack(zz, params0, spec, scales), data)
-            if jac_mode == "forward":
-                r, lin = jax.linearize(f, z)
-                jac = jax.vmap(lin, out_axes=-1)(jnp.eye(z.size))
-            else:
-                r, vjp = jax.vjp(f, z)
-                if r.ndim == 0:
-                    return r, vjp(jnp.ones_like(r))[0]
-                basis = jnp.eye(r.size).reshape((r.size,) + r.shape)
-                jac = jax.vmap(lambda c: vjp(c)[0])(basis)
-            if r.ndim == 0:
-                return r, jac
-            return r.reshape(-1), jac.reshape(r.size, z.size)
+            # `AbstractResiduals.residuals_and_jacobian`: generic, or the residual's own
+            # structured J (multiple shooting's block-sparse one).
+            return residuals.residuals_and_jacobian(
+                z, lambda zz: unpack(zz, params0, spec, scales), data, jac_mode)
 
         self._jits = (jax.jit(rj), jax.jit(jax.vmap(rj)))
         self._compiled = {}
@@ -304,8 +288,9 @@ def gauss_newton(z, r, jac):
 def evaluator(residuals, spec, jac_mode: str | None) -> Evaluator:
     """The cached `Evaluator` of a problem; `jac_mode=None` takes the residual's own
     `jac_mode` attribute (the ready-made fits set `"forward"`), else `"reverse"`."""
+    residuals = as_residuals(residuals)
     if jac_mode is None:
-        jac_mode = getattr(residuals, "jac_mode", "reverse")
+        jac_mode = residuals.jac_mode
     return _evaluator(residuals, spec, jac_mode)
 
 

@@ -27,6 +27,7 @@ import optax
 
 from ._covariance import Uncertainty, covariance, evaluator, host_arrays
 from ._optimizer import drive, has_own_line_search, member, thread_evaluator
+from ._residuals import as_residuals
 from ._transforms import (
     make_spec,
     natural_values,
@@ -311,13 +312,13 @@ def _normalised(ev, z0, params0, scales, data):
 
 
 def verdict_of(residuals, params, data, r, p, noise_known) -> Verdict:
-    """`fit_verdict` of residuals `r` at `params`, with the residual callable's
-    `observed(data)` and `n_channels` when it defines them."""
-    observed = None
-    if hasattr(residuals, "observed"):
-        observed = np.asarray(residuals.observed(data))
+    """`fit_verdict` of residuals `r` at `params`, with the residuals' `observed(data)`
+    and `n_channels` (`AbstractResiduals`)."""
+    residuals = as_residuals(residuals)
+    observed = residuals.observed(data)
+    observed = None if observed is None else np.asarray(observed)
     return fit_verdict(r, p, noise_known=noise_known, observed=observed,
-                       n_channels=int(getattr(residuals, "n_channels", 1)))
+                       n_channels=int(residuals.n_channels))
 
 
 def _result(ev, spec, params0, scales, data, out, norm, want_unc, noise_known, tic,

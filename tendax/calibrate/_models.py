@@ -23,6 +23,7 @@ from ..mtu._params import MTUParams
 from ._data import Curve, check_lengths, record_column, record_freq
 from ._fit import fit
 from ._multistart import multistart
+from ._residuals import AbstractResiduals, AbstractShootingResiduals
 from ._shooting import fit_shooting
 
 STRING_FREE = ("E", "eta")
@@ -77,7 +78,7 @@ def _run(residuals, params0, data, free, n_starts, noise, kwargs):
 
 
 @dataclasses.dataclass(frozen=True)
-class StringResiduals:
+class StringResiduals(AbstractShootingResiduals):
     """Scaled residuals of `X1`, `X2` against the string model [P14, eq. 17]: the solve
     of `tendax.string.simulate` (same vector field, solver and controller) in forward
     mode (`tendax.string.solve` with `diffrax.ForwardMode()`)."""
@@ -227,7 +228,7 @@ def fit_string(data, params0=None, *, free=STRING_FREE, freq=None, t1=None, y0=N
 
 
 @dataclasses.dataclass(frozen=True)
-class TendonResiduals:
+class TendonResiduals(AbstractResiduals):
     """Scaled residuals of the tendon law: `"stress"` (`sigma_t(eps)`,
     `tendax.tendon.stress_strain`) or `"stiffness"` (`k_t` at measured forces,
     `tendax.tendon.force_stiffness`) [M12, eqs. 1, 10, Fig. 2]; forward-mode solves."""
@@ -305,7 +306,7 @@ def fit_tendon(data, params0=None, *, free=TENDON_FREE, noise=None, rtol=1e-8, a
 
 
 @dataclasses.dataclass(frozen=True)
-class MTUResiduals:
+class MTUResiduals(AbstractShootingResiduals):
     """Scaled residuals of the fixed-end force trace [M12 §3.3, eq. 22]: the solve of
     `tendax.mtu.fixed_end_contraction` (tetanic command `h(t) - h(t - 0.5)`, same
     vector field, tendon table, solver and controller) in forward mode."""

@@ -36,6 +36,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ._residuals import as_residuals
 from ._transforms import make_spec, natural_values, pack, real_scales, unpack
 
 
@@ -182,8 +183,9 @@ def sample_posterior(residuals, params, data, *, free, kinds=None, sigma2=1.0,
             raise ValueError(f"{name} must be an integer >= {lo}, got {v!r}.")
     if sigma2 is not None and not float(sigma2) > 0:
         raise ValueError(f"sigma2 must be > 0 (or None to integrate it out), got {sigma2!r}.")
+    residuals = as_residuals(residuals)
     if jac_mode is None:
-        jac_mode = getattr(residuals, "jac_mode", "reverse")
+        jac_mode = residuals.jac_mode
     spec = make_spec(params, free, kinds)
     params = jax.tree.map(lambda x: jnp.asarray(x, dtype=float), params)
     scales = real_scales(params, spec)

@@ -42,6 +42,11 @@ from jaxtyping import Array
 
 from ._fit import FitResult, fit
 from ._multistart import multistart
+from ._residuals import (
+    AbstractRecordResiduals,
+    AbstractResiduals,
+    AbstractShootingResiduals,
+)
 
 METHODS = ("single", "shooting", "continuation")
 
@@ -63,7 +68,7 @@ class ShootingParams(eqx.Module):
 
 
 @dataclasses.dataclass(frozen=True)
-class ShootingResiduals:
+class ShootingResiduals(AbstractResiduals):
     """Residuals of a multiple-shooting fit: the data residuals of every segment
     (`base`'s scaling) followed by the continuity residuals
     `(end of segment k - s_{k+1}) / (continuity_tol * state scale)`."""
@@ -73,7 +78,7 @@ class ShootingResiduals:
 
     @property
     def jac_mode(self):
-        return getattr(self.base, "jac_mode", "reverse")
+        return self.base.jac_mode
 
     def states(self, sp, data):
         """Segment start states `(K, S)`: the record's `y0`, then the free states."""
@@ -93,7 +98,7 @@ class ShootingResiduals:
         jump = (ys[:-1, -1] - starts[1:]) / data["s_scale"][None, :]
         return jnp.concatenate([r_data.reshape(-1), jump.reshape(-1) / self.continuity_tol])
 
-    def residuals_and_jacobian(self, z, to_params, data):
+    def residuals_and_jacobian(self, z, to_params, data, jac_mode=None):
         """Residuals and `J = dr/dz` exploiting the block structure: segment `k`
         depends on the model fields and its own start state only, so each segment is
         differentiated by `p + S` forward-mode tangents (vmapped over the segments)
@@ -102,6 +107,7 @@ class ShootingResiduals:
         `z` is `(model fields, delta)` in that order (as `fit_shooting` builds it);
         `to_params(z)` the `ShootingParams` it stands for.
         """
+        del jac_mode  # forward-mode tangents per segment, whatever the base declares
         nd = data["s_guess"].size
         p = z.size - nd
         za, zd = z[:p], z[p:]
@@ -263,12 +269,13 @@ def fit_shooting(residuals, params0, data, *, free, method: str = "shooting",
             return multistart(residuals, params0, data, free=free, n_starts=n_starts,
                               **ms, **kwargs)
         return fit(residuals, params0, data, free=free, **kwargs)
-    need = ("record", "window") + (("segment", "shooting_guess")
-                                   if method == "shooting" else ())
-    missing = [m for m in need if not hasattr(residuals, m)]
-    if missing:
-        raise ValueError(f"{type(residuals).__name__} cannot be fitted by {method}: it "
-                         f"lacks {missing} (see tendax.calibrate.fit_shooting).")
+    need = AbstractShootingResiduals if method == "shooting" else AbstractRecordResiduals
+    if not isinstance(residuals, need):
+        raise ValueError(f"{type(residuals).__name__} cannot be fitted by {method}: it is "
+                         f"not a tendax.calibrate.{need.__name__} (the record methods "
+                         "`record`, `window`" + (", `segment`, `shooting_guess`"
+                                                 if method == "shooting" else "")
+                         + "; see tendax.calibrate.fit_shooting).")
     free = tuple(f.strip() for f in free.split(",")) if isinstance(free, str) else tuple(free)
     stages = []
     if method == "shooting":
