@@ -46,6 +46,8 @@ def test_default_adjoint_value_and_gradient():
                                rtol=1e-12)
 
 
+# E = 1e4 Pa lies below the typical range on purpose (it makes the response tiny).
+@pytest.mark.filterwarnings("ignore::tendax.UnitWarning")
 def test_tiny_response_warns_and_is_off_at_default_atol():
     # eta = 1e12, E = 1e4: a response of ~4e-10 m, below 1e3 x the default atol 1e-10 m.
     params = StringParams(eta=1e12, E=1e4)

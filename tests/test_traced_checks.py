@@ -154,6 +154,8 @@ class TestString:
         _good_runs("string.simulate", mode)
 
 
+    # E = 20 Pa also makes the response tiny (a ToleranceWarning): not the subject here.
+    @pytest.mark.filterwarnings("ignore::tendax.ToleranceWarning")
     @pytest.mark.parametrize("mode", MODES)
     def test_unit_mistake_warns(self, mode):
         # E = 20 meant as 20 MPa: a UnitWarning eagerly, and from the host once the
