@@ -142,6 +142,19 @@ def test_mtu_fit_recovers_F_max_and_eta_t(mtu_case):
     assert isinstance(res.params, cal.MTUParams)
 
 
+def test_mtu_fit_without_a_noise_level_from_a_2x_bad_start(mtu_case):
+    # Issue 25: fits must find the truth without a stated noise level. One channel, so
+    # the RMS scaling only sets the units of chi^2; from half the truth in both fields.
+    true, ts, clean = mtu_case
+    obs, _ = _noisy(clean, 3)
+    start = eqx.tree_at(lambda p: (p.muscle.F_max, p.tendon.eta_t), true, (18.0, 2.0))
+    res = cal.fit_mtu({"t": ts, "force": obs}, start, progress=False)
+    assert res.converged and res.fit_ok, res.summary()
+    # Measured: 36.0004 +- 0.076 N and 3.95 +- 1.28 N s/m (truth 36, 4).
+    err = np.abs(res.values - np.array([true.muscle.F_max, true.tendon.eta_t]))
+    assert np.all(err <= K_SE * res.uncertainty.stderr), res.summary()
+
+
 def test_string_fit_needs_a_frequency(string_case):
     with pytest.raises(ValueError, match="forcing frequency"):
         cal.fit_string(string_case[3], progress=False)
