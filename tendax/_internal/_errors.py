@@ -172,10 +172,12 @@ def warn_if_implausible(what: str, *, force=None, F_max=None, tendon_length=None
                 f"the peak force {float(np.nanmax(np.abs(f[i]))):.6g} N is "
                 f"{float(ratio[i]):.3g} x F_max = {float(fm[i]):.6g} N{member}, above the "
                 f"{PLAUSIBLE_FORCE_RATIO:g} x F_max a muscle can bear")
-    stretch = tendon_elongation if tendon_length is None else tendon_length
-    if stretch is not None and is_concrete(stretch) and is_concrete(rest_length):
+    length = tendon_length if tendon_length is not None else tendon_elongation
+    if length is not None and is_concrete(length) and is_concrete(rest_length):
         rest = np.asarray(rest_length, dtype=float)[..., None]
-        e = np.asarray(stretch, dtype=float) / rest - (tendon_length is not None)
+        e = np.asarray(length, dtype=float) / rest
+        if tendon_length is not None:
+            e = e - 1.0  # a length, not an elongation
         with np.errstate(invalid="ignore"):
             peak = float(np.nanmax(e, initial=-np.inf))
         if peak > PLAUSIBLE_TENDON_STRAIN:

@@ -161,7 +161,8 @@ def _warn_unit_traced(cls: str, name: str, spec: dict, v) -> None:
     callbacks already, while a callback-free one (`throw=False`, result codes) stays
     free of them; `tendax.check_units` checks a batch before a transform.
     """
-    from ._errors import checks_raise  # _errors imports the validators of this package
+    # Imported here: _errors loads diffrax, which `tendax.UnitWarning` alone should not.
+    from ._errors import checks_raise
 
     if spec.get("typical") is None or not checks_raise():
         return
