@@ -251,3 +251,22 @@ def test_lyapunov_grid_trace_is_minus_beta_of_each_member():
     assert res.exponents.shape == (4, 4) and np.all(np.isfinite(res.exponents))
     ds = res.to_xarray()
     assert ds.exponents.dims == ("freq", "eta", "exponent")
+
+
+def test_tidy_dataframe_has_one_row_per_member_and_state_units(grid):
+    path, res = grid
+    ds = tendax.grid.open(path)
+    assert list(ds.state_units.values) == ["m", "m", "m/s", "m/s"]
+    frame = res.to_dataframe()
+    # member scalars once per member, not repeated over the Poincaré section axes
+    assert len(frame) == res.size and list(frame.index.names) == list(res.axes)
+    assert "poincare" not in frame.columns and "x2_mean" in frame.columns
+    row = frame.loc[(3.0, 20e6, 2e8)]
+    i = np.flatnonzero((res.point("E") == 20e6) & (res.point("freq") == 3.0)
+                       & (res.point("eta") == 2e8))[0]
+    assert row["x2_mean"] == res.x2_mean[i] and bool(row["done"])
+    long = res.to_dataframe("poincare")
+    assert len(long) == res.size * res.poincare.shape[1] * 4
+    assert list(long.index.names) == [*res.axes, "section", "state"]
+    with pytest.raises(ValueError, match="unknown output 'nope'"):
+        res.to_dataframe("nope")

@@ -71,6 +71,7 @@ def test_linear_law_matches_eq11(reference):
                                rtol=1e-14)
     ds = reference.to_xarray()
     assert ds.stiffness.dims == ("E_hat", "V_f", "E_m", "strain")
+    assert ds.strain.attrs["units"] == "-"
     assert ds.E_hat.attrs["units"] == "Pa" and ds.stiffness.attrs["units"] == "N/m"
 
 

@@ -10,8 +10,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from tendax.mtu import FECResult
-from tendax.string import StringParams, SweepResult, load_sweep, save_sweep
+from tendax.dynamics import LyapunovSpectrum
+from tendax.mtu import ContractionResult, FECResult
+from tendax.string import SteadyState, StringParams, SweepResult, load_sweep, save_sweep
 from tendax.tendon import StressStrain
 
 B, F, T, P = 2, 3, 9, 2  # batch, frequencies, samples, Poincaré points
@@ -97,3 +98,75 @@ def test_fec_view_is_over_time():
     assert ds.force.dims == ("batch0", "time") and ds.time.attrs["units"] == "s"
     assert float(ds.force.sel(time=0.5).isel(batch0=1)) == 1.0
     np.testing.assert_array_equal(ds.result.values, [0, 1])
+
+
+def test_sweep_view_has_time_and_cycle_coordinates_and_state_units(sweep):
+    ds = sweep.to_xarray()
+    # t is a coordinate (each frequency its own times), cycle the shared periods
+    assert "t" in ds.coords and ds.t.dims == ("freq", "sample") and ds.t.attrs["units"] == "s"
+    np.testing.assert_array_equal(ds.t.values, sweep.ts[0])
+    np.testing.assert_array_equal(ds.cycle.values, np.arange(T) / 4)
+    # cycle = t f: the same for every frequency of this sweep (ts = k / (4 f))
+    np.testing.assert_allclose(ds.t.values * sweep.freqs[0][:, None],
+                               np.broadcast_to(ds.cycle.values, (F, T)), rtol=1e-15)
+    one = ds.X1.isel(batch0=0).sel(freq=2.0).swap_dims(sample="t")
+    assert float(one.sel(t=sweep.ts[0, 1, 3])) == sweep.ys[0, 1, 3, 0]
+    assert str(ds.poincare.sel(state="X1_dot").state_units.values) == "m/s"
+    assert list(ds.state_units.values) == ["m", "m", "m/s", "m/s"]
+    frame = ds[["X1"]].isel(batch0=0).to_dataframe()
+    assert "t" in frame.columns and len(frame) == F * T
+
+
+def test_sweep_view_keeps_member_times_when_they_differ(sweep):
+    other = SweepResult(freqs=sweep.freqs, ts=sweep.ts * np.array([1.0, 2.0])[:, None, None],
+                        ys=sweep.ys, poincare=sweep.poincare, num_steps=sweep.num_steps,
+                        result=sweep.result, n_transient=1, n_periods=P,
+                        samples_per_period=4)
+    ds = other.to_xarray()
+    assert ds.t.dims == ("batch0", "freq", "sample")
+    np.testing.assert_array_equal(ds.t.values[1], 2 * sweep.ts[1])
+
+
+def test_contraction_view_is_over_time_with_units():
+    ts = np.linspace(0, 0.5, 4)
+    f = np.outer([10.0, 20.0], ts)
+    r = ContractionResult(ts=np.broadcast_to(ts, (2, 4)), tendon_force=f, fiber_length=f,
+                          fiber_velocity=f, pennation=f, tendon_length=f, mtu_length=f,
+                          activation=f, num_steps=np.array([5, 6]), result=_codes([0, 0]))
+    ds = r.to_xarray()
+    assert ds.tendon_force.dims == ("batch0", "time") and ds.pennation.attrs["units"] == "rad"
+    assert float(ds.tendon_force.sel(time=ts[2]).isel(batch0=1)) == f[1, 2]
+    frame = ds.isel(batch0=0).to_dataframe()
+    assert frame.index.name == "time" and len(frame) == 4
+    np.testing.assert_array_equal(frame["fiber_velocity"].values, f[0])
+
+
+def test_steady_state_view_over_frequencies_and_named_dims():
+    freqs = np.broadcast_to(np.array([1.0, 1.5, 2.0]), (2, 3))
+    vals = {k: np.arange(6.0).reshape(2, 3) + i for i, k in enumerate(
+        ("t_start", "n_periods", "x1_mean", "x1_amplitude", "x1_phase", "x1_residual",
+         "x2_mean", "x2_amplitude", "x2_phase", "x2_residual"))}
+    st = SteadyState(freqs=freqs, **vals)
+    ds = st.to_xarray()
+    assert ds.x2_amplitude.dims == ("batch0", "freq") and ds.freq.attrs["units"] == "Hz"
+    assert float(ds.x1_amplitude.sel(freq=1.5).isel(batch0=1)) == vals["x1_amplitude"][1, 1]
+    assert ds.x1_phase.attrs["units"] == "rad"
+    # a batched one-frequency solve: name the axes; differing frequencies stay a variable
+    one = SteadyState(freqs=np.array([1.0, 2.0]), **{k: v[0, :2] for k, v in vals.items()})
+    ds1 = one.to_xarray(dims=("member",))
+    assert "freq" not in ds1.coords and ds1.freqs.dims == ("member",)
+    with pytest.raises(ValueError, match="dims"):
+        one.to_xarray(dims=("a", "b"))
+
+
+def test_lyapunov_view_has_qr_times_and_units():
+    m, n_qr = 4, 5
+    running = np.arange(n_qr * m, dtype=float).reshape(n_qr, m)
+    ls = LyapunovSpectrum(exponents=running[-1], running=running,
+                          ts_qr=np.arange(1, n_qr + 1) * 0.5, mean_trace=np.asarray(-1.0),
+                          ts=np.arange(1, n_qr + 1) * 0.5, ys=np.zeros((n_qr, m)),
+                          num_steps=np.asarray(10), result=diffrax.RESULTS.successful)
+    ds = ls.to_xarray()
+    assert ds.exponents.attrs["units"] == "1/s" and ds.running.dims == ("qr", "exponent")
+    np.testing.assert_array_equal(ds.t_qr.values, ls.ts_qr)
+    np.testing.assert_array_equal(ds.running.isel(qr=-1).values, ls.exponents)

@@ -38,6 +38,7 @@ import jax.tree_util as jtu
 import numpy as np
 from jaxtyping import Array
 
+from .._internal import _xarray
 from .._internal._batching import floats_as_arrays
 from .._internal._errors import checked_jit, host_checked, raise_if_failed
 from .._internal._validate import check_choice, check_count, check_finite, is_concrete
@@ -69,6 +70,11 @@ class LyapunovSpectrum(eqx.Module):
     """Solver steps over the transient and all intervals."""
     result: diffrax.RESULTS
     """First failing diffrax result code, or success."""
+
+    def to_xarray(self):
+        """The spectrum as an `xarray.Dataset`: `exponents` (1/s), the `running`
+        estimates over the QR times `t_qr` (s), the trajectory `ys` over `time` (s)."""
+        return _xarray.lyapunov_to_xarray(self)
 
 
 SOLVER_PRESET = "lyapunov"

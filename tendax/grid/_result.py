@@ -127,12 +127,39 @@ class GridResult:
             attrs = {k: v for k, v in info.get(name, {}).items() if k in ("units",
                                                                            "description")}
             data[name] = (dims + extra, self.reshape(self._flat(name)), attrs)
+            coord_units = info.get(name, {}).get("coord_units", {})
             for dim, values in info.get(name, {}).get("coords", {}).items():
-                coords.setdefault(dim, (dim, np.asarray(values)))
+                unit = coord_units.get(dim)
+                if isinstance(unit, str):
+                    coords.setdefault(dim, (dim, np.asarray(values), {"units": unit}))
+                else:
+                    coords.setdefault(dim, (dim, np.asarray(values)))
+                    if unit is not None:  # one unit per entry of the dimension
+                        coords.setdefault(f"{dim}_units", (dim, list(unit)))
         data["done"] = (dims, self.reshape(self.done))
         attrs = {"tendax_model": self.meta["model"],
                  "tendax_grid": json.dumps(self.meta)}
         return xr.Dataset(data, coords=coords, attrs=attrs)
+
+
+    def to_dataframe(self, output: str | None = None):
+        """A tidy `pandas.DataFrame`, indexed by the grid axes.
+
+        `output=None`: one row per member, a column per scalar output (and `done`);
+        outputs with per-member dimensions (e.g. `poincare`, `stress`) are left out
+        rather than repeating each member's scalars over them. `output="stress"`:
+        that output alone in long form, its own dimensions added to the index.
+
+        **Raises:** `ValueError` for an unknown output name.
+        """
+        ds = self.to_xarray()
+        if output is None:
+            scalars = [k for k, shape in self.meta["outputs"].items() if not shape]
+            return ds[scalars + ["done"]].to_dataframe()
+        if output not in self.meta["outputs"]:
+            raise ValueError(f"unknown output {output!r}; outputs: "
+                             f"{tuple(self.meta['outputs'])}.")
+        return ds[[output]].to_dataframe()
 
 
 def open(path):  # noqa: A001  (tendax.grid.open, as xarray.open_dataset)

@@ -50,7 +50,8 @@ def definition(model: GridModel, axes: dict, chunk_size: int, sort: bool) -> dic
         "sort": bool(sort),
         "outputs": {o.name: list(o.shape) for o in model.outputs},
         "output_info": {o.name: {"units": o.unit, "description": o.description,
-                                 "dims": list(o.dims), "coords": dict(o.coords)}
+                                 "dims": list(o.dims), "coords": dict(o.coords),
+                                 "coord_units": dict(o.coord_units)}
                         for o in model.outputs},
     })
 

@@ -36,6 +36,10 @@ class Output:
     """Names of the per-member dimensions (one per entry of `shape`)."""
     coords: tuple = ()
     """Optional `(dim, values)` pairs for those dimensions (e.g. the strains)."""
+    coord_units: tuple = ()
+    """`(dim, unit)` pairs: the unit of a coordinate of `coords` (e.g. `("strain", "-")`),
+    or, for a dimension whose entries differ in unit (the states of a Poincaré point),
+    `(dim, (unit, ...))` with one unit per entry (the view's `<dim>_units` coordinate)."""
     description: str = ""
 
     @property
@@ -250,7 +254,7 @@ def string_model(params=None, *, n_periods: int = 8, n_transient: int = 10,
                     max_steps=max_steps, y0=tuple(float(v) for v in y0))
     outputs = (
         Output("poincare", (n_periods, 4), unit="m, m, m/s, m/s", dims=("section", "state"),
-               coords=(("state", STATE),),
+               coords=(("state", STATE),), coord_units=(("state", ("m", "m", "m/s", "m/s")),),
                description="state at t_k = (n_transient + k)/f [P14]"),
         *(Output(k, unit="m", description=f"{k[3:]} of {k[:2].upper()} over the kept "
                  "periods") for k in STAT_NAMES),
@@ -320,10 +324,12 @@ def tendon_model(params=None, *, strains=(0.01, 0.02, 0.04), law: str = "multisc
     settings = dict(strains=tuple(float(v) for v in s), law=law, rtol=float(rtol),
                     atol=float(atol), max_steps=check_count("max_steps", max_steps, 1))
     coords = (("strain", tuple(float(v) for v in s)),)
+    units = (("strain", "-"),)
     outputs = (
         Output("stiffness", (s.size,), unit="N/m", dims=("strain",), coords=coords,
-               description="k_t = E_t A_t / x_o at each strain [M12, eq. 1]"),
+               coord_units=units, description="k_t = E_t A_t / x_o at each strain [M12, eq. 1]"),
         Output("stress", (s.size,), unit="Pa", dims=("strain",), coords=coords,
+               coord_units=units,
                description="tissue stress sigma_t [M12, eq. 10]"),
         *_status_outputs(),
     )

@@ -274,7 +274,9 @@ def open_checked(path, *, mode: str = "r", definition: dict | None = None):
         ) from err
     if definition is not None:
         old, new = canonical(d), canonical(definition)
-        diff = [k for k in new if old.get(k) != new[k]]
+        # output_info (units, descriptions) follows from the model and its settings,
+        # which are compared: a store written by an older tendax still resumes.
+        diff = [k for k in new if k != "output_info" and old.get(k) != new[k]]
         if diff:
             raise ValueError(
                 f"{os.fspath(path)!r} holds a different grid or other settings (differs in: "

@@ -23,6 +23,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array
 
+from .._internal import _xarray
 from .._internal._batching import as_arrays, floats_as_arrays, map_over_batch
 from .._internal._errors import (
     SolverError,
@@ -122,6 +123,11 @@ class ContractionResult(eqx.Module):
     def peak_force(self):
         """Largest saved `tendon_force` (N)."""
         return jnp.max(self.tendon_force, axis=-1)
+
+    def to_xarray(self):
+        """The contraction as an `xarray.Dataset` over `(batch..., time)`, each variable
+        with its `units`; `.to_dataframe()` of it is one row per save time."""
+        return _xarray.contraction_to_xarray(self)
 
 
 def _geometry(h, l, l_MT):

@@ -16,6 +16,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array
 
+from .._internal import _xarray
 from .._internal._validate import check_count, is_concrete
 from ._solve import StringSolution, SweepResult
 
@@ -56,6 +57,14 @@ class SteadyState(eqx.Module):
     """Phase of the fundamental of `X2` relative to `z0` (rad), in `(-pi, pi]`."""
     x2_residual: Array
     """Root-mean-square of `X2` minus the fit over the window (m)."""
+
+    def to_xarray(self, dims=None):
+        """The steady state as an `xarray.Dataset`, each variable with its `units`.
+
+        `dims`: names of the axes (default `(batch0, ..., freq)`: the last axis is a
+        sweep's frequencies; name them for a batched one-frequency solve, e.g.
+        `("member",)`). **Raises:** `ValueError` when `dims` has the wrong length."""
+        return _xarray.steady_to_xarray(self, dims)
 
 
 @jax.jit
