@@ -166,7 +166,7 @@ def test_string_figures_are_readable(sweep, name, kwargs):
 
 
 def test_poincare_is_on_a_physical_scale(sweep):
-    fig = tp.plot_poincare(sweep, component="X1")
+    fig = tp.plot_poincare(sweep, component="X1", layout="panels")
     ax = fig.axes[0]
     # 1e-10 m of scatter; the axes span >= 10 % of the orbit (X1: 2 * amp mm).
     amp = 45.9 / (2 * np.pi * sweep["freqs"][0])

@@ -22,6 +22,8 @@ BEATING_FREQS = (1.5, 1.625, 1.75, 1.875, 2.0)
 QUADRATURE_FREQ = 1.75
 """Frequency (Hz) of [P14] Fig. 6."""
 NAMES = {"X1": "X1, tendon transverse mode", "X2": "X2, mass position"}
+PHYSICS = {"X1": "transverse vibration X1 of the tendon", "X2": "position X2 of the mass"}
+"""What `X1` and `X2` are, in the words of the figure titles."""
 
 
 def sweep_data(result, params, low=None) -> dict:
@@ -95,6 +97,10 @@ def _kept(data):
 def plot_low_frequency(data, path=None):
     """[P14] Fig. 2: X1, X2 and z0 against time at f = 0.125 Hz (the `low_*` arrays).
 
+    The y-axis spans the data (10 % margin); the tendon length is drawn as the
+    line `-L` when it falls inside, else a red arrow at the bottom edge and the
+    legend say that `-L` lies below the axis.
+
     **Arguments:** `data` the dict of `load_sweep`; `path` PNG path or None.
 
     **Returns:** the matplotlib `Figure`.
@@ -102,33 +108,53 @@ def plot_low_frequency(data, path=None):
     freq = float(data["low_freq"])
     t = data["low_ts"]
     L = float(data["params_L"]) * MM
+    curves = [data[k] * MM for k in ("low_z0", "low_X1", "low_X2")]
     fig, ax = subplots(figsize=(8.5, 4.6))
-    ax.plot(t, data["low_z0"] * MM, "k:", label="z0, muscle command")
-    ax.plot(t, data["low_X1"] * MM, label=NAMES["X1"])
-    ax.plot(t, data["low_X2"] * MM, label=NAMES["X2"])
-    ax.axhline(-L, color="C3", lw=0.8, ls="--", label="-L, tendon length")
+    ax.plot(t, curves[0], "k:", label="z0, muscle command")
+    ax.plot(t, curves[1], label=NAMES["X1"])
+    ax.plot(t, curves[2], label=NAMES["X2"])
+    lo, hi = _data_limits(np.concatenate(curves))
+    ax.set_ylim(lo, hi)
+    if -L >= lo:
+        ax.axhline(-L, color="C3", lw=0.8, ls="--", label="-L, tendon length")
+    else:  # off the scale: an arrow at the bottom edge, and the legend says where
+        ax.plot([0.985], [0.015], "v", color="C3", ms=8, transform=ax.transAxes,
+                clip_on=False, label=f"-L = {-L:.0f} mm, tendon length: below the axis")
     ax.set(xlabel="time t (s)", ylabel="displacement (mm)")
-    fig.legend(fontsize="small", loc="outside lower center", ncols=4)
+    fig.legend(fontsize="small", loc="outside lower center", ncols=4 if -L >= lo else 2)
     x2 = float(np.max(np.abs(data["low_X2"]))) * MM
-    caption(fig, f"Response at f = {freq:g} Hz: |X2| reaches {x2:.0f} mm, {x2 / L:.0%} of "
-                 f"the tendon length L [P14 Fig. 2]")
+    z = float(data["params_Z"]) * MM if "params_Z" in data else float(
+        np.max(np.abs(curves[0])))
+    times = f"{x2 / z:.1f} times the command amplitude Z, " if z > 0 else ""
+    caption(fig, f"Slow forcing, f = {freq:g} Hz: the mass moves up to {x2:.0f} mm, "
+                 f"{times}{x2 / L:.0%} of the tendon length L [P14 Fig. 2]")
     return save(fig, path)
 
 
-def plot_surface(data, path=None, component="X1", *, t_max=20.0, kind="lines"):
-    """[P14] Figs 3-4: `X1` or `X2` against time and frequency in 3-D.
+def _data_limits(values, margin=0.1):
+    """`(lo, hi)`: the finite range of `values` widened by `margin` of it each side."""
+    lo, hi = float(np.nanmin(values)), float(np.nanmax(values))
+    pad = margin * (hi - lo) if hi > lo else max(abs(hi), 1.0) * margin
+    return lo - pad, hi + pad
 
-    `kind="lines"` draws every frequency's own samples (no resampling, so nothing
-    aliases, and each run shows its whole time span up to `t_max`);
-    `kind="surface"` a surface on the time span all runs share, resampled at 24
-    points per period of the highest frequency and drawn without downsampling.
+
+def plot_surface(data, path=None, component="X1", *, t_max=20.0, kind="map"):
+    """[P14] Figs 3-4: `X1` or `X2` against time and frequency.
+
+    `kind="map"` (default) draws the surface seen from above: one row per forcing
+    frequency, each run's own samples coloured by the displacement (a diverging,
+    symmetric-log colour scale, so that the millimetre response of one frequency
+    and the tenth of a millimetre of another both show), with the end of the
+    transient marked; nothing overplots. `kind="lines"` draws every frequency's
+    samples as a line in 3-D; `kind="surface"` a 3-D surface on the time span all
+    runs share, resampled at 24 points per period of the highest frequency.
 
     **Arguments:**
 
     - `data`: the dict of `load_sweep`; `path`: PNG path or None.
     - `component`: `"X1"` or `"X2"`.
     - `t_max`: last time shown (s); None: the longest run.
-    - `kind`: `"lines"` or `"surface"`.
+    - `kind`: `"map"`, `"lines"` or `"surface"`.
 
     **Returns:** the matplotlib `Figure`.
 
@@ -136,11 +162,18 @@ def plot_surface(data, path=None, component="X1", *, t_max=20.0, kind="lines"):
     """
     import matplotlib as mpl
 
-    if kind not in ("lines", "surface"):
-        raise ValueError(f"kind must be 'lines' or 'surface', got {kind!r}.")
+    if kind not in ("map", "lines", "surface"):
+        raise ValueError(f"kind must be 'map', 'lines' or 'surface', got {kind!r}.")
     freqs, ts, z = data["freqs"], data["ts"], data[component]
     ends = np.array([t[-1] for t in ts])
     t_max = float(ends.max() if t_max is None else t_max)
+    fig_no = 3 if component == "X1" else 4
+    what = PHYSICS[component]
+    title = f"{what[0].upper()}{what[1:]} against time and forcing frequency [P14 Fig. {fig_no}]"
+    if kind == "map":
+        fig = _time_frequency_map(data, component, t_max)
+        caption(fig, title)
+        return save(fig, path)
     fig = figure(figsize=(8.5, 6.2))
     ax = fig.add_subplot(projection="3d")
     cmap = mpl.colormaps["viridis"]
@@ -149,7 +182,6 @@ def plot_surface(data, path=None, component="X1", *, t_max=20.0, kind="lines"):
             keep = ts[i] <= t_max + 1e-12
             ax.plot(ts[i][keep], np.full(int(keep.sum()), freqs[i]), z[i][keep] * MM,
                     lw=0.6, color=cmap(k / max(1, freqs.size - 1)))
-        span = f"t ≤ {min(t_max, ends.max()):g} s; a run ends at (transient + periods)/f"
     else:
         t1 = min(t_max, ends.min())
         t = np.linspace(0.0, t1, max(200, int(np.ceil(24 * t1 * freqs.max())) + 1))
@@ -158,15 +190,67 @@ def plot_surface(data, path=None, component="X1", *, t_max=20.0, kind="lines"):
         T, F = np.meshgrid(t, freqs[order])
         ax.plot_surface(T, F, grid, cmap=cmap, rcount=grid.shape[0], ccount=grid.shape[1],
                         linewidth=0, antialiased=True)
-        span = f"t ≤ {t1:g} s, the span every run covers"
     ax.set(xlabel="time t (s)", ylabel="forcing frequency f (Hz)",
            zlabel=f"{component} (mm)")
     ax.view_init(elev=32, azim=-58)
     ax.set_box_aspect((1.5, 1.25, 0.75), zoom=0.95)  # depth for the frequencies
-    fig_no = 3 if component == "X1" else 4
-    caption(fig, f"{NAMES[component]} against time and forcing frequency ({span}) "
-                 f"[P14 Fig. {fig_no}]")
+    caption(fig, title)
     return save(fig, path)
+
+
+def _row_edges(values):
+    """Cell edges around sorted `values`: midway between neighbours, half a step out."""
+    v = np.asarray(values, dtype=float)
+    if v.size == 1:
+        return np.array([v[0] - 0.5 * max(abs(v[0]), 1.0) * 0.1,
+                         v[0] + 0.5 * max(abs(v[0]), 1.0) * 0.1])
+    mid = 0.5 * (v[1:] + v[:-1])
+    return np.concatenate([[v[0] - (mid[0] - v[0])], mid, [v[-1] + (v[-1] - mid[-1])]])
+
+
+def _time_frequency_map(data, component, t_max):
+    """The `kind="map"` figure of `plot_surface` (no caption)."""
+    from matplotlib.colors import SymLogNorm
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    freqs, ts, z = data["freqs"], data["ts"], data[component]
+    order = np.argsort(freqs)
+    f_edges = _row_edges(freqs[order])
+    rows = [z[i][ts[i] <= t_max + 1e-12] * MM for i in order]
+    amps = np.array([np.nanmax(np.abs(r)) if r.size else 0.0 for r in rows])
+    top = float(np.nanmax(amps)) if np.any(amps > 0) else 1.0
+    small = float(np.nanmin(amps[amps > 0])) if np.any(amps > 0) else top
+    linthresh = 10.0 ** np.floor(np.log10(max(small, 1e-6 * top)))
+    norm = SymLogNorm(linthresh=linthresh, linscale=1.0, vmin=-top, vmax=top, base=10)
+    fig, ax = subplots(figsize=(9, 5.6))
+    ax.set_facecolor("0.88")
+    mesh = None
+    n_tr = int(data["n_transient"]) if "n_transient" in data else 0
+    for k, i in enumerate(order):
+        keep = ts[i] <= t_max + 1e-12
+        t = ts[i][keep]
+        if t.size < 2:
+            continue
+        t_edges = _row_edges(t)
+        mesh = ax.pcolormesh(t_edges, f_edges[k : k + 2], rows[k][None, :], cmap="RdBu_r",
+                             norm=norm, shading="flat", rasterized=True)
+        if n_tr and n_tr / freqs[i] <= t[-1]:
+            ax.plot([n_tr / freqs[i]] * 2, f_edges[k : k + 2], color="k", lw=1.2)
+    ax.set(xlabel="time t (s)", ylabel="forcing frequency f (Hz)",
+           xlim=(0.0, min(t_max, max(t[-1] for t in ts))), ylim=(f_edges[0], f_edges[-1]))
+    ax.set_yticks(freqs[order], [f"{f:g}" for f in freqs[order]], fontsize="small")
+    if mesh is not None:
+        bar = fig.colorbar(mesh, ax=ax, pad=0.01)
+        bar.set_label(f"{component} (mm), symmetric-log scale, linear within "
+                      f"±{linthresh:g} mm")
+    handles = [Patch(facecolor="0.88", label="after the end of the run")]
+    if n_tr:
+        handles.insert(0, Line2D([], [], color="k", lw=1.2,
+                                 label=f"end of the transient ({n_tr} forcing periods)"))
+    fig.legend(handles=handles, loc="outside lower center", ncols=len(handles),
+               fontsize="small")
+    return fig
 
 
 def plot_beating(data, path=None, freqs=BEATING_FREQS):
@@ -190,8 +274,8 @@ def plot_beating(data, path=None, freqs=BEATING_FREQS):
         ax.set_ylabel("X2 (mm)")
         ax.set_title(f"f = {f:g} Hz", loc="right", fontsize="small")
     axes[-1, 0].set_xlabel("time t (s)")
-    caption(fig, "Beating of the mass position X2 over 1.5-2 Hz: a slow modulation of the "
-                 "envelope [P14 Fig. 5]")
+    caption(fig, "Beating of the mass position X2 over 1.5-2 Hz, where 2f nears the natural "
+                 "frequency of the mass: a slow modulation of the envelope [P14 Fig. 5]")
     return save(fig, path)
 
 
@@ -229,15 +313,16 @@ def plot_quadrature(data, path=None, freq=QUADRATURE_FREQ):
     b.set(xlabel="z0 (mm)", ylabel="X1 (mm)")
     axes_title(b, "Lissajous figure: an upright ellipse is quadrature")
     how = f"lags z0 by {lag:.1f}°" if lag >= 0 else f"leads z0 by {-lag:.1f}°"
-    caption(fig, f"Quadrature of the command z0 and X1 at f = {freq:g} Hz: over the last "
-                 f"three periods the fundamental of X1 {how} [P14 Fig. 6]")
+    caption(fig, f"Muscle command z0 and tendon vibration X1 in quadrature at f = {freq:g} Hz: "
+                 f"X1 {how} [P14 Fig. 6]")
     return save(fig, path)
 
 
-def _per_frequency(data, title, draw, legend=()):
+def _per_frequency(data, title, draw, legend=(), *, limits=None):
     """One panel per frequency of the 0.25 Hz grid, drawn by `draw(ax, i)`.
 
-    The grid has as many columns as panels, up to 4.
+    The grid has as many columns as panels, up to 4. `limits`, `((x0, x1), (y0, y1))`
+    or None: every panel on these axis limits, tick labels on the outer panels only.
     """
     idx = _grid_indices(data)
     n = idx.size
@@ -247,9 +332,18 @@ def _per_frequency(data, title, draw, legend=()):
                          squeeze=False)
     for ax in axes.flat[n:]:
         ax.set_visible(False)
-    for ax, i in zip(axes.flat, idx, strict=False):
+    for k, (ax, i) in enumerate(zip(axes.flat, idx, strict=False)):
         draw(ax, i)
         ax.tick_params(labelsize="small")
+        if limits is not None:
+            ax.set_xlim(*limits[0])
+            ax.set_ylim(*limits[1])
+            if k + cols < n:  # a panel below carries the x tick labels
+                ax.tick_params(labelbottom=False)
+                ax.set_xlabel("")
+            if k % cols:
+                ax.tick_params(labelleft=False)
+                ax.set_ylabel("")
     if legend:
         fig.legend(handles=list(legend), loc="outside lower center", ncols=len(legend),
                    fontsize="small")
@@ -257,14 +351,23 @@ def _per_frequency(data, title, draw, legend=()):
     return fig
 
 
-def plot_phase(data, path=None, component="X1"):
+def _shared_limits(x, y, margin=0.06):
+    """`((x0, x1), (y0, y1))` containing every sample of the lists `x`, `y` (+ margin)."""
+    return (_data_limits(np.concatenate(x), margin), _data_limits(np.concatenate(y), margin))
+
+
+def plot_phase(data, path=None, component="X1", *, shared=None):
     """[P14] Figs 7-8: phase diagrams X1-X1' or X2-X2' for each frequency.
 
     The trajectory after the transient, and the origin (0, 0) as a red dot, as
-    [P14] highlights it.
+    [P14] highlights it. With `shared` every panel has the same axis limits (those
+    of all trajectories together), so the fall of the amplitude with the frequency
+    reads off the panels' shapes; else each panel is scaled to its own trajectory.
 
     **Arguments:** `data` the dict of `load_sweep`; `path` PNG path or None;
-    `component` `"X1"` or `"X2"`.
+    `component` `"X1"` or `"X2"`; `shared` True, False, or None: shared for `X1`
+    (one orbit whose width falls as 1/f), own scales for `X2` (whose amplitude spans
+    two decades, so that most orbits would shrink to a dot on a shared scale).
 
     **Returns:** the matplotlib `Figure`.
     """
@@ -272,6 +375,7 @@ def plot_phase(data, path=None, component="X1"):
 
     key_v = f"{component}_dot"
     k = _kept(data)
+    shared = component == "X1" if shared is None else bool(shared)
 
     def draw(ax, i):
         ax.plot(data[component][i][k] * MM, data[key_v][i][k] * MM, lw=0.5, color="C0")
@@ -281,13 +385,21 @@ def plot_phase(data, path=None, component="X1"):
         ax.set_title(f"f = {data['freqs'][i]:g} Hz", fontsize="small")
         plain_ticks(ax)
 
+    limits = None
+    if shared:
+        idx = _grid_indices(data)
+        limits = _shared_limits([data[component][i][k] * MM for i in idx] + [np.zeros(1)],
+                                [data[key_v][i][k] * MM for i in idx] + [np.zeros(1)])
     fig_no = 7 if component == "X1" else 8
     legend = (Line2D([], [], color="C0", lw=1,
                      label=f"trajectory after {int(data['n_transient'])} transient periods"),
               Line2D([], [], color="C3", marker=".", ms=7, ls="",
                      label="origin (0, 0), highlighted as in [P14]"))
-    fig = _per_frequency(data, f"Phase diagrams of {NAMES[component]}: {component}' "
-                               f"against {component} [P14 Fig. {fig_no}]", draw, legend)
+    scale = "all panels on one scale" if shared else "each panel on its own scale"
+    what = PHYSICS[component]
+    fig = _per_frequency(data, f"Phase diagrams of the {what}, {component}' against "
+                               f"{component} ({scale}) [P14 Fig. {fig_no}]", draw, legend,
+                         limits=limits)
     return save(fig, path)
 
 
@@ -300,22 +412,121 @@ def _limits(points, orbit, min_span):
     return mid - 0.6 * span, mid + 0.6 * span
 
 
-def plot_poincare(data, path=None, component="X1", *, min_span=0.1):
+def plot_poincare(data, path=None, component="X1", *, min_span=0.1, layout=None):
     """[P14] Figs 9-10: Poincaré sections (state once per forcing period).
 
-    On a physical scale: each axis spans at least `min_span` of the range the orbit
-    covers after the transient (so sub-millimetre scatter of a period-1 response is
-    one dot, not an autoscaled cloud), and each panel prints the spread (the
-    peak-to-peak range of the section in `component`).
+    `layout="spread"` (the default for `X1`, whose sections are single points): one
+    panel for all frequencies, the distance of each section point from its
+    section's mean in `component` on a log scale, beside the orbit's amplitude,
+    and a table of the spreads (peak-to-peak range of each section in
+    `component`). `layout="panels"` (the default for `X2`, whose sections are
+    closed curves): one panel per frequency of the 0.25 Hz grid on a physical
+    scale: each axis spans at least `min_span` of the range the orbit covers after
+    the transient (so a sub-millimetre scatter is one dot, not an autoscaled
+    cloud), and each panel prints its spread.
 
     **Arguments:**
 
     - `data`: the dict of `load_sweep`; `path`: PNG path or None.
     - `component`: `"X1"` or `"X2"`.
-    - `min_span`: the smallest axis span, as a fraction of the orbit's range.
+    - `min_span`: the smallest axis span of `layout="panels"`, as a fraction of the
+      orbit's range.
+    - `layout`: `"spread"`, `"panels"` or None (by `component`, as above).
 
     **Returns:** the matplotlib `Figure`.
+
+    **Raises:** `ValueError` for an unknown `layout`.
     """
+    layout = ("spread" if component == "X1" else "panels") if layout is None else layout
+    if layout not in ("spread", "panels"):
+        raise ValueError(f"layout must be 'spread' or 'panels', got {layout!r}.")
+    fig = (_poincare_spread if layout == "spread" else _poincare_panels)(data, component,
+                                                                          min_span)
+    return save(fig, path)
+
+
+def poincare_spreads(data, component="X1") -> dict:
+    """Per frequency: the spread of the Poincaré section and the orbit's amplitude.
+
+    **Arguments:** `data` the dict of `load_sweep`; `component` `"X1"` or `"X2"`.
+
+    **Returns:** a dict of NumPy arrays over the frequencies of `data` (in its
+    order): `freqs` (Hz); `spread` (m), the peak-to-peak range of the section in
+    `component`; `amplitude` (m), half the peak-to-peak range of `component` after
+    the transient; `ratio` = spread / (2 amplitude); `deviation` (F, P) (m), each
+    section point's distance from its section's mean in `component`.
+    """
+    j = 0 if component == "X1" else 1
+    pts = np.asarray(data["poincare"])[..., j]
+    k = _kept(data)
+    orbit = np.stack([np.ptp(x[k]) for x in np.asarray(data[component])])
+    spread = np.nanmax(pts, axis=1) - np.nanmin(pts, axis=1)
+    deviation = np.abs(pts - np.nanmean(pts, axis=1, keepdims=True))
+    return dict(freqs=np.asarray(data["freqs"]), spread=spread, amplitude=0.5 * orbit,
+                ratio=spread / np.where(orbit > 0, orbit, np.nan), deviation=deviation)
+
+
+def _poincare_spread(data, component, min_span):
+    """`plot_poincare(layout="spread")`: one log-scale panel and a table of spreads."""
+    from matplotlib.lines import Line2D
+
+    rows = poincare_spreads(data, component)
+    order = np.argsort(rows["freqs"])
+    f = rows["freqs"][order]
+    fig, (ax, tab) = subplots(1, 2, figsize=(10.5, 5.4), width_ratios=(2.3, 1))
+    dev = rows["deviation"][order] * MM
+    positive = dev[np.isfinite(dev) & (dev > 0)]
+    floor = float(positive.min()) / 3 if positive.size else 1e-9
+    for fi, d in zip(f, dev, strict=True):  # one point set per frequency
+        ax.plot(np.full(d.size, fi), np.clip(d, floor, None), "o", ms=3.5, color="C0",
+                alpha=0.6, gid="section")
+    ax.plot(f, rows["spread"][order] * MM, "_", ms=14, mew=2, color="C3")
+    ax.plot(f, rows["amplitude"][order] * MM, "s-", ms=4, color="k", lw=1)
+    if "atol" in data:
+        ax.axhline(float(data["atol"]) * MM, color="0.5", ls=":", lw=1)
+    ax.set_yscale("log")
+    ax.set(xlabel="forcing frequency f (Hz)",
+           ylabel=f"distance in {component} (mm, log scale)")
+    ax.grid(True, which="major", axis="y", lw=0.4, color="0.85")
+    handles = [Line2D([], [], color="C0", marker="o", ls="", ms=4,
+                      label=f"section points: |{component} - section mean|"),
+               Line2D([], [], color="C3", marker="_", ls="", ms=12, mew=2,
+                      label="spread: peak-to-peak of the section"),
+               Line2D([], [], color="k", marker="s", ms=4, lw=1,
+                      label=f"orbit amplitude: half the range of {component}")]
+    if "atol" in data:
+        handles.append(Line2D([], [], color="0.5", ls=":",
+                              label=f"solver tolerance atol = {float(data['atol']):.0e} m"))
+    fig.legend(handles=handles, fontsize="small", loc="outside lower center", ncols=2)
+    tab.set_axis_off()
+    tab.set(xticks=[], yticks=[])  # no tick labels behind the table
+    cells = [[f"{fi:g}", f"{s * MM * 1e3:.2g}", f"{r:.1e}"]
+             for fi, s, r in zip(f, rows["spread"][order], rows["ratio"][order], strict=True)]
+    table = tab.table(cellText=cells, colLabels=["f (Hz)", "spread (µm)", "spread / range"],
+                      loc="center", cellLoc="right")
+    table.auto_set_font_size(False)
+    table.set_fontsize(8.5)
+    table.auto_set_column_width([0, 1, 2])
+    table.scale(1.0, 1.25)
+    tab.set_title("spread of each section; range: the\norbit's peak-to-peak range in "
+                  f"{component}", fontsize="small")
+    worst = float(np.nanmax(rows["spread"])) * MM if np.isfinite(rows["spread"]).any() \
+        else float("nan")
+    ratio = float(np.nanmax(rows["ratio"])) if np.isfinite(rows["ratio"]).any() \
+        else float("nan")
+    fig_no = 9 if component == "X1" else 10
+    if ratio < min_span:
+        reading = (f"each is a single point, its spread at most {worst:.2g} mm, "
+                   f"≤ {ratio:.0e} of the orbit's range")
+    else:
+        reading = f"spreads up to {worst:.2g} mm, {ratio:.0%} of the orbit's range"
+    caption(fig, f"Poincaré sections of the {PHYSICS[component]} (one point per forcing "
+                 f"period): {reading} [P14 Fig. {fig_no}]")
+    return fig
+
+
+def _poincare_panels(data, component, min_span):
+    """`plot_poincare(layout="panels")`: one panel per frequency on a physical scale."""
     j = 0 if component == "X1" else 1
     key_v = f"{component}_dot"
     k = _kept(data)
@@ -343,16 +554,12 @@ def plot_poincare(data, path=None, component="X1", *, min_span=0.1):
     fig = _per_frequency(data, "", draw)
     worst = float(np.nanmax(spreads)) if np.isfinite(spreads).any() else float("nan")
     if ratios and max(ratios) < min_span:
-        reading = (f"every section is a single point at this scale (spread ≤ {worst:.2g} "
-                   f"mm, ≤ {max(ratios):.1g} of the orbit's range)")
-        if component == "X1" and worst < 1.0:
-            reading += "; [P14] reads such sub-millimetre scatter as integration error"
+        reading = f"every section is a single point at this scale (spread ≤ {worst:.2g} mm)"
     else:
-        reading = f"spread (peak-to-peak in {component}) up to {worst:.2g} mm"
-    caption(fig, f"Poincaré sections of {NAMES[component]}: one point per forcing period "
-                 f"after the transient; each axis spans ≥ {min_span:.0%} of the orbit's "
-                 f"range; {reading} [P14 Fig. {fig_no}]")
-    return save(fig, path)
+        reading = f"spread in {component} up to {worst:.2g} mm"
+    caption(fig, f"Poincaré sections of the {PHYSICS[component]} (one point per forcing "
+                 f"period): {reading} [P14 Fig. {fig_no}]")
+    return fig
 
 
 def _sweep_jobs(data):
