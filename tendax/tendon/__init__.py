@@ -6,12 +6,25 @@ presets, the collagen laws, the crimped-fiber averages and apparent modulus
 the linear bound [M12, eq. 11], force--stiffness curves [M12, Fig. 2], force
 tables for use inside other ODEs, the Kelvin--Voigt load cycle and hysteresis
 [M12, Fig. 3], the trained tendon [M12 §2.3] and the curves of the tendon figures
-(`figure_curves`, drawn by `tendax.plot`).
+(`figure_curves`, drawn by `tendax.plot`); fibril damage, yield and rupture: the
+failure distributions `WeibullFailure`, `GaussianFailure` (`AbstractFibrilFailure`), the
+damaged law on its loading path `damage_curve` (`DamageCurve`), a strain history with
+the running maximum as its state `damage_cycle` (`DamageCycle`), and the strain and
+force at which a fraction of the fibrils has broken, `rupture_strain`, `rupture_force`.
 """
 
 from .._internal import _x64 as _x64  # float64 before any array is made
 from ._collagen import ConstantCollagen as ConstantCollagen
 from ._collagen import WormLikeChainCollagen as WormLikeChainCollagen
+from ._damage import DamageCurve as DamageCurve
+from ._damage import DamageCycle as DamageCycle
+from ._damage import damage_curve as damage_curve
+from ._damage import damage_cycle as damage_cycle
+from ._damage import rupture_force as rupture_force
+from ._damage import rupture_strain as rupture_strain
+from ._failure import AbstractFibrilFailure as AbstractFibrilFailure
+from ._failure import GaussianFailure as GaussianFailure
+from ._failure import WeibullFailure as WeibullFailure
 from ._fiber import CrimpAverages as CrimpAverages
 from ._fiber import apparent_modulus as apparent_modulus
 from ._fiber import arc_length as arc_length
