@@ -250,3 +250,117 @@ def test_sweep_data_from_a_sweep_result(sweep):
     np.testing.assert_allclose(data["z0"], sweep["z0"], rtol=1e-12, atol=1e-15)
     assert float(data["params_Z"]) == 0.01 and data["X2_dot"].shape == sweep["X2"].shape
     assert_readable(tp.plot_poincare(data, component="X2"))
+
+
+# ---- the figures say what they show (issue 22): properties checked by number ----------
+
+
+def _data_axes(fig):
+    """The visible axes that draw data lines (not a table or a colour bar)."""
+    return [ax for ax in _axes_list(fig) if ax.lines]
+
+
+def test_phase_X1_panels_share_one_scale_that_holds_every_orbit(sweep):
+    fig = tp.plot_phase(sweep, component="X1")
+    axes = _data_axes(fig)
+    grid = np.flatnonzero(np.isclose(sweep["freqs"] % 0.25, 0.0))  # 1, 1.5, 1.75, 2 Hz
+    assert len(axes) == grid.size == 4
+    xlims = {tuple(np.round(ax.get_xlim(), 12)) for ax in axes}
+    ylims = {tuple(np.round(ax.get_ylim(), 12)) for ax in axes}
+    assert len(xlims) == 1 and len(ylims) == 1  # one scale for all panels
+    (x0, x1), (y0, y1) = xlims.pop(), ylims.pop()
+    kept = slice(int(sweep["n_transient"]) * int(sweep["samples_per_period"]), None)
+    x = sweep["X1"][grid, kept] * 1e3
+    v = sweep["X1_dot"][grid, kept] * 1e3
+    assert x0 <= x.min() and x.max() <= x1 and y0 <= v.min() and v.max() <= y1
+    # tight: the widest orbit fills the shared range (within the margin)
+    assert np.ptp(x) >= 0.8 * (x1 - x0) and np.ptp(v) >= 0.8 * (y1 - y0)
+    assert_readable(fig)
+    own = tp.plot_phase(sweep, component="X1", shared=False)  # the option still works
+    assert len({tuple(np.round(ax.get_xlim(), 12)) for ax in _data_axes(own)}) > 1
+    assert_readable(own)
+
+
+def test_low_frequency_ylim_follows_the_data_and_notes_minus_L(sweep):
+    fig = tp.plot_low_frequency(sweep)
+    ax = fig.axes[0]
+    data = np.concatenate([sweep[k] for k in ("low_z0", "low_X1", "low_X2")]) * 1e3
+    lo, hi = ax.get_ylim()
+    assert lo <= data.min() and data.max() <= hi
+    assert hi - lo <= 1.3 * np.ptp(data)  # not stretched to -L = -150 mm
+    legend = " ".join(t.get_text() for t in fig.legends[0].get_texts())
+    assert "-L = -150 mm" in legend and "below the axis" in legend
+    assert_readable(fig)
+    inside = dict(sweep, params_L=np.asarray(0.05))  # -L = -50 mm lies within the data
+    fig = tp.plot_low_frequency(inside)
+    assert any(np.allclose(line.get_ydata(), -50.0) for line in fig.axes[0].lines)
+    assert_readable(fig)
+
+
+def test_poincare_X1_is_one_panel_with_one_point_set_per_frequency(sweep):
+    fig = tp.plot_poincare(sweep, component="X1")
+    axes = _data_axes(fig)
+    assert len(axes) == 1 and axes[0].get_yscale() == "log"
+    sets = [line for line in axes[0].lines if line.get_gid() == "section"]
+    assert len(sets) == sweep["freqs"].size
+    for line, f in zip(sets, np.sort(sweep["freqs"]), strict=True):
+        assert np.allclose(line.get_xdata(), f) and len(line.get_xdata()) == 8
+    # the table beside it: a header and one row per frequency, the spread in µm
+    table = next(ax for ax in fig.axes if ax.tables).tables[0]
+    rows = {r for r, _ in table.get_celld()}
+    assert len(rows) == sweep["freqs"].size + 1
+    spreads = tp.poincare_spreads(sweep, "X1")
+    assert table.get_celld()[(1, 1)].get_text().get_text() == f"{spreads['spread'][0] * 1e6:.2g}"
+    assert "single point" in fig._suptitle.get_text()
+    assert_readable(fig)
+
+
+def test_time_frequency_map_does_not_overplot(sweep):
+    from matplotlib.collections import QuadMesh
+
+    fig = tp.plot_surface(sweep, component="X2")
+    ax = fig.axes[0]
+    meshes = [c for c in ax.collections if isinstance(c, QuadMesh)]
+    assert len(meshes) == sweep["freqs"].size  # one row of cells per frequency
+    rows = sorted((m.get_coordinates()[:, 0, 1].min(), m.get_coordinates()[:, 0, 1].max())
+                  for m in meshes)
+    for (_, top), (bottom, _) in itertools.pairwise(rows):
+        assert top <= bottom + 1e-12  # rows abut, never overlap
+    for (a, b), f in zip(rows, np.sort(sweep["freqs"]), strict=True):
+        assert a < f < b
+    assert any("X2 (mm)" in a.get_ylabel() for a in fig.axes[1:])  # the colour bar
+    assert_readable(fig)
+
+
+def _lyapunov_rows(window, spread, lam1):
+    f = np.array([1.0, 1.5, 2.0])
+    exponents = np.array([[lam1, -0.1, -0.2, -3.0]] * 3)
+    return dict(freqs=f, exponents=exponents, spread=np.full((3, 4), spread),
+                window=np.full(3, window), rho=np.array([0.1, 0.2, 0.5]),
+                locked_period=np.array([0, 2, 0]))
+
+
+def _figure_text(fig):
+    return " ".join(t.get_text() for t in fig.findobj(matplotlib.text.Text))
+
+
+def test_lyapunov_caveat_when_the_window_is_too_short():
+    from tendax.plot._lyapunov import undecided_sign
+
+    params = types.SimpleNamespace(beta=3.0, omega_n2=40.0)
+    short = _lyapunov_rows(window=20.0, spread=0.02, lam1=0.08)  # 20-40 forcing periods
+    assert undecided_sign(short).all()
+    fig = tp.plot_lyapunov_sweep(short, params)
+    text = _figure_text(fig)
+    assert "too short to judge the sign of λ1" in text and "20 s, 20-40 forcing periods" in text
+    assert_readable(fig)
+    long = _lyapunov_rows(window=400.0, spread=1e-4, lam1=0.001)  # 400-800 periods
+    assert not undecided_sign(long).any()
+    fig = tp.plot_lyapunov_sweep(long, params)
+    assert "too short" not in _figure_text(fig)
+    assert_readable(fig)
+    # a clearly positive exponent, outside its band, is judged even in a short window
+    assert not undecided_sign(_lyapunov_rows(window=20.0, spread=0.001, lam1=0.5)).any()
+    # the band 3 spread + 2/T against 5 % of f: 2/T = 0.06 < 0.075 at 1.5 Hz only
+    mixed = undecided_sign(_lyapunov_rows(window=2 / 0.06, spread=0.0, lam1=0.0))
+    assert mixed.tolist() == [True, False, False]

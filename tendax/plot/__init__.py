@@ -11,7 +11,8 @@ changes `matplotlib.rcParams`: sizes are relative, so the user's style applies.
 - String model [P14] (the dict of `tendax.string.load_sweep`, or `sweep_data` of a
   `tendax.string.sweep` result): `plot_low_frequency` (Fig. 2), `plot_surface`
   (Figs. 3-4), `plot_beating` (Fig. 5), `plot_quadrature` (Fig. 6), `plot_phase`
-  (Figs. 7-8), `plot_poincare` (Figs. 9-10), `write_sweep_figures`;
+  (Figs. 7-8), `plot_poincare` (Figs. 9-10) and `poincare_spreads` (its numbers),
+  `write_sweep_figures`;
   `plot_lyapunov_sweep` (the dict of `tendax.string.lyapunov_sweep`).
 - Tendon [M12 §2] (the dict of `tendax.tendon.figure_curves`): `plot_stress_strain`,
   `plot_force_stiffness` (Fig. 2), `plot_hysteresis` (Fig. 3), `plot_slides`,
@@ -34,6 +35,7 @@ from ._string import plot_phase as plot_phase
 from ._string import plot_poincare as plot_poincare
 from ._string import plot_quadrature as plot_quadrature
 from ._string import plot_surface as plot_surface
+from ._string import poincare_spreads as poincare_spreads
 from ._string import sweep_data as sweep_data
 from ._string import write_sweep_figures as write_sweep_figures
 from ._tendon import plot_force_stiffness as plot_force_stiffness
