@@ -21,6 +21,7 @@ from tendax.tendon import (
     WeibullFailure,
     damage_curve,
     damage_cycle,
+    patellar_fascicle,
     rupture_force,
     rupture_strain,
     stress_strain,
@@ -324,3 +325,26 @@ def test_bad_input(tendon):
         damage_cycle(tendon, WeibullFailure(), EPS, TS)
     with pytest.raises(ValueError, match="finite"):
         damage_curve(tendon, WeibullFailure(), [0.01, np.nan])
+
+
+HARALDSSON = {  # mean, SD: yield strain (-), yield stress, peak stress (Pa)
+    "anterior": ((0.068, 0.010), (56.6e6, 10.4e6), (76.0e6, 9.5e6)),
+    "posterior": ((0.087, 0.014), (31.6e6, 2.9e6), (38.5e6, 3.9e6)),
+}
+
+
+@pytest.mark.parametrize("region", list(HARALDSSON))
+def test_patellar_fascicle_reproduces_haraldsson(region):
+    """The calibrated fascicles give the yield strain (largest loading tangent), yield
+    stress and peak stress of Haraldsson et al. (2005) within a tenth of their SD."""
+    p, f = patellar_fascicle(region)
+    grid = np.linspace(0.0, 0.2, N)
+    c = damage_curve(p, f, grid)
+    s, et = np.asarray(c.sigma_t), np.asarray(c.E_t)
+    fine = np.linspace(grid[np.argmax(et) - 1], grid[np.argmax(et) + 1], N)
+    cf = damage_curve(p, f, fine)
+    i = int(np.argmax(np.asarray(cf.E_t)))
+    peak = np.linspace(grid[np.argmax(s) - 1], grid[np.argmax(s) + 1], N)
+    got = (fine[i], float(cf.sigma_t[i]), float(np.max(damage_curve(p, f, peak).sigma_t)))
+    for value, (mean, sd) in zip(got, HARALDSSON[region], strict=True):
+        assert abs(value - mean) < 0.1 * sd, (region, value, mean)

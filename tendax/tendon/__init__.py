@@ -10,7 +10,8 @@ tables for use inside other ODEs, the Kelvin--Voigt load cycle and hysteresis
 failure distributions `WeibullFailure`, `GaussianFailure` (`AbstractFibrilFailure`), the
 damaged law on its loading path `damage_curve` (`DamageCurve`), a strain history with
 the running maximum as its state `damage_cycle` (`DamageCycle`), and the strain and
-force at which a fraction of the fibrils has broken, `rupture_strain`, `rupture_force`.
+force at which a fraction of the fibrils has broken, `rupture_strain`, `rupture_force`;
+`patellar_fascicle`, human patellar fascicles calibrated to Haraldsson et al. (2005).
 """
 
 from .._internal import _x64 as _x64  # float64 before any array is made
@@ -25,6 +26,7 @@ from ._damage import rupture_strain as rupture_strain
 from ._failure import AbstractFibrilFailure as AbstractFibrilFailure
 from ._failure import GaussianFailure as GaussianFailure
 from ._failure import WeibullFailure as WeibullFailure
+from ._failure import patellar_fascicle as patellar_fascicle
 from ._fiber import CrimpAverages as CrimpAverages
 from ._fiber import apparent_modulus as apparent_modulus
 from ._fiber import arc_length as arc_length

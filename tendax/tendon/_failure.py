@@ -36,6 +36,7 @@ from jax.scipy.special import ndtr, ndtri
 from jaxtyping import ArrayLike
 
 from .._internal._params import Params, check_fields, param
+from ._params import TendonParams
 
 
 def _check_strain_field(module, name: str):
@@ -203,3 +204,43 @@ def require_failure(failure) -> AbstractFibrilFailure:
             f"{type(failure).__name__}. Check the order of the arguments."
         )
     return failure.check() if hasattr(failure, "check") else failure
+
+
+#: Human patellar tendon fascicles (Haraldsson et al. 2005): the collagen modulus `E_hat`
+#: (Pa) and the Weibull failure strains fitted to the mean yield strain, yield stress and
+#: peak stress of each region, on `TendonParams.human_patellar()` otherwise.
+HARALDSSON_2005 = {
+    "anterior": {"E_hat": 2.92e9, "scale": 0.0731, "shape": 8.59},
+    "posterior": {"E_hat": 1.20e9, "scale": 0.0800, "shape": 14.7},
+}
+
+
+def patellar_fascicle(region: str = "anterior"):
+    """A human patellar tendon fascicle and its fibril failure, calibrated to
+    Haraldsson et al., J Appl Physiol 98 (2005) 1006 (mean +- SD of the fascicles):
+
+    | region | yield strain | yield stress | peak stress |
+    |---|---|---|---|
+    | anterior | 6.8 +- 1.0 % | 56.6 +- 10.4 MPa | 76.0 +- 9.5 MPa |
+    | posterior | 8.7 +- 1.4 % | 31.6 +- 2.9 MPa | 38.5 +- 3.9 MPa |
+
+    `TendonParams.human_patellar()` with the collagen modulus `E_hat` and a
+    `WeibullFailure` (`scale`, `shape`) fitted to the three means (three parameters, three
+    numbers: a calibration, not a validation; `HARALDSSON_2005`). Yield is read as the
+    point of largest loading tangent `E_t` (the end of the linear region, where fibril
+    failure starts to soften the tendon), a **project decision**; the peak stress is the
+    maximum of `sigma_t` (`damage_curve`).
+
+    **Arguments:** `region`: `"anterior"` or `"posterior"`.
+
+    **Returns:** `(TendonParams, WeibullFailure)`.
+
+    **Raises:** `ValueError` for another region.
+    """
+    if region not in HARALDSSON_2005:
+        raise ValueError(f"region must be one of {sorted(HARALDSSON_2005)}, got {region!r}.")
+    fit = HARALDSSON_2005[region]
+    return (
+        TendonParams.human_patellar(E_hat=fit["E_hat"]),
+        WeibullFailure(scale=fit["scale"], shape=fit["shape"]),
+    )
