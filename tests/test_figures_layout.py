@@ -3,6 +3,7 @@ synthetic inputs (no solves), has labelled axes, no offset text, no overlapping 
 all text inside the figure, and leaves `matplotlib.rcParams` alone."""
 
 import itertools
+import re
 import types
 
 import matplotlib
@@ -364,3 +365,36 @@ def test_lyapunov_caveat_when_the_window_is_too_short():
     # the band 3 spread + 2/T against 5 % of f: 2/T = 0.06 < 0.075 at 1.5 Hz only
     mixed = undecided_sign(_lyapunov_rows(window=2 / 0.06, spread=0.0, lam1=0.0))
     assert mixed.tolist() == [True, False, False]
+
+
+def test_corner_and_profile_values_carry_units():
+    import tendax.calibrate as cal
+    from tendax.string import StringParams
+
+    rng = np.random.default_rng(1)
+    draws = np.stack([20e6 + 1e5 * rng.normal(size=(2, 40)),
+                      0.15 + 1e-3 * rng.normal(size=(2, 40))], axis=-1)
+    post = cal.Posterior(names=["E", "L"], samples=draws, z_samples=draws, r_hat=np.ones(2),
+                         ess=np.full(2, 80.0), divergences=0, accept_prob=0.9,
+                         known_noise=True)
+    fig = tp.plot_corner(post, units=StringParams())
+    labels = [ax.get_xlabel() for ax in fig.axes] + [ax.get_ylabel() for ax in fig.axes]
+    assert "E (MPa)" in labels and "L (mm)" in labels  # prefixed: no offset text
+    titles = [ax.get_title() for ax in fig.axes if ax.get_title()]
+    assert len(titles) == 2 and re.fullmatch(r"E = (19|20)\.\d+ ± 0\.\d+ MPa", titles[0])
+    assert re.fullmatch(r"L = 1[45]\d\.\d+ ± [01]\.\d+ mm", titles[1])
+    assert_readable(fig)
+    bare = tp.plot_corner(post)  # no units given: names only, as before
+    assert "E" in [ax.get_xlabel() for ax in bare.axes]
+    grid = np.linspace(0.14, 0.16, 5)
+    prof = cal.Profile(name="L", value=0.15, grid=grid, statistic=1e4 * (grid - 0.15) ** 2,
+                       others=np.zeros((5, 2)), threshold=3.84, interval=(0.141, 0.159),
+                       gn_interval=(0.141, 0.159), min_lower=0.0)
+    result = cal.ProfileResult(profiles={"L": prof}, level=0.95, sigma2=1.0, known_noise=True,
+                               dof=10)
+    fig = tp.plot_profile(result, units={"L": "m"})
+    assert fig.axes[0].get_xlabel() == "L (mm)"
+    assert_readable(fig)
+    import matplotlib.pyplot as plt
+
+    plt.close(bare)

@@ -6,9 +6,85 @@ matplotlib is imported inside the functions, so `import tendax` stays light.
 
 from __future__ import annotations
 
+import dataclasses
+import re
+
+
+def parameter_unit(units, name: str) -> str | None:
+    """The unit of the free parameter `name` (`"E"`, `"tendon.E_c"`, `"x[0]"`), or None.
+
+    `units` is None, a dict `{name: unit}`, or a parameter object (`StringParams`,
+    `MTUParams`, ...) whose fields declare their unit (`tendax` `param` metadata);
+    a dotted name walks the nested parameter objects, an index `[i]` is ignored.
+    """
+    if units is None:
+        return None
+    if isinstance(units, dict):
+        return units.get(name, units.get(re.sub(r"\[\d+\]$", "", name)))
+    *path, leaf = re.sub(r"\[\d+\]$", "", name).split(".")
+    target = units
+    for part in path:
+        target = getattr(target, part, None)
+    if target is None or not dataclasses.is_dataclass(target):
+        return None
+    for field in dataclasses.fields(target):
+        if field.name == leaf:
+            return field.metadata.get("unit")
+    return None
+
+
+_PREFIXES = {-9: "n", -6: "µ", -3: "m", 3: "k", 6: "M", 9: "G"}
+_PREFIXABLE = ("Pa", "m", "N", "s", "N/m", "Hz", "J")
+"""Units that take an SI prefix as they are written (not `m^2`, `kg/m^3`, ...)."""
+
+
+def _scaled_unit(values, unit):
+    """`(factor, label)`: the values are shown divided by `factor`, in the unit `label`
+    (`"MPa"`, `"mm"`; `"1e-06 m^2"` where a prefix would misread), so that tick labels
+    stay short and no offset text (`1e7`) hides the values."""
+    import numpy as np
+
+    v = np.abs(np.asarray(values, dtype=float))
+    v = v[np.isfinite(v)]
+    top = float(v.max()) if v.size else 0.0
+    if top == 0.0:
+        return 1.0, unit
+    e = int(np.clip(np.floor(np.log10(top) / 3) * 3, -9, 9))
+    if e == 0 or not unit or (unit not in _PREFIXABLE and 1e-2 <= top < 1e4):
+        return 1.0, unit
+    if unit in _PREFIXABLE:
+        return 10.0**e, _PREFIXES[e] + unit
+    return 10.0**e, f"1e{e}" + ("" if unit == "-" else f" {unit}")
+
+
+def _label(units, name: str, values=None) -> str:
+    """`name (unit)`, the unit prefixed as `_scaled_unit` shows `values`; else `name`."""
+    unit = parameter_unit(units, name)
+    if not unit:
+        return name
+    return f"{name} ({_scaled_unit(values, unit)[1] if values is not None else unit})"
+
+
+def _value_ticks(axis, values, unit) -> None:
+    """At most 4 tick labels of a linear axis in the unit of `_scaled_unit`."""
+    from matplotlib.ticker import FuncFormatter, MaxNLocator
+
+    factor, _ = _scaled_unit(values, unit)
+    axis.set_major_locator(MaxNLocator(nbins=3))
+    axis.set_major_formatter(FuncFormatter(lambda v, pos: f"{v / factor:.4g}"))
+
+
+def _value_text(name, values, unit) -> str:
+    """`name = mean ± sd unit` of the draws `values`, in the unit of `_scaled_unit`."""
+    import numpy as np
+
+    factor, label = _scaled_unit(values, unit)
+    text = f"{name} = {np.mean(values) / factor:.4g} ± {np.std(values, ddof=1) / factor:.2g}"
+    return text + (f" {label}" if label and label != "-" else "")
+
 
 def plot_corner(posterior, *, uncertainty=None, profile=None, truths=None, bins: int = 30,
-                log=None, path=None):
+                log=None, path=None, units=None):
     """Corner plot of a `tendax.calibrate.Posterior`: histograms on the diagonal, draws
     below it.
 
@@ -26,6 +102,10 @@ def plot_corner(posterior, *, uncertainty=None, profile=None, truths=None, bins:
     - `log`: names drawn on log axes (default: positive draws spanning over a decade,
       e.g. a stiffness with a long tail under a prior flat in its log).
     - `path`: where to save the PNG (None: don't save).
+    - `units`: the parameters' units for the axis labels and the values above each
+      histogram (posterior mean ± standard deviation): a dict `{name: unit}` or the
+      parameter object of the fit (its fields declare their units), see
+      `parameter_unit`; None: names only.
 
     **Returns:** the matplotlib `Figure`.
     """
@@ -69,24 +149,31 @@ def plot_corner(posterior, *, uncertainty=None, profile=None, truths=None, bins:
                     ax.plot([], [], color="C2", ls="--",
                             label=f"profile {profile.level:.0%}")
                 ax.set_yticks([])
+                if units is not None:  # the values, with their units
+                    ax.set_title(_value_text(names[i], x[:, i],
+                                             parameter_unit(units, names[i])), fontsize=8)
             else:
                 ax.plot(x[:, j], x[:, i], ".", ms=1.5, alpha=0.3, color="C0")
                 if gn is not None:
                     _ellipses(ax, gn[0][[j, i]], gn[1][np.ix_([j, i], [j, i])])
             if logs[j]:
                 ax.set_xscale("log")
+            elif units is not None:
+                _value_ticks(ax.xaxis, x[:, j], parameter_unit(units, names[j]))
             if logs[i] and i != j:
                 ax.set_yscale("log")
+            elif units is not None and i != j:
+                _value_ticks(ax.yaxis, x[:, i], parameter_unit(units, names[i]))
             if truths is not None:
                 ax.axvline(truths[j], color="k", lw=0.8)
                 if i != j:
                     ax.axhline(truths[i], color="k", lw=0.8)
             if i == p - 1:
-                ax.set_xlabel(names[j])
+                ax.set_xlabel(_label(units, names[j], None if logs[j] else x[:, j]))
             else:
                 ax.set_xticklabels([])
             if j == 0 and i > 0:
-                ax.set_ylabel(names[i])
+                ax.set_ylabel(_label(units, names[i], None if logs[i] else x[:, i]))
             elif i != j:
                 ax.set_yticklabels([])
     axes[0, 0].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.05, 1.0))
@@ -113,12 +200,12 @@ def _ellipses(ax, mean, cov):
         ax.plot(pts[0], pts[1], color="C1", lw=0.9)
 
 
-def plot_profile(result, path=None):
+def plot_profile(result, path=None, *, units=None):
     """The profile-likelihood statistic `D` of each profiled parameter, with its
     threshold, the profile interval (dashed) and the Gauss--Newton interval (dotted).
 
     **Arguments:** `result` a `tendax.calibrate.ProfileResult`; `path` where to save
-    the PNG (None: don't save).
+    the PNG (None: don't save); `units` as `plot_corner` (the x-axis labels).
 
     **Returns:** the matplotlib `Figure`.
     """
@@ -137,7 +224,9 @@ def plot_profile(result, path=None):
                 ax.axvline(end, color="C2", ls="--", lw=1,
                            label=f"profile {result.level:.0%}" if k else None)
         ax.set_ylim(0, max(1.5 * prof.threshold, 1.0))
-        ax.set(xlabel=prof.name, ylabel="D = ΔRSS / σ²")
+        ax.set(xlabel=_label(units, prof.name, prof.grid), ylabel="D = ΔRSS / σ² (-)")
+        if units is not None:
+            _value_ticks(ax.xaxis, prof.grid, parameter_unit(units, prof.name))
     axes[0, 0].legend(fontsize=7)
     fig.tight_layout()
     if path is not None:
