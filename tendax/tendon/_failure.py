@@ -103,10 +103,10 @@ class WeibullFailure(AbstractFibrilFailure):
     """Weibull fibril failure strains: `D(e) = 1 - exp(-(e / scale)^shape)`.
 
     The weakest-link distribution of brittle fibres (Weibull 1951), used for collagen
-    fibrils by Hurschler, Loitz-Ramage & Vanderby (1997). Defaults: **assumed** to put
-    the failure of a human patellar fascicle (`TendonParams.human_patellar`) near the
-    7--9 % tissue yield strain of Haraldsson et al. (2005, J Appl Physiol 98:1006):
-    collagen strain 4.5 % (tissue strain about 8 %), shape 6 (a spread of about 20 %).
+    fibrils by Hurschler, Loitz-Ramage & Vanderby (1997). Defaults: **assumed** (scale
+    4.5 %, shape 6, a relative spread of about 20 %): with `TendonParams.human_patellar()`
+    they put the peak stress near 6 % tissue strain. `patellar_fascicle` gives values
+    calibrated to Haraldsson et al. (2005).
     """
 
     strain_fields: ClassVar[tuple[str, ...]] = ("scale",)
@@ -151,8 +151,9 @@ class GaussianFailure(AbstractFibrilFailure):
 
     `Phi` the standard normal CDF (the truncation changes nothing visible for
     `mean >= 3 std`). A Gaussian spread of fibril rupture stretches is one of the
-    distributions Gregory, Hazel & Shearer (2021) combine. Defaults: **assumed** as
-    for `WeibullFailure` (mean collagen strain 4.2 %, std 0.8 %).
+    distributions Gregory, Hazel & Shearer (2021) combine. Defaults: **assumed** (mean
+    4.2 %, std 0.8 %): with `TendonParams.human_patellar()` the peak stress is near 6 %
+    tissue strain, as with the `WeibullFailure` defaults.
     """
 
     strain_fields: ClassVar[tuple[str, ...]] = ("mean",)
