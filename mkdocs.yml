@@ -16,6 +16,7 @@ nav:
   - Getting started: getting-started.md
   - Models:
       - String model [P14]: string.md
+      - String sweep figures [P14]: figures.md
       - Multiscale tendon [M12]: tendon.md
       - Hill muscle [M12]: muscle.md
       - Muscle-tendon unit [M12]: mtu.md
