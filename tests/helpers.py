@@ -1,8 +1,10 @@
-"""Shared test helpers: finite differences, notebook execution, tolerances."""
+"""Shared test helpers: finite differences, notebook and Markdown-example execution,
+tolerances."""
 
 from __future__ import annotations
 
 import pathlib
+import re
 
 import numpy as np
 
@@ -134,3 +136,43 @@ class CompileEvents:
         self.traces = CompileEvents._counts["traces"] - self._start["traces"]
         self.compiles = CompileEvents._counts["compiles"] - self._start["compiles"]
         return False
+
+
+_FENCE = re.compile(r"^```python[ \t]*\n(.*?)^```[ \t]*$", re.M | re.S)
+_NOT_RUN = re.compile(r"<!--\s*not run:\s*(\S.*?)\s*-->\s*$")
+
+
+def python_blocks(text: str, *, runnable_only: bool = False) -> list[tuple[int, str]]:
+    """`(line, code)` of every ```python block of Markdown `text`, in order (line:
+    1-based, of the first code line). `runnable_only`: leave out a block whose previous
+    line is `<!-- not run: <reason> -->` (e.g. one that needs a cluster)."""
+    out = []
+    for m in _FENCE.finditer(text):
+        before = text[: m.start()].rstrip("\n").rsplit("\n", 1)[-1]
+        if runnable_only and _NOT_RUN.search(before):
+            continue
+        out.append((text.count("\n", 0, m.start()) + 2, m[1]))
+    return out
+
+
+def run_python_blocks(blocks, label: str, tmp_path, timeout: int = 900):
+    """Run `blocks` (from `python_blocks`) in order as one script in one fresh
+    interpreter, with an empty working directory; `(returncode, stderr)`. The script
+    names each block on stderr before running it, so a failure points at its line."""
+    import os
+    import subprocess
+    import sys
+
+    parts = ["import sys"]
+    for k, (line, code) in enumerate(blocks, 1):
+        parts.append(f"print('{label} block {k} (line {line})', file=sys.stderr, flush=True)")
+        parts.append(code)
+    script = tmp_path / "blocks.py"
+    script.write_text("\n".join(parts), encoding="utf-8")
+    work = tmp_path / "work"
+    work.mkdir()
+    proc = subprocess.run(
+        [sys.executable, str(script)], cwd=work, capture_output=True, text=True,
+        timeout=timeout, env={**os.environ, "MPLBACKEND": "Agg"},
+    )
+    return proc.returncode, proc.stderr

@@ -1,0 +1,29 @@
+"""Small example files the documentation uses, shipped with tendax.
+
+`path(name)` gives the file's location in the installed package, so an example runs as
+written from any directory:
+
+- `soleus.osim`: an OpenSim 4.6 model (written by OpenSim's own API) with one
+  `DeGrooteFregly2016Muscle` named `soleus` (`F_max` 3549 N, `l_opt` 0.044 m, tendon
+  slack length 0.248 m, pennation at optimal 0.4363 rad) between the ground and a body
+  on a slider, for `tendax.muscle.from_osim`.
+"""
+
+from __future__ import annotations
+
+import pathlib
+
+_HERE = pathlib.Path(__file__).resolve().parent
+
+FILES = ("soleus.osim",)
+"""The example files."""
+
+
+def path(name: str) -> pathlib.Path:
+    """The path of the example file `name` (one of `FILES`).
+
+    **Raises:** `ValueError` for a name that is not an example file (listing them).
+    """
+    if name not in FILES:
+        raise ValueError(f"no example file {name!r}; tendax ships: {', '.join(FILES)}.")
+    return _HERE / name
