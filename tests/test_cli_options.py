@@ -151,3 +151,37 @@ def test_lyapunov_batches_are_padded_and_joined(monkeypatch):
     np.testing.assert_array_equal(rows["freqs"], freqs)
     assert rows["sections"].shape == (5, 30, 2)
     assert np.isnan(rows["sections"][0, 10:]).all() and not np.isnan(rows["sections"][4]).any()
+
+
+def _error_of(argv, capsys):
+    with pytest.raises(SystemExit) as exit_:
+        main(argv)
+    assert exit_.value.code == 2
+    return capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv, says", [
+    (["string", "sweep", "--freq", "1"], "--freq -> --freqs"),  # no silent abbreviation
+    (["string", "sweep", "--rtoll", "1e-9"], "--rtoll -> --rtol"),
+    (["string", "swep"], "did you mean 'sweep'"),
+    (["mtu", "contract", "--contraction", "stretsh"], "did you mean 'stretch'"),
+])
+def test_a_mistyped_option_or_choice_is_refused_with_a_suggestion(argv, says, capsys):
+    assert says in _error_of(argv, capsys)
+
+
+@pytest.mark.parametrize("argv, option", [
+    (["calibrate", "tendon", "--data", "missing.csv"], "--data"),
+    (["mtu", "contract", "--osim", "missing.osim", "--name", "soleus"], "--osim"),
+    (["mtu", "contract", "--contraction", "file", "--length-csv", "missing.csv"],
+     "--length-csv"),
+    (["mtu", "contract", "--excitation-csv", "missing.csv"], "--excitation-csv"),
+])
+def test_a_missing_input_file_is_reported_before_jax_is_imported(argv, option, tmp_path):
+    # A fresh interpreter: the error comes from parsing, with jax never imported.
+    code = ("import sys\nfrom tendax.cli import main\ntry:\n    main(sys.argv[1:])\n"
+            "except SystemExit as e:\n    print('jax' in sys.modules, e.code)\n")
+    proc = subprocess.run([sys.executable, "-c", code, *argv], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.stdout.split() == ["False", "2"], proc.stdout + proc.stderr
+    assert f"argument {option}: no such file: 'missing" in proc.stderr

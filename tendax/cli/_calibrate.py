@@ -11,6 +11,8 @@ import json
 import os
 import sys
 
+from ._args import input_file
+
 MODELS = ("tendon", "string", "mtu")
 
 
@@ -18,7 +20,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register `tendax calibrate <model>`."""
     cal = sub.add_parser("calibrate", help="fit model parameters to a measured curve")
     cal.add_argument("model", choices=MODELS, help="which model to fit")
-    cal.add_argument("--data", required=True,
+    cal.add_argument("--data", required=True, type=input_file,
                      help="CSV with units in the header: strain,stress or force,stiffness "
                           "(tendon); t,X1,X2 (string); t,force (mtu)")
     cal.add_argument("--free", default=None,

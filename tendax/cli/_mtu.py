@@ -7,6 +7,8 @@ import argparse
 import json
 import pathlib
 
+from ._args import input_file
+
 FIELDS = ("ts", "force", "muscle_length", "muscle_velocity", "n_e", "n_a",
           "tendon_elongation")
 
@@ -54,8 +56,8 @@ def _add_contract(actions) -> None:
     c.add_argument("--muscle", default="degroote", choices=MUSCLES,
                    help="muscle model: DeGroote-Fregly 2016 or Thelen 2003 (both with "
                         "OpenSim 4.6's defaults) or the [M12] cat soleus (default degroote)")
-    c.add_argument("--osim", help="read the muscle from this OpenSim model file instead "
-                                  "(with --name)")
+    c.add_argument("--osim", type=input_file,
+                   help="read the muscle from this OpenSim model file instead (with --name)")
     c.add_argument("--name", help="muscle name in the --osim file")
     c.add_argument("--tendon", default=None, choices=TENDONS,
                    help="tendon law (default: the muscle's own, degroote or thelen; "
@@ -67,8 +69,9 @@ def _add_contract(actions) -> None:
     c.add_argument("--speed", type=float, default=0.1, help="ramp speed (m/s), > 0")
     c.add_argument("--amplitude", type=float, default=0.01, help="sinusoid amplitude (m)")
     c.add_argument("--frequency", type=float, default=2.0, help="sinusoid frequency (Hz)")
-    c.add_argument("--length-csv", help="CSV with columns t, l_MT (load_curve format)")
-    c.add_argument("--excitation-csv",
+    c.add_argument("--length-csv", type=input_file,
+                   help="CSV with columns t, l_MT (load_curve format)")
+    c.add_argument("--excitation-csv", type=input_file,
                    help="CSV with columns t, u in [0, 1] (default: constant excitation 1)")
     c.add_argument("--t1", type=float, default=0.5, help="final time (s)")
     c.add_argument("--samples", type=int, default=501, help="save points")
