@@ -16,7 +16,8 @@ changes `matplotlib.rcParams`: sizes are relative, so the user's style applies.
   `plot_lyapunov_sweep` (the dict of `tendax.string.lyapunov_sweep`).
 - Tendon [M12 §2] (the dict of `tendax.tendon.figure_curves`): `plot_stress_strain`,
   `plot_force_stiffness` (Fig. 2), `plot_hysteresis` (Fig. 3), `plot_slides`,
-  `plot_training`, `write_tendon_figures`.
+  `plot_training`, `write_tendon_figures`; fibril damage to rupture: `plot_damage`
+  (a `DamageCurve`, a `DamageCycle`).
 - Muscle-tendon unit [M12 §3-4]: `plot_fec`, `plot_muscle_curves`,
   `plot_tendon_tables`.
 - Calibration uncertainty: `plot_corner` (a `tendax.calibrate.Posterior`, with
@@ -38,6 +39,7 @@ from ._string import plot_surface as plot_surface
 from ._string import poincare_spreads as poincare_spreads
 from ._string import sweep_data as sweep_data
 from ._string import write_sweep_figures as write_sweep_figures
+from ._tendon import plot_damage as plot_damage
 from ._tendon import plot_force_stiffness as plot_force_stiffness
 from ._tendon import plot_hysteresis as plot_hysteresis
 from ._tendon import plot_slides as plot_slides

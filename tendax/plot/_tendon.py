@@ -165,3 +165,79 @@ def write_tendon_figures(data, out) -> list[pathlib.Path]:
     for plot, name in jobs:
         plt.close(plot(data, out / name))
     return [out / name for _, name in jobs]
+
+
+def _field(data, name, default=None):
+    """`data[name]` of a mapping (a loaded `.npz`) or `data.name` of a result Module."""
+    if data is None:
+        return default
+    if hasattr(data, "keys"):
+        return data[name] if name in data.keys() else default
+    return getattr(data, name, default)
+
+
+def plot_damage(curve, cycle=None, *, rupture=None, fraction=0.5, path=None):
+    """Fibril damage to rupture: stress and damage `D` against strain on the virgin path,
+    a load--unload--reload path and the rupture point (`docs/tendon.md`, "Damage, yield
+    and rupture").
+
+    The upper panel is the tissue stress (MPa), the lower one the damage `D` (-), both
+    against the tissue strain (%). The virgin path is the `DamageCurve` (to complete
+    rupture); the cycle (a `DamageCycle`) unloads and reloads on the softer elastic path
+    `V_f (1 - D) sigma_f + (1 - V_f) E_m eps` of the damage already done, below the
+    virgin curve, until it meets it again at the old maximum strain.
+
+    **Arguments:**
+
+    - `curve`: a `tendax.tendon.DamageCurve`, or a mapping with `eps` (-), `sigma_t`
+      (Pa) and `damage` (-) (the `curve.npz` of `tendax tendon failure`).
+    - `cycle`: a `DamageCycle` or a mapping with `eps`, `sigma_t` (Pa), `damage`; or
+      None (no cycle drawn). Its elastic stress `sigma_t` is drawn.
+    - `rupture`: `(strain, stress)` (-, Pa) of the rupture point, e.g.
+      `(rupture_strain(...), rupture_force(...) / A_t)`; None: not marked.
+    - `fraction`: the damage of the rupture point (its label and marker in `D`).
+    - `path`: PNG path or None.
+
+    **Returns:** the matplotlib `Figure`.
+    """
+    import numpy as np
+
+    e = 100 * np.asarray(_field(curve, "eps"))
+    s = np.asarray(_field(curve, "sigma_t")) / 1e6
+    d = np.asarray(_field(curve, "damage"))
+    fig, (top, bottom) = subplots(2, 1, sharex=True, figsize=(6.5, 6.2),
+                                  height_ratios=(3, 2))
+    top.plot(e, s, "k", label="virgin loading path")
+    bottom.plot(e, d, "k", label="virgin loading path")
+    k = int(np.nanargmax(s))
+    top.plot([e[k]], [s[k]], "^", color="k", ms=7,
+             label=f"peak {s[k]:.1f} MPa at {e[k]:.2f} %")
+    if cycle is not None:
+        ce = 100 * np.asarray(_field(cycle, "eps"))
+        cs = np.asarray(_field(cycle, "sigma_t")) / 1e6
+        cd = np.asarray(_field(cycle, "damage"))
+        top_e = 100 * np.asarray(_field(cycle, "eps_max", np.maximum.accumulate(ce / 100)))
+        # The damaged elastic branch: below the running maximum (the rest is virgin).
+        below = ce < top_e - 1e-9 * max(1.0, float(np.max(np.abs(ce))))
+        turn = np.flatnonzero(below)
+        at = top_e[turn[0]] if turn.size else float(np.max(top_e))
+        dd = cd[turn[0]] if turn.size else float(cd[-1])
+        label = f"unload from {at:.3g} % and reload (D = {dd:.2f}): softer"
+        top.plot(ce, np.where(below, cs, np.nan), color="tab:orange", lw=2.0, label=label)
+        bottom.plot(ce, np.where(below, cd, np.nan), color="tab:orange", lw=2.0,
+                    label="damage kept on unloading and reloading")
+    if rupture is not None:
+        re, rs = 100 * float(rupture[0]), float(rupture[1]) / 1e6
+        label = f"rupture, D = {fraction:g}: {re:.2f} %, {rs:.1f} MPa"
+        top.plot([re], [rs], "o", color="tab:red", ms=7, label=label)
+        bottom.plot([re], [fraction], "o", color="tab:red", ms=7)
+        bottom.axhline(fraction, color="tab:red", ls=":", lw=0.8)
+    # Headroom above the peak for the legend.
+    top.set(ylabel=f"tissue stress {SIGMA} (MPa)", ylim=(0, 1.45 * np.nanmax(s)))
+    bottom.set(xlabel=f"tissue strain {EPS} (%)", ylabel="damage D (fraction broken, -)",
+               ylim=(-0.03, 1.05), xlim=(min(0.0, e.min()), e.max()))
+    top.legend(fontsize="small", loc="upper right")
+    bottom.legend(fontsize="small", loc="upper left")
+    caption(fig, "Fibril damage: yield, peak and rupture on the loading path; a reload "
+                 "below the old maximum follows the softer, damaged tendon")
+    return save(fig, path)
