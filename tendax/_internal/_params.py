@@ -66,6 +66,35 @@ def param(default=dataclasses.MISSING, *, unit: str, domain: str, typical=None, 
     return eqx.field(metadata=metadata, **kwargs)
 
 
+def get_field(params, path: str):
+    """`params.a.b` for the dotted field path `"a.b"` (nested Modules).
+
+    The one dotted access of tendax (grid axes, calibration's free fields, the CLI's
+    `--start`). **Raises:** `ValueError` naming the fields there are, for a name that
+    is not a field.
+    """
+    node = params
+    for i, name in enumerate(path.split(".")):
+        names = [f.name for f in dataclasses.fields(node)] if dataclasses.is_dataclass(
+            node) else []
+        if name not in names:
+            where = ".".join(path.split(".")[:i]) or type(params).__name__
+            raise ValueError(f"{path!r}: {where} has no field {name!r}; its fields: "
+                             f"{', '.join(names) or 'none'}.")
+        node = getattr(node, name)
+    return node
+
+
+def set_fields(params, values: dict):
+    """`params` with each dotted field path of `values` replaced by its value.
+
+    **Raises:** `ValueError` for a name that is not a field (as `get_field`)."""
+    for path, v in values.items():
+        get_field(params, path)
+        params = eqx.tree_at(lambda p, path=path: get_field(p, path), params, v)
+    return params
+
+
 def param_fields(module_or_cls) -> list[dataclasses.Field]:
     """The fields of a Module declared with `param` (those carrying a domain)."""
     return [f for f in dataclasses.fields(module_or_cls) if "domain" in f.metadata]

@@ -17,14 +17,13 @@ unit, which also makes the fit well scaled.
 from __future__ import annotations
 
 import dataclasses
-import functools
 
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .._internal._params import field_spec
+from .._internal._params import field_spec, get_field
 
 _NAMED_KINDS = ("positive", "negative", "fraction", "real")
 
@@ -92,11 +91,6 @@ def _in_domain(kind, x) -> bool:
     return bool(np.all((x > kind[0]) & (x < kind[1])))
 
 
-def get_field(params, name: str):
-    """`params.a.b` for `name = "a.b"` (dotted paths reach nested Modules)."""
-    return functools.reduce(getattr, name.split("."), params)
-
-
 #: The calibration kind of each declared field domain (`tendax._internal._params`).
 KIND_OF_DOMAIN = {
     "positive": "positive",
@@ -117,7 +111,7 @@ def field_kind(params, name: str):
     field without a declared domain is `"positive"`.
     """
     *path, leaf = name.split(".")
-    owner = functools.reduce(getattr, path, params)
+    owner = get_field(params, ".".join(path)) if path else params
     domain = field_spec(owner, leaf).get("domain") if dataclasses.is_dataclass(owner) else None
     return KIND_OF_DOMAIN.get(domain, "positive")
 

@@ -20,7 +20,7 @@ import numpy as np
 
 from .._internal._batching import floats_as_arrays
 from .._internal._errors import CODE_SUCCESS, result_code
-from .._internal._params import field_spec
+from .._internal._params import field_spec, get_field, set_fields
 from .._internal._validate import check_choice, check_count, check_finite, check_positive
 
 
@@ -82,29 +82,9 @@ class GridModel:
         """The unit of axis `axis` (a model argument or a parameter field)."""
         if axis in self.args:
             return self.args[axis][0]
-        parent, leaf = _parent(self.params, axis)
+        *head, leaf = axis.split(".")
+        parent = get_field(self.params, ".".join(head)) if head else self.params
         return field_spec(parent, leaf).get("unit", "")
-
-
-def _parent(params, path: str):
-    parts = path.split(".")
-    node = params
-    for p in parts[:-1]:
-        node = getattr(node, p)
-    return node, parts[-1]
-
-
-def get_field(params, path: str):
-    """The value of the (dotted) field `path` of `params`."""
-    node, leaf = _parent(params, path)
-    return getattr(node, leaf)
-
-
-def set_fields(params, values: dict):
-    """`params` with each dotted field `path` in `values` replaced by its value."""
-    for path, v in values.items():
-        params = eqx.tree_at(lambda p, path=path: get_field(p, path), params, v)
-    return params
 
 
 def param_axes(params) -> tuple[str, ...]:
