@@ -3,21 +3,30 @@
 import json
 
 import numpy as np
+import pytest
 
 import tendax
 from tendax.calibrate import save_curve
 from tendax.cli import main
 
 
-def test_cli_tendon_fit_writes_params_and_figures(tmp_path, capsys):
+@pytest.fixture(scope="module")
+def tendon_curve(tmp_path_factory):
+    """A noisy cat-soleus stress-strain curve in % and MPa, and its noise level (Pa)."""
     true = tendax.TendonParams.cat_soleus()
     eps = np.linspace(0.002, 0.06, 30)
     clean = np.asarray(tendax.tendon.stress_strain(true, eps).sigma_t)
     sigma = 0.01 * np.sqrt(np.mean(clean**2))
     stress = clean + sigma * np.random.default_rng(7).normal(size=eps.size)
-    path = tmp_path / "tendon.csv"
+    path = tmp_path_factory.mktemp("curve") / "tendon.csv"
     save_curve(path, {"strain": eps * 100, "stress": stress / 1e6},
                units={"strain": "%", "stress": "MPa"})
+    return path, sigma
+
+
+def test_cli_tendon_fit_writes_params_and_figures(tendon_curve, tmp_path, capsys):
+    true = tendax.TendonParams.cat_soleus()
+    path, sigma = tendon_curve
     out = tmp_path / "out"
     rc = main(["calibrate", "tendon", "--data", str(path), "--free", "r_a,r_f,E_hat",
                "--noise", str(sigma), "--out", str(out), "--no-progress"])
@@ -34,6 +43,37 @@ def test_cli_tendon_fit_writes_params_and_figures(tmp_path, capsys):
     assert report["params"]["r_a"] == values[0]
     assert (out / "fit.png").stat().st_size > 1000 and (out / "loss.png").stat().st_size > 1000
     assert "E_hat" in capsys.readouterr().out
+
+
+def test_cli_fit_starts_from_a_preset_and_start_values(tendon_curve, tmp_path, capsys):
+    # The same fit (same program) from E_hat 1.5x the truth: the start is used (the
+    # report records it) and the fit still finds the truth within 4 standard errors.
+    true = tendax.TendonParams.cat_soleus()
+    path, sigma = tendon_curve
+    out = tmp_path / "out"
+    rc = main(["calibrate", "tendon", "--data", str(path), "--free", "r_a,r_f,E_hat",
+               "--noise", str(sigma), "--out", str(out), "--no-figures",
+               "--preset", "cat_soleus", "--start", f"E_hat={1.5 * true.E_hat}"])
+    assert rc == 0
+    report = json.loads((out / "params.json").read_text())
+    assert report["start"]["E_hat"] == 1.5 * true.E_hat
+    assert report["start"]["r_a"] == true.r_a  # the rest from the preset
+    values, stderr = np.array(report["values"]), np.array(report["uncertainty"]["stderr"])
+    assert abs(values[2] - true.E_hat) <= 4 * stderr[2]
+    # Without --no-progress the command says what it is doing before the first step.
+    assert "tendax calibrate tendon: fitting r_a,r_f,E_hat" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("extra, says", [
+    (["--preset", "cat_solues"], "--preset 'cat_solues' is not a tendon preset; choose from"),
+    (["--start", "E_hatt=1e9"], "--start: 'E_hatt': TendonParams has no field 'E_hatt'"),
+    (["--start", "E_hat=1GPa"], "--start 'E_hat=1GPa': expected FIELD=VALUE with a number"),
+])
+def test_cli_bad_start_is_refused_by_name(tendon_curve, extra, says, capsys):
+    path, _ = tendon_curve
+    rc = main(["calibrate", "tendon", "--data", str(path), "--no-progress", "--no-figures",
+               *extra])
+    assert rc == 2 and says in capsys.readouterr().err
 
 
 def test_cli_bad_fit_exits_nonzero_and_says_why(tmp_path, capsys):

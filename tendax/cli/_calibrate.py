@@ -15,6 +15,11 @@ from ._args import input_file
 
 MODELS = ("tendon", "string", "mtu")
 
+#: The parameter presets each model's fit can start from (classmethods of its params).
+PRESETS = {"tendon": ("cat_soleus", "human_patellar", "slides_tendon"),
+           "string": ("default", "human_tendon"),
+           "mtu": ("cat_soleus",)}
+
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register `tendax calibrate <model>`."""
@@ -26,6 +31,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     cal.add_argument("--free", default=None,
                      help="comma-separated fields to fit (default tendon: r_a,r_f,E_hat; "
                           "string: E,eta; mtu: muscle.F_max,tendon.eta_t)")
+    cal.add_argument("--preset", default=None,
+                     help="parameters to start from: tendon " + ", ".join(PRESETS["tendon"])
+                          + " (default cat_soleus); string " + ", ".join(PRESETS["string"])
+                          + " (default: default); mtu " + ", ".join(PRESETS["mtu"]))
+    cal.add_argument("--start", default=None,
+                     help="start values in SI units, comma-separated FIELD=VALUE (dotted "
+                          "for the mtu: muscle.F_max=30,tendon.eta_t=2), over the preset")
     cal.add_argument("--out", default=None, help="output directory (tendax-out/calibrate-*)")
     cal.add_argument("--steps", type=int, default=200, help="maximum L-BFGS iterations")
     cal.add_argument("--starts", type=int, default=1, help="multi-start: number of starts")
@@ -74,6 +86,40 @@ def _to_json(value):
     return arr.tolist()
 
 
+def _start(args):
+    """The start parameters of `--preset` and `--start` (None: the fit's default)."""
+    if args.preset is None and args.start is None:
+        return None
+    from .._internal._params import set_fields
+    from ..mtu import MTUParams
+    from ..string import StringParams
+    from ..tendon import TendonParams
+
+    cls = {"tendon": TendonParams, "string": StringParams, "mtu": MTUParams}[args.model]
+    preset = args.preset or PRESETS[args.model][0]
+    if preset not in PRESETS[args.model]:
+        raise ValueError(f"--preset {preset!r} is not a {args.model} preset; choose from "
+                         f"{', '.join(PRESETS[args.model])}.")
+    params = cls() if preset == "default" else getattr(cls, preset)()
+    values = {}
+    for item in (args.start or "").split(","):
+        if not item.strip():
+            continue
+        name, sep, value = item.partition("=")
+        try:
+            values[name.strip()] = float(value)
+        except ValueError:
+            raise ValueError(f"--start {item.strip()!r}: expected FIELD=VALUE with a number "
+                             "in SI units, e.g. E_hat=1.5e9.") from None
+        if not sep:
+            raise ValueError(f"--start {item.strip()!r}: expected FIELD=VALUE.")
+    try:
+        params = set_fields(params, values)
+    except ValueError as err:
+        raise ValueError(f"--start: {err}") from None
+    return params.check()
+
+
 def run_calibrate(args: argparse.Namespace) -> int:
     """Load the curve, fit, write `params.json`, `fit.png`, `loss.png`; print a table."""
     # The models (and jax) load only here, after the arguments parsed.
@@ -83,26 +129,32 @@ def run_calibrate(args: argparse.Namespace) -> int:
     from ..calibrate import load_curve
 
     curve = load_curve(args.data)
+    params0 = _start(args)
     noise = _noise(args.noise, 2 if args.model == "string" else 1)
-    kw = dict(steps=args.steps, n_starts=args.starts,
-              progress=False if args.no_progress else None)
+    # True, not None (auto): a log file gets a bar line every 10 s too, so a long fit
+    # is never silent; --no-progress hides it.
+    kw = dict(steps=args.steps, n_starts=args.starts, progress=not args.no_progress)
     if args.starts > 1:
         kw.update(until=args.until, workers=args.workers)
     if args.free:
         kw["free"] = tuple(f.strip() for f in args.free.split(",") if f.strip())
+    if not args.no_progress:
+        print(f"tendax calibrate {args.model}: fitting {args.free or 'the default fields'} to "
+              f"{args.data} (at most {args.steps} steps per start, {args.starts} start(s)); "
+              "the first steps include compiling the model", file=sys.stderr, flush=True)
     if args.model == "tendon":
-        res = models.fit_tendon(curve, noise=noise, **kw)
+        res = models.fit_tendon(curve, params0, noise=noise, **kw)
         residuals = models.TendonResiduals(kind=models.tendon_data(curve)[0])
         data = models.tendon_data(curve, noise=noise)[1]
     elif args.model == "string":
         n = noise
-        res = models.fit_string(curve, freq=args.freq, noise=n, method=args.method,
+        res = models.fit_string(curve, params0, freq=args.freq, noise=n, method=args.method,
                                 n_segments=args.segments, **kw)
         residuals = models.StringResiduals()
         data = models.string_data(curve, freq=args.freq, noise=n)
     else:
         method = "single" if args.method == "auto" else args.method
-        res = models.fit_mtu(curve, tendon_model=args.tendon_model, noise=noise,
+        res = models.fit_mtu(curve, params0, tendon_model=args.tendon_model, noise=noise,
                              method=method, n_segments=args.segments, **kw)
         residuals = models.MTUResiduals(tendon_model=args.tendon_model)
         data = models.mtu_data(curve, noise=noise)
@@ -110,6 +162,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
     os.makedirs(out, exist_ok=True)
     report = {
         "model": args.model, "data": os.path.abspath(args.data), "free": list(res.free),
+        "start": None if params0 is None else _to_json(params0),
         "values": res.values.tolist(), "converged": res.converged, "n_steps": res.n_steps,
         "stop_reason": res.stop_reason, "method": res.method, "fit_ok": res.fit_ok,
         "verdict": None if res.verdict is None else res.verdict.to_dict(),
