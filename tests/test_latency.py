@@ -130,7 +130,10 @@ def test_sweep_progress_bar_is_drawn_on_the_host(capsys):
     plain = sweep(p, freqs, **kw)
     with CompileEvents() as ev:
         shown = sweep(p, freqs, progress=True, **kw)
-    assert "3/3" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "3/3" in err
+    # The first chunk also compiles: the bar says so before it moves.
+    assert "0/3" in err and "compiling (first chunk)" in err.split("1/3")[0]
     assert ev.compiles <= 1  # the chunk's batch width may be new; never one per chunk
     assert shown.ys.shape == plain.ys.shape == (2, 3, 25, 4)
     np.testing.assert_array_equal(shown.ts, plain.ts)

@@ -364,9 +364,15 @@ def _solve_in_chunks(solve_block, freqs, axis: int, n_devices: int, progress):
     padded = np.concatenate([f, np.full(n_chunks * size - n, f[-1])])
     parts = []
     with tqdm.tqdm(total=n, unit="frequency", desc="sweep", **bar_options(progress)) as bar:
+        # The first chunk also compiles the solve (or reads it from the compile cache),
+        # which can take longer than all the solving: the bar says so rather than
+        # sitting at 0 % with no explanation.
+        bar.set_postfix_str("compiling (first chunk)", refresh=True)
         for k in range(n_chunks):
             out = solve_block(jax.device_put(padded[k * size:(k + 1) * size]))
             parts.append(jax.tree.map(np.asarray, out))
+            if k == 0:
+                bar.set_postfix_str("", refresh=False)
             bar.update(min(size, n - k * size))
     return jax.tree.map(
         lambda *v: jax.device_put(np.concatenate(v, axis=axis).take(np.arange(n), axis=axis)),
