@@ -6,6 +6,7 @@ One small tendon (human patellar, default Weibull failure), 61 strains and one
 load-unload-reload cycle, computed once per module; the command runs once, in-process.
 """
 
+import json
 import types
 
 import matplotlib.pyplot as plt
@@ -75,3 +76,119 @@ def test_figure_shows_the_softer_reload_and_the_rupture_point(lib):
     assert "%" in bottom.get_xlabel() and "damage" in bottom.get_ylabel()
     assert not layout_problems(fig)
     plt.close(fig)
+
+
+# -- the command -----------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def cli(tmp_path_factory, lib):
+    from tendax.cli import main
+
+    out = tmp_path_factory.mktemp("failure")
+    assert main(["tendon", "failure", "--out", str(out), "--points", str(POINTS)]) == 0
+    summary = json.loads((out / "failure_summary.json").read_text())
+    return out, summary, dict(np.load(out / "failure_curve.npz"))
+
+
+def test_failure_files_written(cli):
+    out, _, _ = cli
+    for name, size in (("failure_curve.npz", 5000), ("failure_summary.json", 500),
+                       ("failure.png", 20000)):
+        assert (out / name).stat().st_size > size, name
+
+
+def test_failure_summary_against_the_library(cli, lib):
+    _, s, d = cli
+    assert s["preset"] == "human_patellar" and s["failure"]["distribution"] == "WeibullFailure"
+    np.testing.assert_allclose(s["rupture_strain"], lib.strain, rtol=1e-13)
+    np.testing.assert_allclose(s["rupture_force_N"], lib.force, rtol=1e-13)
+    np.testing.assert_allclose(s["complete_rupture_strain"], lib.complete, rtol=1e-13)
+    k = int(np.argmax(lib.curve.sigma_t))
+    np.testing.assert_allclose([s["peak_stress_Pa"], s["peak_strain"]],
+                               [float(lib.curve.sigma_t[k]), lib.eps[k]], rtol=1e-13)
+    # The curve file: the virgin path and the cycle as the library computes them.
+    np.testing.assert_allclose(d["sigma_t"], lib.curve.sigma_t, rtol=1e-13)
+    np.testing.assert_allclose(d["damage"], lib.curve.damage, rtol=1e-13, atol=1e-300)
+    np.testing.assert_allclose(d["cycle_sigma_t"], lib.cycle.sigma_t, rtol=1e-13)
+    np.testing.assert_allclose(d["cycle_eps"].max(), CYCLE[-1])
+    assert s["rupture_force_gradient_units"] == {"V_f": "N", "r_a": "N", "L_o": "N/m",
+                                                 "r_f": "N/m", "E_hat": "N/Pa"}
+
+
+def test_failure_gradient_against_central_differences(cli, lib):
+    import equinox as eqx
+
+    _, s, _ = cli
+    for name, grad in s["rupture_force_gradient"].items():
+        x = float(getattr(lib.params, name))
+        h = 1e-4 * x
+
+        def force(v, name=name):
+            return float(rupture_force(eqx.tree_at(lambda p: getattr(p, name), lib.params, v),
+                                       lib.failure))
+
+        fd = (force(x + h) - force(x - h)) / (2 * h)
+        assert grad == pytest.approx(fd, rel=1e-5, abs=1e-9 * lib.force / x), name
+
+
+def test_failure_csv_and_other_weibull(tmp_path):
+    """The csv format, another fraction and failure (a Weibull: the compiled solves of
+    the module are reused; the Gaussian options are checked without a solve below)."""
+    from tendax.cli import main
+
+    argv = ["tendon", "failure", "--out", str(tmp_path), "--points", str(POINTS),
+            "--scale", "0.05", "--shape", "8", "--fraction", "0.3", "--cycle", "none",
+            "--format", "csv", "--no-figures"]
+    assert main(argv) == 0
+    s = json.loads((tmp_path / "failure_summary.json").read_text())
+    f = WeibullFailure(scale=0.05, shape=8.0)
+    np.testing.assert_allclose(s["rupture_force_N"],
+                               float(rupture_force(TendonParams.human_patellar(), f, 0.3)),
+                               rtol=1e-13)
+    assert s["failure"] == {"distribution": "WeibullFailure", "option": "weibull",
+                            "scale": 0.05, "shape": 8.0}
+    table = np.loadtxt(tmp_path / "failure_curve.csv", delimiter=",", skiprows=1)
+    assert table.shape == (POINTS, 6) and not (tmp_path / "failure.png").exists()
+    assert (tmp_path / "failure_cycle.csv").read_text().startswith("t_s,eps,")
+
+
+@pytest.mark.parametrize("argv, kind, fields", [
+    (["--failure", "gaussian", "--mean", "0.05"], "GaussianFailure",
+     {"mean": 0.05, "std": 0.008}),
+    (["--failure", "patellar-posterior"], "WeibullFailure", {"scale": 0.08, "shape": 14.7}),
+])
+def test_failure_options_build_the_distribution(argv, kind, fields):
+    from tendax.cli import build_parser
+    from tendax.cli._tendon import _tendon_and_failure
+
+    preset, params, failure = _tendon_and_failure(
+        build_parser().parse_args(["tendon", "failure", *argv]))
+    assert preset == "human_patellar" and type(failure).__name__ == kind
+    assert {k: float(getattr(failure, k)) for k in fields} == fields
+
+
+@pytest.mark.parametrize("argv, option", [
+    (["--fraction", "1.5"], "--fraction"), (["--scale", "4.5"], "--scale"),
+    (["--shape", "-1"], "--shape"), (["--cycle", "6.5,0,10"], "--cycle"),
+    (["--failure", "cauchy"], "--failure"),
+])
+def test_bad_option_names_the_option(argv, option, capsys):
+    from tendax.cli import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["tendon", "failure", *argv])
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and f"argument {option}" in err, err
+
+
+@pytest.mark.parametrize("argv, option", [
+    (["--failure", "gaussian", "--scale", "0.05"], "--scale"),
+    (["--failure", "patellar-anterior", "--preset", "cat_soleus"], "--preset"),
+    (["--points", "2"], "--points"),
+])
+def test_option_that_does_not_fit_names_the_option(argv, option, capsys, tmp_path):
+    from tendax.cli import main
+
+    assert main(["tendon", "failure", "--out", str(tmp_path), *argv]) == 2
+    assert option in capsys.readouterr().err
