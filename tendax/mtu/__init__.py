@@ -46,6 +46,7 @@ from ._paths import excitation_from_csv as excitation_from_csv
 from ._tendons import AbstractTendonLaw as AbstractTendonLaw
 from ._tendons import CollagenTendon as CollagenTendon
 from ._tendons import DeGrooteTendon as DeGrooteTendon
+from ._tendons import MillardTendon as MillardTendon
 from ._tendons import TabulatedTendon as TabulatedTendon
 from ._tendons import ThelenTendon as ThelenTendon
 

@@ -11,11 +11,15 @@ from __future__ import annotations
 import abc
 
 import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
 from jaxtyping import ArrayLike
 
 from .._internal._params import Params, param
-from .._internal._validate import check_choice
+from .._internal._validate import check_choice, is_concrete
+from ..muscle._bezier import millard_tendon_force_length_curve
 from ..muscle._degroote import degroote_tendon_force_length, degroote_tendon_force_length_slope
+from ..muscle._millard import _curve_eval
 from ..muscle._thelen import thelen_tendon_force_length, thelen_tendon_force_length_slope
 from ..tendon._force import TendonTable
 from ..tendon._params import TendonParams
@@ -164,3 +168,64 @@ class TabulatedTendon(AbstractTendonLaw):
 
 
 TENDON_LAWS = (DeGrooteTendon, ThelenTendon, CollagenTendon)
+
+
+class MillardTendon(_OpenSimTendon):
+    """The Millard 2012 tendon: `F_T = F_max f_T(l_T / l_s)`, OpenSim's
+    `TendonForceLengthCurve` (a quintic Bézier toe, then linear) [Millard 2013]
+    (`tendax.muscle.millard_tendon_force_length_curve`). Scaled by the muscle's `F_max`;
+    undamped; zero below the slack length. Defaults are OpenSim's.
+
+    The three optional curve properties are all set or all None; None gives OpenSim's
+    fit to its reference tendon: `k_one = 1.375 / eps0`, `f_toe = 2/3`, curviness 0.5.
+    """
+
+    l_s: ArrayLike = param(0.2, unit="m", domain="positive", typical=(1e-3, 1.0))
+    """Tendon slack length (m), OpenSim `tendon_slack_length`."""
+    eps0: ArrayLike = param(0.049, unit="-", domain="positive", typical=(1e-3, 0.5))
+    """Tendon strain at `F_max` (-), `TendonForceLengthCurve/strain_at_one_norm_force`."""
+    k_one: ArrayLike | None = param(None, unit="-", domain="positive")
+    """Normalised stiffness at `F_max` (-), `stiffness_at_one_norm_force`, > 1/eps0."""
+    f_toe: ArrayLike | None = param(None, unit="-", domain="open_fraction")
+    """Normalised force at the end of the toe (-), `norm_force_at_toe_end`."""
+    curviness: ArrayLike | None = param(None, unit="-", domain="fraction")
+    """Toe curviness (-), `curviness`."""
+
+    def check(self):
+        """`Params.check`, plus OpenSim's rules: the optional properties all set or all
+        None, `k_one > 1 / eps0`."""
+        out = super().check()
+        optional = (out.k_one, out.f_toe, out.curviness)
+        if any(v is None for v in optional) and not all(v is None for v in optional):
+            raise ValueError("MillardTendon.k_one, f_toe and curviness (OpenSim's optional "
+                             "stiffness_at_one_norm_force, norm_force_at_toe_end, curviness) "
+                             "must be all set or all None.")
+        if out.k_one is not None and is_concrete(out.k_one) and is_concrete(out.eps0):
+            k, e = np.asarray(out.k_one, dtype=float), np.asarray(out.eps0, dtype=float)
+            if np.any(k <= 1.0 / e):
+                raise ValueError(f"MillardTendon.k_one must be > 1/eps0 = {1.0 / e} "
+                                 f"(OpenSim's stiffness_at_one_norm_force); got {k}.")
+        return out
+
+    def _args(self):
+        return (self.eps0, 1.375 / jnp.asarray(self.eps0) if self.k_one is None else self.k_one,
+                2.0 / 3.0 if self.f_toe is None else self.f_toe,
+                0.5 if self.curviness is None else self.curviness)
+
+    def curve(self):
+        """The `tendax.muscle.BezierCurve` of `f_T` (unbatched fields)."""
+        return millard_tendon_force_length_curve(*self._args())
+
+    def _eval(self, l_T):
+        return _curve_eval(millard_tendon_force_length_curve, l_T / self.l_s, *self._args())
+
+    def elastic_force(self, l_T, F_max):
+        """Elastic tendon force (N) at length `l_T` (m)."""
+        return F_max * self._eval(l_T)[0]
+
+    def stiffness(self, l_T, F_max):
+        """`dF_T/dl_T` (N/m)."""
+        return F_max * self._eval(l_T)[1] / self.l_s
+
+
+TENDON_LAWS = TENDON_LAWS + (MillardTendon,)

@@ -1,9 +1,10 @@
-"""Muscle models: the [M12 §3.2] Hill muscle, DeGroote–Fregly 2016 [DeGroote 2016] and
-Thelen 2003 [T03] as OpenSim implements them.
+"""Muscle models: the [M12 §3.2] Hill muscle, DeGroote–Fregly 2016 [DeGroote 2016],
+Thelen 2003 [T03] and Millard 2012 [Millard 2013] as OpenSim implements them.
 
 The Hill muscle: parameters, force functions, commands, activation. DeGroote–Fregly:
 `DeGrooteParams` and its curves under `degroote_*` names; Thelen: `ThelenParams` and
-`thelen_*`; `from_osim` reads an OpenSim model file. Each is an `AbstractMuscle`, the
+`thelen_*`; Millard: `MillardParams`, its quintic Bézier curves (`BezierCurve`,
+`millard_*_curve`); `from_osim` reads an OpenSim model file. Each is an `AbstractMuscle`, the
 interface the muscle-tendon unit calls.
 
 Public namespace; see `docs/muscle.md`.
@@ -18,6 +19,13 @@ from ._activation import activation as activation
 from ._activation import activation_rate as activation_rate
 from ._activation import tetanus as tetanus
 from ._activation import twitch as twitch
+from ._bezier import BezierCurve as BezierCurve
+from ._bezier import corner_control_points as corner_control_points
+from ._bezier import millard_active_force_length_curve as millard_active_force_length_curve
+from ._bezier import millard_fiber_force_length_curve as millard_fiber_force_length_curve
+from ._bezier import millard_force_velocity_curve as millard_force_velocity_curve
+from ._bezier import millard_force_velocity_inverse_curve as millard_force_velocity_inverse_curve
+from ._bezier import millard_tendon_force_length_curve as millard_tendon_force_length_curve
 from ._degroote import DeGrooteParams as DeGrooteParams
 from ._degroote import degroote_activation_rate as degroote_activation_rate
 from ._degroote import degroote_active_force_length as degroote_active_force_length
@@ -36,6 +44,8 @@ from ._hill import muscle_force as muscle_force
 from ._hill import passive_force as passive_force
 from ._hill import solve_velocity as solve_velocity
 from ._interface import AbstractMuscle as AbstractMuscle
+from ._millard import MillardParams as MillardParams
+from ._millard import millard_activation_rate as millard_activation_rate
 from ._osim import OSIM_MUSCLES as OSIM_MUSCLES
 from ._osim import from_osim as from_osim
 from ._params import MuscleParams as MuscleParams

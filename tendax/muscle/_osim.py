@@ -2,9 +2,10 @@
 
 OpenSim writes only the properties that differ from their defaults, so a property
 missing from the file takes OpenSim's default, which is the tendax default of the
-matching field (`DeGrooteParams`, `ThelenParams`, `tendax.mtu.DeGrooteTendon`,
-`tendax.mtu.ThelenTendon`). opensim itself is not
-needed.
+matching field (`DeGrooteParams`, `ThelenParams`, `MillardParams`,
+`tendax.mtu.DeGrooteTendon`, `tendax.mtu.ThelenTendon`, `tendax.mtu.MillardTendon`).
+A property of a curve sub-object (Millard's `ActiveForceLengthCurve`, ...) is named
+by its path, `Curve/property`. opensim itself is not needed.
 """
 
 from __future__ import annotations
@@ -56,17 +57,58 @@ OSIM_MUSCLES = {
             "FmaxTendonStrain": "eps0",
         },
     },
+    "Millard2012EquilibriumMuscle": {
+        "muscle": {
+            "max_isometric_force": "F_max",
+            "optimal_fiber_length": "l_opt",
+            "pennation_angle_at_optimal": "alpha_opt",
+            "max_contraction_velocity": "v_max",
+            "fiber_damping": "beta",
+            "maximum_pennation_angle": "alpha_max",
+            "activation_time_constant": "tau_a",
+            "deactivation_time_constant": "tau_d",
+            "minimum_activation": "a_min",
+            "default_activation": "a_0",
+            "ActiveForceLengthCurve/min_norm_active_fiber_length": "fal_min_length",
+            "ActiveForceLengthCurve/transition_norm_fiber_length": "fal_transition_length",
+            "ActiveForceLengthCurve/max_norm_active_fiber_length": "fal_max_length",
+            "ActiveForceLengthCurve/shallow_ascending_slope": "fal_shallow_slope",
+            "ActiveForceLengthCurve/minimum_value": "fal_min_value",
+            "ForceVelocityCurve/concentric_slope_at_vmax": "fv_con_slope_at_vmax",
+            "ForceVelocityCurve/concentric_slope_near_vmax": "fv_con_slope_near_vmax",
+            "ForceVelocityCurve/isometric_slope": "fv_iso_slope",
+            "ForceVelocityCurve/eccentric_slope_at_vmax": "fv_ecc_slope_at_vmax",
+            "ForceVelocityCurve/eccentric_slope_near_vmax": "fv_ecc_slope_near_vmax",
+            "ForceVelocityCurve/max_eccentric_velocity_force_multiplier": "fv_ecc_force_max",
+            "ForceVelocityCurve/concentric_curviness": "fv_con_curviness",
+            "ForceVelocityCurve/eccentric_curviness": "fv_ecc_curviness",
+            "FiberForceLengthCurve/strain_at_zero_force": "fpe_strain_at_zero",
+            "FiberForceLengthCurve/strain_at_one_norm_force": "fpe_strain_at_one",
+            "FiberForceLengthCurve/stiffness_at_low_force": "fpe_stiffness_low",
+            "FiberForceLengthCurve/stiffness_at_one_norm_force": "fpe_stiffness_one",
+            "FiberForceLengthCurve/curviness": "fpe_curviness",
+        },
+        "tendon": {
+            "tendon_slack_length": "l_s",
+            "TendonForceLengthCurve/strain_at_one_norm_force": "eps0",
+            "TendonForceLengthCurve/stiffness_at_one_norm_force": "k_one",
+            "TendonForceLengthCurve/norm_force_at_toe_end": "f_toe",
+            "TendonForceLengthCurve/curviness": "curviness",
+        },
+    },
 }
 
 
 def _classes(kind):
     """`(muscle params class, tendon law class)` of OpenSim muscle class `kind`."""
-    from ..mtu._tendons import DeGrooteTendon, ThelenTendon
+    from ..mtu._tendons import DeGrooteTendon, MillardTendon, ThelenTendon
     from ._degroote import DeGrooteParams
+    from ._millard import MillardParams
     from ._thelen import ThelenParams
 
     return {"DeGrooteFregly2016Muscle": (DeGrooteParams, DeGrooteTendon),
-            "Thelen2003Muscle": (ThelenParams, ThelenTendon)}[kind]
+            "Thelen2003Muscle": (ThelenParams, ThelenTendon),
+            "Millard2012EquilibriumMuscle": (MillardParams, MillardTendon)}[kind]
 
 #: Boolean properties whose `true` value selects a variant tendax does not have.
 _UNSUPPORTED_FLAGS = ("ignore_tendon_compliance", "ignore_activation_dynamics",
@@ -105,8 +147,10 @@ def from_osim(path, name: str):
 
     Supported: `DeGrooteFregly2016Muscle` -> `DeGrooteParams` (muscle) and
     `tendax.mtu.DeGrooteTendon` (its tendon); `Thelen2003Muscle` -> `ThelenParams` and
-    `tendax.mtu.ThelenTendon` (property names in `OSIM_MUSCLES`); properties absent
-    from the file take OpenSim's defaults (tendax's). Swap the tendon with
+    `tendax.mtu.ThelenTendon`; `Millard2012EquilibriumMuscle` -> `MillardParams` and
+    `tendax.mtu.MillardTendon`, its curve sub-objects included (property names in
+    `OSIM_MUSCLES`); properties absent from the file take OpenSim's defaults
+    (tendax's). Swap the tendon with
     `unit.with_tendon(...)`, e.g. for the [M12] collagen tendon.
 
     **Arguments:**
