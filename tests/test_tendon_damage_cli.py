@@ -192,3 +192,38 @@ def test_option_that_does_not_fit_names_the_option(argv, option, capsys, tmp_pat
 
     assert main(["tendon", "failure", "--out", str(tmp_path), *argv]) == 2
     assert option in capsys.readouterr().err
+
+
+# -- the rupture grid --------------------------------------------------------------
+
+
+def test_rupture_grid_equals_rupture_force_member_by_member(lib):
+    import equinox as eqx
+
+    from tendax.grid import rupture_model, run_grid
+
+    axes = {"V_f": [0.3, 0.5, 0.7], "r_a": [0.05, 0.1]}
+    res = run_grid(rupture_model(lib.params, lib.failure), axes, chunk_size=6,
+                   progress=False)
+    force, strain = res.reshape(res.rupture_force), res.reshape(res.rupture_strain)
+    assert force.shape == (3, 2) and np.all(res.result == 0)
+    for i, v in enumerate(axes["V_f"]):
+        for j, r in enumerate(axes["r_a"]):
+            p = eqx.tree_at(lambda q: (q.V_f, q.r_a), lib.params, (v, r))
+            np.testing.assert_allclose(force[i, j], float(rupture_force(p, lib.failure)),
+                                       rtol=1e-10)
+            np.testing.assert_allclose(strain[i, j], float(rupture_strain(p, lib.failure)),
+                                       rtol=1e-10)
+    ds = res.to_xarray()
+    assert ds.rupture_force.attrs.get("units", ds.rupture_force.attrs.get("unit")) == "N"
+    assert force[2, 0] > force[1, 0] > force[0, 0]  # more collagen, more force
+
+
+def test_rupture_grid_axes_include_the_failure_fields():
+    from tendax.grid import rupture_model
+
+    model = rupture_model()
+    assert model.unit("failure.scale") == "-" and model.unit("V_f") == "-"
+    assert model.args["failure.shape"] == ("-", 6.0)
+    with pytest.raises(ValueError, match="fraction"):
+        rupture_model(fraction=1.2)

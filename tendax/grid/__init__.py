@@ -2,7 +2,8 @@
 
 Public namespace (`docs/grid.md`): `run_grid` runs the outer product of named axes
 (model arguments and any field of a params Module) over a `GridModel`'s core solve
-and reducer (`string_model`, `tendon_model`, `mtu_model`, `lyapunov_model`), in this process or on a
+and reducer (`string_model`, `tendon_model`, `mtu_model`, `lyapunov_model`,
+`rupture_model`), in this process or on a
 dask cluster (`executor=`), writing a zarr store chunk by chunk; `GridResult` reads
 it back (`.to_xarray()`), `open(path)` gives the `xarray.Dataset` directly.
 `sweep_grid` (also `tendax.sweep_grid`) is the string model's grid;
@@ -22,6 +23,7 @@ from ._spec import GridModel as GridModel
 from ._spec import Output as Output
 from ._spec import lyapunov_model as lyapunov_model
 from ._spec import mtu_model as mtu_model
+from ._spec import rupture_model as rupture_model
 from ._spec import string_model as string_model
 from ._spec import tendon_model as tendon_model
 from ._string_grid import sweep_grid as sweep_grid

@@ -433,3 +433,84 @@ def string_cost_lyapunov(params, values, n, settings):
     """As `string_cost`, with the simulated time `transient + n_periods / f`."""
     return string_cost(params, values, n, {"n_transient": settings["transient"] *
                                            values["freq"], "n_periods": settings["n_periods"]})
+
+
+# -- fibril damage: the rupture point of the tendon law ---------------------------
+
+
+def _failure_classes():
+    from ..tendon._failure import GaussianFailure, WeibullFailure
+
+    return {"WeibullFailure": WeibullFailure, "GaussianFailure": GaussianFailure}
+
+
+def rupture_member(p, args, *, failure, fraction, rtol, atol, max_steps):
+    """Strain and elastic force at which the damage `D` reaches `fraction`: the solve of
+    `tendax.tendon.rupture_strain` / `rupture_force` (the strain ODE with the collagen
+    strain `eps_c` as the independent variable, from 0 to `D^-1(fraction)`), with its
+    step count. `args` holds the failure distribution's fields (`"failure.<field>"`)."""
+    from ..tendon._damage import _collagen_rates
+    from ..tendon._stress_strain import _solve, initial_state
+
+    fail = _failure_classes()[failure](
+        **{k.removeprefix("failure."): v for k, v in args.items()})
+    u1 = fail.quantile(fraction)
+    y0 = initial_state(p)
+    z0 = jnp.stack([jnp.zeros_like(y0[0]), y0[0], y0[1]])
+    zs, steps, result = _solve(lambda u, z, a: _collagen_rates(u, z, a), z0, u1, u1[None],
+                               p, rtol=rtol, atol=atol, max_steps=max_steps,
+                               adjoint="reverse", throw=False)
+    eps, sigma_f = zs[0, 0], zs[0, 1] * p.E_hat
+    stress = p.V_f * (1 - fraction) * sigma_f + (1 - p.V_f) * p.E_m * eps
+    code = result_code(result)
+    ok = code == CODE_SUCCESS
+    return {"rupture_force": jnp.where(ok, p.A_t * stress, jnp.nan),
+            "rupture_strain": jnp.where(ok, eps, jnp.nan),
+            "num_steps": steps, "result": code}
+
+
+def rupture_model(params=None, failure=None, *, fraction: float = 0.5, rtol: float = 1e-10,
+                  atol: float = 1e-12, max_steps: int = 16_384) -> GridModel:
+    """The rupture point of the damaged tendon law (`docs/tendon.md`, "Damage, yield and
+    rupture") as a `GridModel`: axes any `TendonParams` float field (`"V_f"`, `"r_a"`,
+    `"L_o"`, `"r_f"`, `"E_hat"`) and the failure distribution's fields as
+    `"failure.<field>"` (`"failure.scale"`, `"failure.shape"` of a `WeibullFailure`;
+    `"failure.mean"`, `"failure.std"` of a `GaussianFailure`); per member the elastic
+    force (N) and the tissue strain (-) at which the fraction `fraction` of the fibrils
+    has broken, as `tendax.tendon.rupture_force` and `rupture_strain`.
+
+    **Arguments:** `params` (default `TendonParams.human_patellar()`), `failure` (default
+    `WeibullFailure()`), `fraction` in (0, 1), the solver's `rtol`, `atol`, `max_steps`.
+
+    **Raises:** `ValueError` for non-scalar `params` or `failure`, a `fraction` outside
+    (0, 1), bad tolerances; `TypeError` for a failure other than `WeibullFailure` or
+    `GaussianFailure`.
+    """
+    from ..tendon._params import TendonParams
+
+    classes = _failure_classes()
+    params = TendonParams.human_patellar() if params is None else params
+    failure = classes["WeibullFailure"]() if failure is None else failure
+    if type(failure).__name__ not in classes:
+        raise TypeError(f"failure must be one of {tuple(classes)} for a grid, got "
+                        f"{type(failure).__name__}.")
+    _check_scalar(params)
+    _check_scalar(failure.check())
+    fraction = float(check_finite("fraction", fraction))
+    if not 0 < fraction < 1:
+        raise ValueError(f"fraction (of fibrils broken) must lie in (0, 1), got {fraction!r}.")
+    settings = dict(failure=type(failure).__name__, fraction=fraction,
+                    rtol=float(check_positive("rtol", rtol)),
+                    atol=float(check_positive("atol", atol)),
+                    max_steps=check_count("max_steps", max_steps, 1))
+    fields = [f.name for f in dataclasses.fields(failure)]
+    args = {f"failure.{n}": ("-", float(getattr(failure, n))) for n in fields}
+    outputs = (
+        Output("rupture_force", unit="N",
+               description=f"elastic force A_t sigma_t where the damage D reaches {fraction:g}"),
+        Output("rupture_strain", unit="-",
+               description=f"tissue strain where the damage D reaches {fraction:g}"),
+        *_status_outputs(),
+    )
+    return GridModel("rupture", floats_as_arrays(params), rupture_member, outputs, settings,
+                     args=args)
