@@ -200,7 +200,7 @@ def test_option_that_does_not_fit_names_the_option(argv, option, capsys, tmp_pat
 def test_rupture_grid_equals_rupture_force_member_by_member(lib):
     import equinox as eqx
 
-    from tendax.grid import rupture_model, run_grid
+    from tendax.grid import run_grid, rupture_model
 
     axes = {"V_f": [0.3, 0.5, 0.7], "r_a": [0.05, 0.1]}
     res = run_grid(rupture_model(lib.params, lib.failure), axes, chunk_size=6,
@@ -227,3 +227,27 @@ def test_rupture_grid_axes_include_the_failure_fields():
     assert model.args["failure.shape"] == ("-", 6.0)
     with pytest.raises(ValueError, match="fraction"):
         rupture_model(fraction=1.2)
+
+
+# -- pathology presets -------------------------------------------------------------
+
+
+def test_pathology_presets_change_the_rupture_force_as_stated(lib):
+    from tendax.tendon import PATHOLOGY_CHANGES, pathological_tendon, tendon_conditions
+
+    tendons = tendon_conditions(lib.params)
+    assert set(tendons) == {"healthy", "trained", *PATHOLOGY_CHANGES}
+    for name, change in PATHOLOGY_CHANGES.items():
+        p = tendons[name]
+        for field, factor in change["factors"].items():
+            assert float(getattr(p, field)) == pytest.approx(
+                factor * float(getattr(lib.params, field)), rel=1e-15)
+        force = float(rupture_force(p, lib.failure))  # the module's compiled solve
+        assert change["rupture_force"] == "lower" and force < 0.99 * lib.force, name
+        assert change["source"]
+    # The slides' Ehlers-Danlos-like tissue: V_f 50 % -> 25 %.
+    assert float(tendons["low_collagen"].V_f) == 0.25
+    # Crimp loss: the fibrils straighten, and so break, at a smaller tissue strain.
+    assert float(rupture_strain(tendons["crimp_loss"], lib.failure)) < lib.strain - 0.01
+    with pytest.raises(ValueError, match="condition"):
+        pathological_tendon(lib.params, "tendinosis")

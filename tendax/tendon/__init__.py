@@ -11,7 +11,9 @@ failure distributions `WeibullFailure`, `GaussianFailure` (`AbstractFibrilFailur
 damaged law on its loading path `damage_curve` (`DamageCurve`), a strain history with
 the running maximum as its state `damage_cycle` (`DamageCycle`), and the strain and
 force at which a fraction of the fibrils has broken, `rupture_strain`, `rupture_force`;
-`patellar_fascicle`, human patellar fascicles calibrated to Haraldsson et al. (2005).
+`patellar_fascicle`, human patellar fascicles calibrated to Haraldsson et al. (2005);
+pathology presets next to the trained tendon: `PATHOLOGY_CHANGES`, `pathological_tendon`,
+`tendon_conditions` (cross-link loss, low collagen, crimp loss).
 """
 
 from .._internal import _x64 as _x64  # float64 before any array is made
@@ -39,6 +41,9 @@ from ._force import force_stiffness as force_stiffness
 from ._force import force_table as force_table
 from ._force import linear_force_table as linear_force_table
 from ._params import TendonParams as TendonParams
+from ._pathology import PATHOLOGY_CHANGES as PATHOLOGY_CHANGES
+from ._pathology import pathological_tendon as pathological_tendon
+from ._pathology import tendon_conditions as tendon_conditions
 from ._stress_strain import StressStrain as StressStrain
 from ._stress_strain import force as force
 from ._stress_strain import linear_stiffness as linear_stiffness
