@@ -81,7 +81,7 @@ def test_lyapunov_legend_explains_every_column():
     from tendax.cli._lyapunov import LEGEND, table
 
     rows = dict(freqs=np.array([1.0]), exponents=np.array([[0.01, -0.1, -0.2, -3.0]]),
-                spread=np.full((1, 4), 0.02), window=np.array([400.0]),
+                spread=np.full((1, 4), 0.002), window=np.array([400.0]),
                 section_rate=np.array([-0.1]), rho=np.array([0.25]),
                 locked_period=np.array([4]), free_ratio=np.array([1.25]),
                 dominant_ratio=np.array([1.0]))
@@ -91,6 +91,22 @@ def test_lyapunov_legend_explains_every_column():
         name = column.split(" (")[0].split(" = ")[0]
         assert name in legend, name
     assert "4 (1/4)" in row and "non-chaotic" in row
+    # The same exponent over a 20 s window: its band (3 spread + 2/T = 0.106 1/s) is
+    # wider than 5 % of f, so the sign is not judged.
+    short = {**rows, "window": np.array([20.0])}
+    assert "undecided" in table(short, beta=3.0)[2]
+
+
+@pytest.mark.parametrize("lam1, spread, window, freq, verdict", [
+    (0.5, 0.01, 400.0, 1.0, "chaotic"),        # far above its band
+    (0.08, 0.01, 20.0, 1.5, "undecided"),      # the issue's short window: band 0.13 1/s
+    (0.004, 0.001, 2000.0, 1.0, "non-chaotic"),  # inside a band narrower than 0.05 f
+    (0.08, 0.01, 20.0, None, "non-chaotic"),   # no frequency: the two-way verdict
+])
+def test_lyapunov_verdict(lam1, spread, window, freq, verdict):
+    from tendax.string import lyapunov_verdict
+
+    assert lyapunov_verdict(lam1, spread, window, freq) == verdict
 
 
 def test_lyapunov_cost_estimate():
@@ -128,7 +144,7 @@ def test_redirected_progress_is_small(tmp_path, monkeypatch):
     assert sizes["diffrax"] > 3_000 and sizes["tendax"] < 400, sizes
 
 
-def test_lyapunov_batches_are_padded_and_joined(monkeypatch):
+def test_lyapunov_batches_are_padded_and_joined(monkeypatch, capsys):
     """5 frequencies in batches of 2: three solves of 2 (one compilation), rows in order."""
     import tendax.string
     from tendax.cli._lyapunov import _solve_in_batches
@@ -151,6 +167,12 @@ def test_lyapunov_batches_are_padded_and_joined(monkeypatch):
     np.testing.assert_array_equal(rows["freqs"], freqs)
     assert rows["sections"].shape == (5, 30, 2)
     assert np.isnan(rows["sections"][0, 10:]).all() and not np.isnan(rows["sections"][4]).any()
+    # With the bar on: one remaining-time estimate (tqdm's own is left out).
+    sizes.clear()
+    args.no_progress = False
+    _solve_in_batches(None, freqs, args, np.round(40 * freqs))
+    err = capsys.readouterr().err
+    assert "s left" in err and "should take" not in err and "<" not in err.split("]")[0]
 
 
 def _error_of(argv, capsys):

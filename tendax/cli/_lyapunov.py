@@ -64,7 +64,10 @@ LEGEND = [
     "oscillation",
     "over the forcing frequency; f_X2,peak/f the largest spectral peak of X2 over f; verdict "
     "'chaotic'",
-    "only if λ1 > 3 (±conv.) + 2 / window.",
+    "only if λ1 > 3 (±conv.) + 2 / window, 'undecided' if |λ1| is within that band and the "
+    "band exceeds 0.05 f",
+    "(the window is too short to judge the sign: under 40 forcing periods), else "
+    "'non-chaotic'.",
 ]
 """The legend printed under the table and written to `lyapunov.md`."""
 
@@ -118,7 +121,7 @@ def table(rows, beta) -> list[str]:
             f"| {rows['section_rate'][i]:+.4f} "
             f"| {rows['rho'][i]:.4f} | {lock} | {rows['free_ratio'][i]:.4f} "
             f"| {rows['dominant_ratio'][i]:.3f} "
-            f"| {lyapunov_verdict(lam[0], rows['spread'][i][0], rows['window'][i])} |"
+            f"| {lyapunov_verdict(lam[0], rows['spread'][i][0], rows['window'][i], f)} |"
         )
     return lines
 
@@ -195,9 +198,11 @@ def _concat(parts: list[dict]) -> dict:
 def _solve_in_batches(params, freqs, args, work) -> dict:
     """`lyapunov_sweep` over `freqs` in batches of `args.batch`, with a progress bar.
 
-    `work` is the forcing periods each frequency integrates: after the first batch
-    the remaining time is estimated as that batch's time scaled by the work left
-    (an overestimate by the compile time, which only the first batch pays).
+    `work` is the forcing periods each frequency integrates. The bar shows one
+    remaining-time estimate (tqdm's own, which assumes every frequency costs the same
+    and counts the compile, is left out): the time per forcing period of the batches
+    after the first, times the periods left; after the first batch alone, that batch's
+    rate (an overestimate by the compile time, which only the first batch pays).
     """
     import numpy as np
     from tqdm import tqdm
@@ -207,7 +212,10 @@ def _solve_in_batches(params, freqs, args, work) -> dict:
 
     batch = min(int(args.batch), len(freqs))
     parts = []
-    with tqdm(total=len(freqs), unit="freq", desc="lyapunov",
+    work = np.asarray(work, dtype=float)
+    fmt = "{l_bar}{bar}| {n_fmt}/{total_fmt} [{elapsed}{postfix}]"
+    first = later = later_work = 0.0
+    with tqdm(total=len(freqs), unit="freq", desc="lyapunov", bar_format=fmt,
               **bar_options(not args.no_progress)) as bar:
         for i in range(0, len(freqs), batch):
             chunk = freqs[i : i + batch]
@@ -222,13 +230,17 @@ def _solve_in_batches(params, freqs, args, work) -> dict:
             )
             parts.append({k: np.asarray(v)[: len(chunk)] for k, v in rows.items()})
             took = time.perf_counter() - start
+            done = float(np.sum(work[i : i + len(chunk)]))
+            if i == 0:
+                first, first_work = took, done
+            else:
+                later, later_work = later + took, later_work + done
+            rate = later / later_work if later_work else first / first_work
+            left = rate * float(np.sum(work[i + len(chunk) :]))
             bar.update(len(chunk))
-            bar.set_postfix(f=f"{chunk[-1]:g} Hz", last=f"{took:.0f} s")
-            if i == 0 and len(chunk) < len(freqs):
-                done, left = np.sum(work[: len(chunk)]), np.sum(work[len(chunk) :])
-                bar.write(f"first solve ({len(chunk)} of {len(freqs)} frequencies) took "
-                          f"{took:.0f} s, compiling included: the rest should take about "
-                          f"{took * left / done:.0f} s or less (scaled by forcing periods)")
+            # Drawn once per batch (each takes seconds to minutes), in a log file too.
+            bar.set_postfix_str(f"{chunk[-1]:g} Hz, last {took:.0f} s"
+                                + (f", ~{left:.0f} s left" if left else ""), refresh=True)
     return _concat(parts)
 
 
@@ -281,7 +293,7 @@ def run_lyapunov(args: argparse.Namespace) -> int:
              free_ratio=float(rows["free_ratio"][i]),
              dominant_ratio=float(rows["dominant_ratio"][i]),
              verdict=lyapunov_verdict(rows["exponents"][i][0], rows["spread"][i][0],
-                                      rows["window"][i]),
+                                      rows["window"][i], f),
              num_steps=int(rows["num_steps"][i]))
         for i, f in enumerate(rows["freqs"])
     ]

@@ -7,10 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-RESOLUTION = 0.05
-"""The finest exponent the figure trusts, as a fraction of the forcing frequency: a
-band wider than `RESOLUTION * f` (1/s) could hide a chaotic exponent of one e-fold per
-`1 / RESOLUTION` = 20 forcing periods (see `undecided_sign`)."""
+from .._internal._verdict import RESOLUTION, lyapunov_verdict
 
 
 def exponent_band(rows) -> np.ndarray:
@@ -43,8 +40,10 @@ def undecided_sign(rows, resolution: float = RESOLUTION) -> np.ndarray:
     """
     f = np.asarray(rows["freqs"], dtype=float)
     lam1 = np.asarray(rows["exponents"], dtype=float)[:, 0]
-    band = exponent_band(rows)
-    return (np.abs(lam1) <= band) & (band > resolution * f)
+    spread = np.asarray(rows["spread"], dtype=float)[:, 0]
+    window = np.broadcast_to(np.asarray(rows.get("window", np.inf), dtype=float), f.shape)
+    return np.array([lyapunov_verdict(*v, resolution=resolution) == "undecided"
+                     for v in zip(lam1, spread, window, f, strict=True)], dtype=bool)
 
 
 def lyapunov_caveat(rows, resolution: float = RESOLUTION) -> str:

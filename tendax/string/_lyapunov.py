@@ -19,6 +19,8 @@ import numpy as np
 
 from .._internal._errors import raise_if_failed
 from .._internal._validate import check_choice, check_count, check_nonnegative, check_positive
+from .._internal._verdict import RESOLUTION as RESOLUTION
+from .._internal._verdict import lyapunov_verdict as lyapunov_verdict
 from ..dynamics import (
     frequency_ratio,
     locked_period,
@@ -90,21 +92,6 @@ def section_focus(section):
     except np.linalg.LinAlgError:
         return mean, np.full(2, np.nan + 0j)
     return mean + std * fixed, np.linalg.eigvals(a)
-
-
-def lyapunov_verdict(lam1, spread, window) -> str:
-    """Whether a largest exponent is evidence of chaos.
-
-    **Arguments:**
-
-    - `lam1`: the largest Lyapunov exponent (1/s).
-    - `spread`: its convergence band over the window's second half (1/s).
-    - `window`: the averaging time (s).
-
-    **Returns:** `"chaotic"` if `lam1` clearly exceeds its own convergence band
-    `3 * spread + 2 / window` (the finite-time bias is ~ 1/T), else `"non-chaotic"`.
-    """
-    return "chaotic" if lam1 > 3 * spread + 2.0 / window else "non-chaotic"
 
 
 def _check_sweep_args(freqs, window, transient, n_qr, saves, forcing):
