@@ -121,3 +121,13 @@ def test_cli_noise_takes_one_value_per_channel(tmp_path, capsys):
                "--out", str(tmp_path / "out"), "--no-progress", "--no-figures"])
     assert rc == 2
     assert "--noise takes one value or 2 (X1,X2), each > 0" in capsys.readouterr().err
+
+
+def test_fit_figure_title_has_values_with_units():
+    from tendax.plot._posterior import value_text
+
+    p = tendax.TendonParams.cat_soleus()
+    assert value_text(p, "E_hat", 1.0123e9, 2.3e6) == "E_hat = 1.012 ± 0.0023 GPa"
+    assert value_text(p, "r_a", 0.075) == "r_a = 0.075"  # dimensionless: no unit
+    assert value_text(tendax.mtu.MTUParams.cat_soleus(), "muscle.F_max", 36.0, 0.08) == (
+        "muscle.F_max = 36 ± 0.08 N")

@@ -235,8 +235,14 @@ def _figures(model, curve, pred, res, out):
         ax.plot(x, pred, "-", label="fit")
         ax.set(xlabel=labels[0], ylabel=labels[1])
     axes[0, 0].legend()
-    fig.suptitle(f"tendax calibrate {model}: " + ", ".join(
-        f"{n} = {v:.4g}" for n, v in zip(res.free, res.values, strict=True)), fontsize=9)
+    from ..plot._posterior import value_text
+
+    unc = getattr(res, "uncertainty", None)
+    errs = (list(np.asarray(unc.stderr)) if unc is not None and unc.stderr is not None
+            else [None] * len(res.free))
+    fig.suptitle(f"fitted {model} model: " + ", ".join(
+        value_text(res.params, n, float(v), None if e is None else float(e))
+        for n, v, e in zip(res.free, res.values, errs, strict=True)), fontsize=9)
     fig.tight_layout()
     fig.savefig(os.path.join(out, "fit.png"), dpi=120)
     plt.close(fig)

@@ -57,6 +57,19 @@ def _scaled_unit(values, unit):
     return 10.0**e, f"1e{e}" + ("" if unit == "-" else f" {unit}")
 
 
+def value_text(units, name: str, value, stderr=None) -> str:
+    """`name = value ± stderr unit` with an SI-prefixed unit (`E = 24 ± 0.01 MPa`), the
+    unit of `name` looked up as `parameter_unit` does; `name = value` without one."""
+    unit = parameter_unit(units, name)
+    if not unit:
+        return f"{name} = {value:.4g}" + ("" if stderr is None else f" ± {stderr:.2g}")
+    factor, shown = _scaled_unit([value], unit)
+    text = f"{name} = {value / factor:.4g}"
+    if stderr is not None:
+        text += f" ± {stderr / factor:.2g}"
+    return text + ("" if shown == "-" else f" {shown}")
+
+
 def _label(units, name: str, values=None) -> str:
     """`name (unit)`, the unit prefixed as `_scaled_unit` shows `values`; else `name`."""
     unit = parameter_unit(units, name)
