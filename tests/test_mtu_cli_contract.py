@@ -26,11 +26,13 @@ def test_contract_writes_outputs(tmp_path, capsys):
     assert summary["contraction"] == "stretch"
     assert summary["peak_force_N"] == float(np.max(data["tendon_force"]))
     assert "peak tendon force" in capsys.readouterr().out
+    assert (out / "contract.png").stat().st_size > 10_000  # the figure of the run
 
 
 def test_contract_bad_options(tmp_path, capsys):
-    assert main(["mtu", "contract", "--osim", str(tmp_path / "x.osim"),
-                 "--out", str(tmp_path)]) == 2
+    osim = tmp_path / "x.osim"
+    osim.write_text("<OpenSimDocument/>")  # exists (a missing file is refused by parsing)
+    assert main(["mtu", "contract", "--osim", str(osim), "--out", str(tmp_path)]) == 2
     assert "--name" in capsys.readouterr().err
     assert main(["mtu", "contract", "--contraction", "shortening", "--speed", "-1",
                  "--out", str(tmp_path)]) == 2

@@ -78,7 +78,8 @@ def _add_contract(actions) -> None:
     c.add_argument("--rtol", type=float, default=1e-8, help=TOLERANCE_HELP["rtol"])
     c.add_argument("--atol", type=float, default=1e-10,
                    help="absolute tolerance of the step-size controller (m for the fiber length)")
-    c.add_argument("--out", default="tendax-out/contract", help="output directory")
+    c.add_argument("--out", default="tendax-out/mtu-contract", help="output directory")
+    c.add_argument("--no-figures", action="store_true", help="skip contract.png")
     c.set_defaults(func=run_contract)
 
 
@@ -165,7 +166,16 @@ def run_contract(args: argparse.Namespace) -> int:
     (out / "contract_summary.json").write_text(json.dumps(summary, indent=2))
     print(f"{summary['muscle']} + {tendon} tendon, {args.contraction}: peak tendon force "
           f"{summary['peak_force_N']:.2f} N ({summary['num_steps']} steps)")
-    print(f"wrote {out}/contract.npz, contract_summary.json")
+    wrote = "contract.npz, contract_summary.json"
+    if not args.no_figures:
+        from ..plot import plot_contraction
+        from ._figures import close, use_file_backend
+
+        use_file_backend()
+        label = f"{summary['muscle']} + {tendon} tendon, {args.contraction}"
+        close(plot_contraction({label: res}, out / "contract.png"))
+        wrote += ", contract.png"
+    print(f"wrote {out}/{wrote}")
     return 0
 
 

@@ -25,6 +25,7 @@ changes `matplotlib.rcParams`: sizes are relative, so the user's style applies.
 """
 
 from ._lyapunov import plot_lyapunov_sweep as plot_lyapunov_sweep
+from ._mtu import plot_contraction as plot_contraction
 from ._mtu import plot_fec as plot_fec
 from ._mtu import plot_muscle_curves as plot_muscle_curves
 from ._mtu import plot_tendon_tables as plot_tendon_tables

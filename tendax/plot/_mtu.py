@@ -52,6 +52,43 @@ def plot_fec(results: dict, path=None, *, title: str = ""):
     return _finish(fig, axes.ravel(), path)
 
 
+def plot_contraction(results: dict, path=None, *, title: str = ""):
+    """Tendon force, fiber and MTU length, fiber velocity and activation against time.
+
+    **Arguments:**
+
+    - `results`: label -> `tendax.mtu.ContractionResult` (one curve per label).
+    - `path`: where to save the PNG (None: don't save).
+    - `title`: figure title (default: a caption naming the quantities).
+
+    **Returns:** the matplotlib `Figure`.
+    """
+    fig, axes = subplots(2, 2, figsize=(10, 7), sharex=True)
+    ax_f, ax_l, ax_v, ax_a = axes.ravel()
+    for k, (label, res) in enumerate(results.items()):
+        ts, color = np.asarray(res.ts), f"C{k}"
+        ax_f.plot(ts, np.asarray(res.tendon_force), color=color, label=label)
+        ax_l.plot(ts, 1e3 * np.asarray(res.fiber_length), color=color,
+                  label=f"fiber {label}")
+        ax_v.plot(ts, 1e3 * np.asarray(res.fiber_velocity), color=color, label=label)
+        ax_a.plot(ts, np.asarray(res.activation), color=color, label=label)
+    ax_m = ax_l.twinx()  # the MTU length is ~5x the fiber's: its own axis
+    first = next(iter(results.values()))
+    ax_m.plot(np.asarray(first.ts), 1e3 * np.asarray(first.mtu_length), "k:", lw=1,
+              label="MTU (right axis)")
+    ax_m.set_ylabel("MTU length l_MT (mm)")
+    ax_m.legend(fontsize="small", loc="lower right")
+    ax_f.set_ylabel("tendon force F_T (N)")
+    ax_l.set_ylabel("fiber length l (mm)")
+    ax_v.set_ylabel("fiber velocity l' (mm/s)")
+    ax_a.set_ylabel("activation (-)")
+    for ax in (ax_v, ax_a):
+        ax.set_xlabel("time t (s)")
+    caption(fig, title or "Muscle-tendon unit along its prescribed length: tendon force, "
+                          "fiber length and velocity, activation")
+    return _finish(fig, axes.ravel(), path)
+
+
 def plot_muscle_curves(muscle, path=None):
     """The force-velocity [M12, eq. 18] and force-length [eqs. 16-17] curves.
 
