@@ -207,3 +207,12 @@ def test_a_missing_input_file_is_reported_before_jax_is_imported(argv, option, t
                           capture_output=True, text=True, timeout=120)
     assert proc.stdout.split() == ["False", "2"], proc.stdout + proc.stderr
     assert f"argument {option}: no such file: 'missing" in proc.stderr
+
+
+@pytest.mark.parametrize("path", [p for p in DESCRIBED if any(
+    "--out" in a.option_strings for a in COMMANDS[p]._actions)], ids=" ".join)
+def test_every_command_writes_under_one_output_folder(path):
+    # One convention: tendax-out/<family>[-<action>] unless --out says otherwise
+    # (calibrate's default, None, becomes tendax-out/calibrate-<model>).
+    out = next(a for a in COMMANDS[path]._actions if "--out" in a.option_strings)
+    assert out.default is None or str(out.default).startswith("tendax-out/"), out.default

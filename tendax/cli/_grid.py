@@ -109,7 +109,7 @@ def add_grid_parser(actions: argparse._SubParsersAction) -> None:
                    help="solver by name: rodas5p (Rosenbrock, one LU per step), rodas4, "
                         "kvaerno5, kvaerno3 or trbdf2")
     add_solve_options(g, rtol=1e-6, atol=1e-9, max_steps=200_000)
-    add_run_options(g, chunk=1024, out="grid.zarr")
+    add_run_options(g, chunk=1024, out="tendax-out/string-grid.zarr")
     g.set_defaults(func=run_grid)
 
 

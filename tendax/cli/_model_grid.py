@@ -24,7 +24,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     t.add_argument("--strains", default="0.01,0.02,0.04", help="tissue strains (-)")
     t.add_argument("--law", default="multiscale", choices=("multiscale", "linear"),
                    help="the [M12] multiscale law or its linear bound")
-    add_run_options(t, chunk=256, out="tendon-grid.zarr")
+    add_run_options(t, chunk=256, out="tendax-out/tendon-grid.zarr")
     t.set_defaults(func=run_tendon_grid)
 
     m = _actions(sub.choices["mtu"]).add_parser(
@@ -40,7 +40,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     m.add_argument("--tendon-model", default="multiscale", choices=("multiscale", "linear"),
                    help="tendon law: the [M12] multiscale collagen tendon or a linear one")
     add_solve_options(m, rtol=1e-8, atol=1e-10, max_steps=100_000)
-    add_run_options(m, chunk=64, out="mtu-grid.zarr")
+    add_run_options(m, chunk=64, out="tendax-out/mtu-grid.zarr")
     m.set_defaults(func=run_mtu_grid)
 
 
