@@ -8,13 +8,13 @@ data files.
 """
 
 from .._internal import _x64 as _x64  # float64 before any array is made
+from .._internal._csv import UNITS as UNITS
+from .._internal._csv import Curve as Curve
+from .._internal._csv import load_curve as load_curve
+from .._internal._csv import save_curve as save_curve
 from ._covariance import Uncertainty as Uncertainty
 from ._covariance import covariance as covariance
 from ._covariance import covariance_from_jacobian as covariance_from_jacobian
-from ._data import UNITS as UNITS
-from ._data import Curve as Curve
-from ._data import load_curve as load_curve
-from ._data import save_curve as save_curve
 from ._fit import STOP_REASONS as STOP_REASONS
 from ._fit import FitResult as FitResult
 from ._fit import default_optimizer as default_optimizer

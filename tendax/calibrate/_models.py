@@ -19,8 +19,8 @@ import dataclasses
 import jax.numpy as jnp
 import numpy as np
 
+from .._internal._csv import Curve, check_lengths, record_column, record_freq
 from ..mtu._params import MTUParams
-from ._data import Curve, check_lengths, record_column, record_freq
 from ._fit import fit
 from ._multistart import multistart
 from ._residuals import AbstractResiduals, AbstractShootingResiduals

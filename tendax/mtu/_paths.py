@@ -139,7 +139,7 @@ class SampledLength(LengthPath):
         **Raises:** `ValueError` from `load_curve` (missing file or column, bad unit, a
         time column not in a time unit or a length column not in a length unit, ...).
         """
-        from ..calibrate._data import load_curve
+        from .._internal._csv import load_curve
 
         curve = load_curve(path, required=(time, length), monotone=(time,),
                            dimensions={time: "time", length: "length"})
@@ -164,7 +164,7 @@ def excitation_from_csv(path, *, time="t", value="u", hold="linear") -> Samples:
 
     **Raises:** `ValueError` from `load_curve`, or for values outside `[0, 1]`.
     """
-    from ..calibrate._data import load_curve
+    from .._internal._csv import load_curve
 
     curve = load_curve(path, required=(time, value), monotone=(time,),
                        dimensions={time: "time", value: "dimensionless"})
