@@ -147,6 +147,7 @@ def _interface(m):
         / 2e-7,
         fv_of_v_undamped=m.force_velocity_multiplier(m.undamped_fiber_velocity(fv, 0.7), 0.7),
         fv_inv=m.force_velocity_inverse(fv),
+        v_outside=m.undamped_fiber_velocity(jnp.array([-0.1, 1.5]), 0.7),
         rate=jax.vmap(lambda u, a: m.activation_state_rate(u, jnp.reshape(a, (1,)))[0])(
             jnp.array([1.0, 0.0, 0.5, 0.005, 0.3]), jnp.array([0.2, 0.2, 0.7, 0.0, 0.3])
         ),
@@ -269,9 +270,10 @@ def test_interface(computed):
         np.testing.assert_array_equal(out["clamped_v"], [0.0, 0.1, -0.1])
     f_v_zero = np.asarray(computed["damped"]["fv"])[np.argmin(np.abs(V_NORM))]
     assert f_v_zero == pytest.approx(1.0, abs=1e-14)
-    # Damped: f_V is flat beyond +-v_max, so no undamped velocity outside (0, 1.4).
-    out = MillardParams().undamped_fiber_velocity(jnp.array([-0.1, 1.5]), 1.0)
-    assert np.all(np.isnan(np.asarray(out)))
+    # Damped: f_V is flat beyond +-v_max, so no undamped velocity outside (0, 1.4); the
+    # classic model's inverse curve is defined everywhere (lines beyond).
+    assert np.all(np.isnan(np.asarray(computed["damped"]["v_outside"])))
+    assert np.all(np.isfinite(np.asarray(computed["classic"]["v_outside"])))
 
 
 def test_tendon(computed, osim):
