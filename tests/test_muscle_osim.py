@@ -29,8 +29,8 @@ OSIM = """<?xml version="1.0" encoding="UTF-8" ?>
           <Flen>1.8</Flen>
           <minimum_activation>0.02</minimum_activation>
         </Thelen2003Muscle>
-        <Millard2012EquilibriumMuscle name="millard">
-        </Millard2012EquilibriumMuscle>
+        <Millard2012AccelerationMuscle name="millard_acc">
+        </Millard2012AccelerationMuscle>
         <DeGrooteFregly2016Muscle name="rigid">
           <ignore_tendon_compliance>true</ignore_tendon_compliance>
         </DeGrooteFregly2016Muscle>
@@ -88,8 +88,8 @@ def test_thelen_defaults_are_opensims():
 def test_errors(osim_file, tmp_path):
     with pytest.raises(ValueError, match=r"no muscle named 'tibialis'.*soleus.*gastroc"):
         from_osim(osim_file, "tibialis")
-    with pytest.raises(ValueError, match=r"Millard2012EquilibriumMuscle.*DeGrooteFregly2016"):
-        from_osim(osim_file, "millard")
+    with pytest.raises(ValueError, match=r"Millard2012AccelerationMuscle.*DeGrooteFregly2016"):
+        from_osim(osim_file, "millard_acc")
     with pytest.raises(ValueError, match="ignore_tendon_compliance"):
         from_osim(osim_file, "rigid")
     with pytest.raises(ValueError, match="no such file"):

@@ -37,6 +37,7 @@ from .._internal._validate import tolerance_arrays
 from ..muscle._activation import Command, Pulse
 from ..muscle._degroote import DeGrooteParams
 from ..muscle._interface import AbstractMuscle
+from ..muscle._millard import MillardParams
 from ..muscle._params import MuscleParams
 from ..muscle._thelen import ThelenParams
 from ..solvers import integrate, make_solver
@@ -45,12 +46,9 @@ from ._paths import FixedLength, LengthPath, SampledLength
 from ._tendons import (
     TENDON_LAWS,
     AbstractTendonLaw,
-    CollagenTendon,
-    DeGrooteTendon,
-    ThelenTendon,
 )
 
-MUSCLE_MODELS = (MuscleParams, DeGrooteParams, ThelenParams)
+MUSCLE_MODELS = (MuscleParams, DeGrooteParams, ThelenParams, MillardParams)
 """The muscle models tendax has (each an `AbstractMuscle`)."""
 
 SOLVER_PRESET = "newton"
@@ -60,13 +58,14 @@ SOLVER_PRESET = "newton"
 class MuscleTendonUnit(eqx.Module):
     """A muscle model and a tendon law in series.
 
-    `muscle`: a `tendax.MuscleParams` ([M12]), a `tendax.muscle.DeGrooteParams` or a
-    `tendax.muscle.ThelenParams`; `tendon`: a `DeGrooteTendon`, a `ThelenTendon` or a
-    `CollagenTendon` ([M12] multiscale or linear).
+    `muscle`: a `tendax.MuscleParams` ([M12]), a `tendax.muscle.DeGrooteParams`, a
+    `tendax.muscle.ThelenParams` or a `tendax.muscle.MillardParams` (any
+    `AbstractMuscle`); `tendon`: a `DeGrooteTendon`, a `ThelenTendon`, a `MillardTendon`
+    or a `CollagenTendon` ([M12] multiscale or linear) (any `AbstractTendonLaw`).
     """
 
-    muscle: MuscleParams | DeGrooteParams | ThelenParams
-    tendon: DeGrooteTendon | ThelenTendon | CollagenTendon
+    muscle: AbstractMuscle
+    tendon: AbstractTendonLaw
 
     def __check_init__(self):
         if not isinstance(self.muscle, AbstractMuscle):
