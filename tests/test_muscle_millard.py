@@ -289,7 +289,7 @@ def test_tendon(computed, osim):
 
 def test_defaults_are_opensims(osim):
     """Every field default equals OpenSim 4.6's property default (curves included)."""
-    from tendax.muscle import OSIM_MUSCLES
+    from tendax.mtu import OSIM_MUSCLES
 
     m = osim.Millard2012EquilibriumMuscle()
     table = OSIM_MUSCLES["Millard2012EquilibriumMuscle"]

@@ -1,11 +1,11 @@
-"""`tendax.muscle.from_osim`: OpenSim model files read with plain XML parsing."""
+"""`tendax.mtu.from_osim`: OpenSim model files read with plain XML parsing."""
 
 import numpy as np
 import pytest
 from helpers import opensim_one_muscle
 
-from tendax.mtu import DeGrooteTendon, MuscleTendonUnit, ThelenTendon
-from tendax.muscle import OSIM_MUSCLES, DeGrooteParams, ThelenParams, from_osim
+from tendax.mtu import OSIM_MUSCLES, DeGrooteTendon, MuscleTendonUnit, ThelenTendon, from_osim
+from tendax.muscle import DeGrooteParams, ThelenParams
 
 OSIM = """<?xml version="1.0" encoding="UTF-8" ?>
 <OpenSimDocument Version="40600">
@@ -122,3 +122,14 @@ def test_file_written_by_opensim(tmp_path):
             m.get_passive_fiber_strain_at_one_norm_force(), m.get_default_activation(),
             m.get_max_contraction_velocity(), m.get_tendon_strain_at_one_norm_force()]
     np.testing.assert_array_equal(got, want)
+
+
+def test_old_home_still_works_and_names_the_new_one():
+    import tendax.muscle
+
+    with pytest.warns(DeprecationWarning, match="moved to tendax.mtu.from_osim"):
+        assert tendax.muscle.from_osim is from_osim
+    with pytest.warns(DeprecationWarning, match="tendax.mtu.OSIM_MUSCLES"):
+        assert tendax.muscle.OSIM_MUSCLES is OSIM_MUSCLES
+    with pytest.raises(AttributeError, match="no attribute 'nope'"):
+        tendax.muscle.nope  # noqa: B018

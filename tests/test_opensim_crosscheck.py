@@ -4,7 +4,7 @@ OpenSim model: ground -> `DeGrooteFregly2016Muscle` (or `Thelen2003Muscle`) -> a
 on a slider joint whose coordinate is prescribed (`l_MT(t) = 0.3 m + speed t`), excitation 1 from a
 `PrescribedController`, muscles equilibrated at t = 0 (`equilibrateMuscles`), integrated
 by `opensim.Manager` (Runge–Kutta–Merson, accuracy 1e-9). tendax: the same muscle read
-back from the `.osim` file OpenSim wrote (`tendax.muscle.from_osim`), the same
+back from the `.osim` file OpenSim wrote (`tendax.mtu.from_osim`), the same
 `Isokinetic` path, `simulate_contraction` at rtol 1e-10. Fixed end (speed 0),
 isokinetic stretch (+0.1 m/s) and shortening (-0.1 m/s), 0.3 s each, one batched solve.
 
@@ -26,8 +26,8 @@ osim = pytest.importorskip("opensim")
 osim.Logger.setLevelString("Warn")  # not one info block per integrate() call
 osim.Logger.removeFileSink()  # no opensim.log in the working directory
 
-from tendax.mtu import Isokinetic, simulate_contraction  # noqa: E402
-from tendax.muscle import ThelenParams, from_osim  # noqa: E402
+from tendax.mtu import Isokinetic, from_osim, simulate_contraction  # noqa: E402
+from tendax.muscle import ThelenParams  # noqa: E402
 
 T1 = 0.3
 TS = np.linspace(0.0, T1, 16)

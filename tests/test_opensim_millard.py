@@ -4,7 +4,7 @@ The rig of `test_opensim_crosscheck.py`: ground -> muscle -> a body on a slider 
 coordinate is prescribed (`l_MT(t) = 0.3 m + speed t`), excitation 1 from a
 `PrescribedController`, the muscle equilibrated at t = 0 (`equilibrateMuscles`), integrated
 by `opensim.Manager` (accuracy 1e-9). tendax: the same muscle read back from the `.osim`
-file OpenSim wrote (`tendax.muscle.from_osim`), the same `Isokinetic` path,
+file OpenSim wrote (`tendax.mtu.from_osim`), the same `Isokinetic` path,
 `simulate_contraction` at rtol 1e-10. Fixed end (speed 0), isokinetic stretch (+0.1 m/s)
 and shortening (-0.1 m/s), 0.3 s each, one batched solve; for the damped model (OpenSim's
 default `fiber_damping = 0.1`) and the classic undamped one (`fiber_damping = 0`), which
@@ -24,8 +24,8 @@ osim = pytest.importorskip("opensim")
 osim.Logger.setLevelString("Warn")  # not one info block per integrate() call
 osim.Logger.removeFileSink()  # no opensim.log in the working directory
 
-from tendax.mtu import Isokinetic, MillardTendon, simulate_contraction  # noqa: E402
-from tendax.muscle import MillardParams, from_osim  # noqa: E402
+from tendax.mtu import Isokinetic, MillardTendon, from_osim, simulate_contraction  # noqa: E402
+from tendax.muscle import MillardParams  # noqa: E402
 
 T1 = 0.3
 TS = np.linspace(0.0, T1, 16)

@@ -103,9 +103,10 @@ def run_contract(args: argparse.Namespace) -> int:
         Sinusoid,
         ThelenTendon,
         excitation_from_csv,
+        from_osim,
         simulate_contraction,
     )
-    from ..muscle import DeGrooteParams, MuscleParams, ThelenParams, from_osim
+    from ..muscle import DeGrooteParams, MuscleParams, ThelenParams
     from ..tendon import TendonParams
 
     if args.osim:

@@ -6,7 +6,7 @@ written from any directory:
 - `soleus.osim`: an OpenSim 4.6 model (written by OpenSim's own API) with one
   `DeGrooteFregly2016Muscle` named `soleus` (`F_max` 3549 N, `l_opt` 0.044 m, tendon
   slack length 0.248 m, pennation at optimal 0.4363 rad) between the ground and a body
-  on a slider, for `tendax.muscle.from_osim`.
+  on a slider, for `tendax.mtu.from_osim`.
 """
 
 from __future__ import annotations

@@ -4,8 +4,8 @@ Thelen 2003 [T03] and Millard 2012 [Millard 2013] as OpenSim implements them.
 The Hill muscle: parameters, force functions, commands, activation. DeGroote–Fregly:
 `DeGrooteParams` and its curves under `degroote_*` names; Thelen: `ThelenParams` and
 `thelen_*`; Millard: `MillardParams`, its quintic Bézier curves (`BezierCurve`,
-`millard_*_curve`); `from_osim` reads an OpenSim model file. Each is an `AbstractMuscle`, the
-interface the muscle-tendon unit calls.
+`millard_*_curve`). Each is an `AbstractMuscle`, the interface the muscle-tendon unit
+calls; `tendax.mtu.from_osim` reads a muscle and its tendon from an OpenSim model file.
 
 Public namespace; see `docs/muscle.md`.
 """
@@ -46,8 +46,6 @@ from ._hill import solve_velocity as solve_velocity
 from ._interface import AbstractMuscle as AbstractMuscle
 from ._millard import MillardParams as MillardParams
 from ._millard import millard_activation_rate as millard_activation_rate
-from ._osim import OSIM_MUSCLES as OSIM_MUSCLES
-from ._osim import from_osim as from_osim
 from ._params import MuscleParams as MuscleParams
 from ._thelen import ThelenParams as ThelenParams
 from ._thelen import thelen_activation_rate as thelen_activation_rate
@@ -60,3 +58,18 @@ from ._thelen import thelen_tendon_constants as thelen_tendon_constants
 from ._thelen import thelen_tendon_force_length as thelen_tendon_force_length
 from ._thelen import thelen_tendon_force_length_slope as thelen_tendon_force_length_slope
 from ._thelen import thelen_velocity_scale as thelen_velocity_scale
+
+
+def __getattr__(name):
+    # `from_osim` returns a muscle *and* its tendon (a `tendax.mtu.MuscleTendonUnit`), so it
+    # lives in `tendax.mtu`; the old names still work, loaded on first use (importing
+    # `tendax.muscle` does not import the unit) and with a warning naming the new home.
+    if name in ("from_osim", "OSIM_MUSCLES"):
+        import warnings
+
+        from ..mtu import _osim
+
+        warnings.warn(f"tendax.muscle.{name} moved to tendax.mtu.{name}; import it from "
+                      "there.", DeprecationWarning, stacklevel=2)
+        return getattr(_osim, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -1,4 +1,4 @@
-"""`from_osim`: a muscle of an OpenSim model file as tendax parameters (plain XML).
+"""`from_osim`: a muscle of an OpenSim model file as a muscle-tendon unit (plain XML).
 
 OpenSim writes only the properties that differ from their defaults, so a property
 missing from the file takes OpenSim's default, which is the tendax default of the
@@ -101,10 +101,10 @@ OSIM_MUSCLES = {
 
 def _classes(kind):
     """`(muscle params class, tendon law class)` of OpenSim muscle class `kind`."""
-    from ..mtu._tendons import DeGrooteTendon, MillardTendon, ThelenTendon
-    from ._degroote import DeGrooteParams
-    from ._millard import MillardParams
-    from ._thelen import ThelenParams
+    from ..muscle._degroote import DeGrooteParams
+    from ..muscle._millard import MillardParams
+    from ..muscle._thelen import ThelenParams
+    from ._tendons import DeGrooteTendon, MillardTendon, ThelenTendon
 
     return {"DeGrooteFregly2016Muscle": (DeGrooteParams, DeGrooteTendon),
             "Thelen2003Muscle": (ThelenParams, ThelenTendon),
@@ -166,7 +166,7 @@ def from_osim(path, name: str):
     (`ignore_tendon_compliance`, `ignore_activation_dynamics`,
     `ignore_passive_fiber_force` set to true).
     """
-    from ..mtu._contraction import MuscleTendonUnit
+    from ._contraction import MuscleTendonUnit
 
     path = os.fspath(path)
     if not os.path.isfile(path):
