@@ -12,6 +12,9 @@ figures (`plot_fec`, `plot_muscle_curves`, `plot_tendon_tables`) are in `tendax.
 """
 
 from .._internal import _x64 as _x64  # float64 before any array is made
+from .._internal._sto import StoTable as StoTable
+from .._internal._sto import read_sto as read_sto
+from .._internal._sto import write_sto as write_sto
 from ..muscle._activation import Ramp as Ramp
 from ..muscle._activation import Samples as Samples
 from ..muscle._activation import tetanus as tetanus
@@ -44,6 +47,7 @@ from ._paths import Isokinetic as Isokinetic
 from ._paths import LengthPath as LengthPath
 from ._paths import SampledLength as SampledLength
 from ._paths import Sinusoid as Sinusoid
+from ._paths import SplineLength as SplineLength
 from ._paths import excitation_from_csv as excitation_from_csv
 from ._tendons import AbstractTendonLaw as AbstractTendonLaw
 from ._tendons import CollagenTendon as CollagenTendon

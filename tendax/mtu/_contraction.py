@@ -128,6 +128,41 @@ class ContractionResult(eqx.Module):
         with its `units`; `.to_dataframe()` of it is one row per save time."""
         return _xarray.contraction_to_xarray(self)
 
+    def to_sto(self, path, muscles="muscle") -> str:
+        """Write the contraction as an OpenSim `.sto` table (`tendax.mtu.write_sto`).
+
+        Columns `/forceset/<muscle>/<output>` with OpenSim's output names and SI units:
+        `tendon_force` (N), `fiber_length` (m), `fiber_velocity` (m/s),
+        `pennation_angle` (rad), `tendon_length` (m), `length` (the MTU, m),
+        `activation` (-).
+
+        **Arguments:** `path`; `muscles`: the muscle's name, or one name per member of
+        a 1-D batch.
+
+        **Returns:** `path` as a string.
+
+        **Raises:** `ValueError` when the names do not match the batch.
+        """
+        from .._internal._sto import write_sto
+
+        outputs = {"tendon_force": self.tendon_force, "fiber_length": self.fiber_length,
+                   "fiber_velocity": self.fiber_velocity, "pennation_angle": self.pennation,
+                   "tendon_length": self.tendon_length, "length": self.mtu_length,
+                   "activation": self.activation}
+        lead = np.shape(self.tendon_force)[:-1]
+        names = [muscles] if isinstance(muscles, str) else list(muscles)
+        if (lead == () and len(names) != 1) or (lead != () and (len(lead) != 1
+                                                                or len(names) != lead[0])):
+            raise ValueError(f"muscles: {len(names)} name(s) for a result of batch shape "
+                             f"{lead}; give one name, or one per member of a 1-D batch.")
+        columns = {}
+        for k, name in enumerate(names):
+            for out, values in outputs.items():
+                v = np.asarray(values)
+                columns[f"/forceset/{name}/{out}"] = v if lead == () else v[k]
+        ts = np.asarray(self.ts).reshape(-1, np.shape(self.tendon_force)[-1])[0]
+        return write_sto(path, ts, columns, name="tendax contraction")
+
 
 def _geometry(h, l, l_MT):
     along = jnp.sqrt(jnp.maximum(l**2 - h**2, 0.0))
