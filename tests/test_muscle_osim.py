@@ -1,5 +1,6 @@
 """`tendax.mtu.from_osim`: OpenSim model files read with plain XML parsing."""
 
+import jax
 import numpy as np
 import pytest
 from helpers import opensim_one_muscle
@@ -133,3 +134,32 @@ def test_old_home_still_works_and_names_the_new_one():
         assert tendax.muscle.OSIM_MUSCLES is OSIM_MUSCLES
     with pytest.raises(AttributeError, match="no attribute 'nope'"):
         tendax.muscle.nope  # noqa: B018
+
+
+THREE = OSIM.replace('<Millard2012AccelerationMuscle name="millard_acc">\n        '
+                     '</Millard2012AccelerationMuscle>', """<Thelen2003Muscle name="vastus">
+          <max_isometric_force>2500</max_isometric_force>
+          <tendon_slack_length>0.2</tendon_slack_length>
+        </Thelen2003Muscle>""").replace('name="rigid">\n          <ignore_tendon_compliance>'
+                                         'true</ignore_tendon_compliance>', 'name="tibant">')
+
+
+def test_every_muscle_of_a_model_as_one_batch(tmp_path):
+    path = tmp_path / "three.osim"
+    path.write_text(THREE)
+    with pytest.raises(ValueError, match=r"2 classes \(2 DeGrooteFregly2016Muscle, 2 "
+                                         r"Thelen2003Muscle\).*muscle_class="):
+        from_osim(path)
+    thelen = from_osim(path, muscle_class="Thelen2003Muscle")
+    assert thelen.names == ("gastroc", "vastus") and thelen.muscle_class == "Thelen2003Muscle"
+    np.testing.assert_array_equal(thelen.unit.muscle.F_max, [1500.0, 2500.0])
+    for name in thelen.names:  # each member is what the one-muscle read gives
+        one, member = from_osim(path, name), thelen.member(name)
+        for a, b in zip(jax.tree.leaves(one), jax.tree.leaves(member), strict=True):
+            assert float(a) == float(b), name
+    degroote = from_osim(path, muscle_class="DeGrooteFregly2016Muscle")
+    assert degroote.names == ("soleus", "tibant") and degroote.index("tibant") == 1
+    with pytest.raises(ValueError, match="no muscle 'nope' here; the muscles: soleus, tibant"):
+        degroote.member("nope")
+    with pytest.raises(ValueError, match="no Millard2012EquilibriumMuscle in the file"):
+        from_osim(path, muscle_class="Millard2012EquilibriumMuscle")

@@ -3,10 +3,11 @@
 `path(name)` gives the file's location in the installed package, so an example runs as
 written from any directory:
 
-- `soleus.osim`: an OpenSim 4.6 model (written by OpenSim's own API) with one
-  `DeGrooteFregly2016Muscle` named `soleus` (`F_max` 3549 N, `l_opt` 0.044 m, tendon
-  slack length 0.248 m, pennation at optimal 0.4363 rad) between the ground and a body
-  on a slider, for `tendax.mtu.from_osim`.
+- `soleus.osim`: an OpenSim 4.6 model (written by OpenSim's own API, loaded by it) with
+  two `DeGrooteFregly2016Muscle`s between the ground and a body on a slider:
+  `soleus` (`F_max` 3549 N, `l_opt` 0.044 m, tendon slack length 0.248 m, pennation at
+  optimal 0.4363 rad) and `tibialis_anterior` (905 N, 0.098 m, 0.223 m, 0.0873 rad),
+  for `tendax.mtu.from_osim`.
 """
 
 from __future__ import annotations

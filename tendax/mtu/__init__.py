@@ -40,6 +40,7 @@ from ._fixed_end import muscle_velocity as muscle_velocity
 from ._fixed_end import solve as solve
 from ._fixed_end import tendon_table as tendon_table
 from ._osim import OSIM_MUSCLES as OSIM_MUSCLES
+from ._osim import OsimMuscles as OsimMuscles
 from ._osim import from_osim as from_osim
 from ._params import MTUParams as MTUParams
 from ._paths import FixedLength as FixedLength

@@ -13,6 +13,12 @@ from __future__ import annotations
 import os
 import xml.etree.ElementTree as ET
 
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+
+from ._contraction import MuscleTendonUnit
+
 #: OpenSim muscle classes tendax has, and how each OpenSim property maps to a field.
 OSIM_MUSCLES = {
     "DeGrooteFregly2016Muscle": {
@@ -142,32 +148,36 @@ def _number(el, prop, path, name):
                          f"{text!r}.") from None
 
 
-def from_osim(path, name: str):
-    """Read muscle `name` of an OpenSim model file into a `tendax.mtu.MuscleTendonUnit`.
+class OsimMuscles(eqx.Module):
+    """Every muscle of an OpenSim model (of one class) as one batched unit, by name.
 
-    Supported: `DeGrooteFregly2016Muscle` -> `DeGrooteParams` (muscle) and
-    `tendax.mtu.DeGrooteTendon` (its tendon); `Thelen2003Muscle` -> `ThelenParams` and
-    `tendax.mtu.ThelenTendon`; `Millard2012EquilibriumMuscle` -> `MillardParams` and
-    `tendax.mtu.MillardTendon`, its curve sub-objects included (property names in
-    `OSIM_MUSCLES`); properties absent from the file take OpenSim's defaults
-    (tendax's). Swap the tendon with
-    `unit.with_tendon(...)`, e.g. for the [M12] collagen tendon.
-
-    **Arguments:**
-
-    - `path`: the `.osim` file.
-    - `name`: the muscle's `name` attribute.
-
-    **Returns:** a `MuscleTendonUnit`.
-
-    **Raises:** `ValueError` for a missing or unreadable file, an unknown muscle name
-    (listing the muscles in the file), a muscle class tendax does not have (listing
-    those it has), a non-numeric property, or a variant tendax does not model
-    (`ignore_tendon_compliance`, `ignore_activation_dynamics`,
-    `ignore_passive_fiber_force` set to true).
+    `unit`'s fields carry one entry per muscle along their leading axis, in `names`
+    order, so `simulate_contraction(muscles.unit, path)` runs them all in one batched
+    solve (a path with a batched length gives each its own); `member(name)` is one of
+    them, as `from_osim(path, name)` reads it.
     """
-    from ._contraction import MuscleTendonUnit
 
+    unit: MuscleTendonUnit
+    """The muscles and their tendons, batched along the muscle axis."""
+    names: tuple = eqx.field(static=True)
+    """Muscle names, in file order (the labels of the batch axis)."""
+    muscle_class: str = eqx.field(static=True)
+    """The OpenSim class of every muscle here."""
+
+    def index(self, name: str) -> int:
+        """Position of muscle `name` on the batch axis. **Raises:** `ValueError` naming
+        the muscles there are."""
+        if name not in self.names:
+            raise ValueError(f"no muscle {name!r} here; the muscles: {', '.join(self.names)}.")
+        return self.names.index(name)
+
+    def member(self, name: str) -> MuscleTendonUnit:
+        """The unbatched unit of muscle `name`."""
+        k = self.index(name)
+        return jax.tree.map(lambda x: x[k], self.unit)
+
+
+def _parse(path):
     path = os.fspath(path)
     if not os.path.isfile(path):
         raise ValueError(f"{path}: no such file.")
@@ -175,11 +185,72 @@ def from_osim(path, name: str):
         root = ET.parse(path).getroot()
     except ET.ParseError as err:
         raise ValueError(f"{path}: not an XML (.osim) file: {err}.") from None
-    muscles = _muscles(root)
-    if name not in muscles:
-        listed = ", ".join(f"{n} ({el.tag})" for n, el in muscles.items()) or "none"
-        raise ValueError(f"{path}: no muscle named {name!r}; the file has: {listed}.")
-    el = muscles[name]
+    return path, _muscles(root)
+
+
+def from_osim(path, name: str | None = None, *, muscle_class: str | None = None):
+    """Read a muscle (or every muscle) of an OpenSim model file as tendax parameters.
+
+    Supported: `DeGrooteFregly2016Muscle` -> `DeGrooteParams` (muscle) and
+    `tendax.mtu.DeGrooteTendon` (its tendon); `Thelen2003Muscle` -> `ThelenParams` and
+    `tendax.mtu.ThelenTendon`; `Millard2012EquilibriumMuscle` -> `MillardParams` and
+    `tendax.mtu.MillardTendon`, its curve sub-objects included (property names in
+    `OSIM_MUSCLES`); properties absent from the file take OpenSim's defaults
+    (tendax's). Swap the tendon with `unit.with_tendon(...)`, e.g. for the [M12]
+    collagen tendon.
+
+    **Arguments:**
+
+    - `path`: the `.osim` file.
+    - `name`: the muscle's `name` attribute; None: every muscle of the file.
+    - `muscle_class`: with `name=None`, only the muscles of this OpenSim class (needed
+      when the file mixes classes, whose parameters cannot share one batch).
+
+    **Returns:** a `MuscleTendonUnit` for a `name`; else an `OsimMuscles` (the batched
+    unit and the muscle names).
+
+    **Raises:** `ValueError` for a missing or unreadable file, an unknown muscle name
+    (listing the muscles in the file), a muscle class tendax does not have (listing
+    those it has), a file of several classes without `muscle_class` (naming them and
+    their counts), a non-numeric property, or a variant tendax does not model
+    (`ignore_tendon_compliance`, `ignore_activation_dynamics`,
+    `ignore_passive_fiber_force` set to true).
+    """
+    path, muscles = _parse(path)
+    if name is not None:
+        if name not in muscles:
+            listed = ", ".join(f"{n} ({el.tag})" for n, el in muscles.items()) or "none"
+            raise ValueError(f"{path}: no muscle named {name!r}; the file has: {listed}.")
+        return _unit(path, name, muscles[name])
+    kinds = {}
+    for n, el in muscles.items():
+        kinds.setdefault(el.tag.split("}")[-1], []).append(n)
+    if muscle_class is not None:
+        if muscle_class not in kinds:
+            raise ValueError(f"{path}: no {muscle_class} in the file; it has: "
+                             + ", ".join(f"{len(v)} {k}" for k, v in kinds.items()) + ".")
+        kinds = {muscle_class: kinds[muscle_class]}
+    if not kinds:
+        raise ValueError(f"{path}: the file has no muscles.")
+    if len(kinds) > 1:
+        raise ValueError(f"{path}: the muscles are of {len(kinds)} classes ("
+                         + ", ".join(f"{len(v)} {k}" for k, v in kinds.items())
+                         + "), which cannot share one batch; pass muscle_class= to read "
+                         "one class at a time.")
+    (kind, names), = kinds.items()
+    units = [_unit(path, n, muscles[n]) for n in names]
+    try:
+        batched = jax.tree.map(lambda *xs: jnp.stack([jnp.asarray(x, float) for x in xs]),
+                               *units)
+    except ValueError as err:
+        raise ValueError(f"{path}: the {kind} muscles differ in which optional properties "
+                         f"they set, so they cannot share one batch ({err}); read them one "
+                         "by one with from_osim(path, name).") from None
+    return OsimMuscles(unit=batched, names=tuple(names), muscle_class=kind)
+
+
+def _unit(path, name, el):
+    """The `MuscleTendonUnit` of the muscle element `el` named `name`."""
     kind = el.tag.split("}")[-1]
     if kind not in OSIM_MUSCLES:
         raise ValueError(
