@@ -8,6 +8,7 @@ jumps, which the step-size controller must land on (like a `tendax.muscle.Comman
 from __future__ import annotations
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike
@@ -156,6 +157,123 @@ class SampledLength(LengthPath):
 
     def jump_ts(self):
         return self.times
+
+
+#: The longest MTU length (m) a path accepts: a larger value is taken for a length in mm
+#: (or cm) passed where metres are expected. The longest muscle-tendon units of large
+#: animals are ~1 m.
+MAX_MTU_LENGTH = 5.0
+
+
+class SplineLength(LengthPath):
+    """MTU length from samples `(times, lengths)`: their natural cubic spline (C²).
+
+    The interpolating cubic with zero second derivative at both ends, as OpenSim's
+    degree-3 `GCVSpline` of a prescribed coordinate with zero error variance. The
+    velocity is the spline's analytic derivative, continuous across the samples, so no
+    sample is a jump time: only the two ends are, where the path is held constant
+    outside `[t_0, t_N]` (length `lengths[0]` before, `lengths[-1]` after, velocity 0
+    there). Needs at least 3 samples (use `Isokinetic` or `SampledLength` for 2).
+
+    The coefficients are computed at construction in JAX (a tridiagonal solve), so
+    `jax.grad` of the path with respect to `lengths` works, as do `jit` and `vmap`.
+    """
+
+    times: Array
+    """Sample times (s), strictly increasing, >= 0, shape `(N,)`, `N >= 3`."""
+    lengths: Array
+    """MTU lengths (m) at `times`, shape `(N,)`, each in `(0, MAX_MTU_LENGTH]`."""
+    coefficients: Array
+    """Per segment `[t_k, t_{k+1}]` the coefficients `(b_k, c_k, d_k)` of
+    `l = lengths[k] + b_k s + c_k s^2 + d_k s^3`, `s = t - t_k`; shape `(3, N - 1)`, in
+    m/s, m/s^2 and m/s^3."""
+
+    def __init__(self, times, lengths):
+        t = jnp.asarray(times, dtype=float)
+        y = jnp.asarray(lengths, dtype=float)
+        if t.ndim != 1 or t.shape != y.shape or t.size < 3:
+            raise ValueError("SplineLength needs 1-D times and lengths of one length >= 3 "
+                             f"(a cubic spline), got shapes {t.shape} and {y.shape}. For two "
+                             "samples use SampledLength or Isokinetic.")
+        if is_concrete(t):
+            tn = np.asarray(t)
+            if not np.all(np.isfinite(tn)) or np.any(np.diff(tn) <= 0) or tn[0] < 0:
+                raise ValueError("SplineLength.times must be finite, >= 0 and strictly "
+                                 "increasing; sort the samples and drop repeated times.")
+        if is_concrete(y):
+            check_positive("SplineLength.lengths", y, unit="m")
+            y_max = float(np.max(np.asarray(y)))
+            if y_max > MAX_MTU_LENGTH:
+                raise ValueError(
+                    f"SplineLength.lengths are MTU lengths in m; the largest is {y_max:g}, "
+                    f"longer than {MAX_MTU_LENGTH:g} m. Convert mm (or cm) to m, or read "
+                    "the file with SplineLength.from_csv and a unit in the header "
+                    "(`l_MT [mm]`).")
+        self.times, self.lengths = t, y
+        self.coefficients = _natural_spline(t, y)
+
+    @classmethod
+    def from_csv(cls, path, *, time="t", length="l_MT") -> SplineLength:
+        """Read `time` and `length` columns of a `tendax.calibrate.load_curve` CSV
+        (units in the header, converted to SI), e.g. `t [s], l_MT [mm]`.
+
+        **Raises:** `ValueError` from `load_curve` (missing file or column, bad unit, a
+        time column not in a time unit or a length column not in a length unit, ...),
+        or from `SplineLength` (fewer than 3 samples, ...).
+        """
+        from .._internal._csv import load_curve
+
+        curve = load_curve(path, required=(time, length), monotone=(time,),
+                           dimensions={time: "time", length: "length"})
+        return cls(curve[time], curve[length])
+
+    def _segment(self, t):
+        t = jnp.asarray(t, dtype=float)
+        n = self.times.size
+        k = jnp.searchsorted(self.times, t, side="right") - 1
+        inside = (k >= 0) & (k < n - 1)
+        k = jnp.clip(k, 0, n - 2)
+        s = jnp.clip(t, self.times[0], self.times[-1]) - self.times[k]
+        b, c, d = (self.coefficients[i, k] for i in range(3))
+        return k, s, inside, b, c, d
+
+    def __call__(self, t):
+        k, s, _, b, c, d = self._segment(t)
+        return self.lengths[k] + s * (b + s * (c + s * d))
+
+    def velocity(self, t):
+        _, s, inside, b, c, d = self._segment(t)
+        return jnp.where(inside, b + s * (2 * c + 3 * s * d), 0.0)
+
+    def acceleration(self, t):
+        """The spline's second derivative (m/s^2), continuous; 0 outside the samples."""
+        _, s, inside, _, c, d = self._segment(t)
+        return jnp.where(inside, 2 * c + 6 * s * d, 0.0)
+
+    def jump_ts(self):
+        """The two ends `t_0, t_N` (the velocity falls to 0 outside); none between."""
+        return jnp.stack([self.times[0], self.times[-1]])
+
+
+@jax.jit
+def _natural_spline(t, y):
+    """Coefficients `(b, c, d)`, shape `(3, N - 1)`, of the natural cubic spline
+    through `(t, y)`: the second derivatives `M` solve the tridiagonal system
+    `h_{i-1} M_{i-1} + 2 (h_{i-1} + h_i) M_i + h_i M_{i+1} = 6 (slope_i - slope_{i-1})`
+    with `M_0 = M_N = 0` (differentiable: `jax.lax.linalg.tridiagonal_solve`; jitted, so
+    an eager construction compiles once per `N`)."""
+    h = jnp.diff(t)
+    slope = jnp.diff(y) / h
+    rhs = 6.0 * jnp.diff(slope)
+    diag = 2.0 * (h[:-1] + h[1:])
+    lower = jnp.concatenate([jnp.zeros(1), h[1:-1]])
+    upper = jnp.concatenate([h[1:-1], jnp.zeros(1)])
+    inner = jax.lax.linalg.tridiagonal_solve(lower, diag, upper, rhs[:, None])[:, 0]
+    M = jnp.concatenate([jnp.zeros(1), inner, jnp.zeros(1)])
+    b = slope - h * (2.0 * M[:-1] + M[1:]) / 6.0
+    c = 0.5 * M[:-1]
+    d = (M[1:] - M[:-1]) / (6.0 * h)
+    return jnp.stack([b, c, d])
 
 
 def excitation_from_csv(path, *, time="t", value="u", hold="linear") -> Samples:
