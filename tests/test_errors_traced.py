@@ -149,7 +149,7 @@ class TestString:
     def test_bad_value_raises(self, entry, name, mode):
         _check(entry, name, mode)
 
-    @pytest.mark.parametrize("mode", ("eager", "jit", "vmap"))  # grad: test_sensitivity
+    @pytest.mark.parametrize("mode", ("eager", "jit", "vmap"))  # grad: test_solvers_sensitivity
     def test_good_values_run(self, mode):
         _good_runs("string.simulate", mode)
 
