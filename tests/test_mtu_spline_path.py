@@ -21,6 +21,7 @@ from tendax.mtu import (
     MuscleTendonUnit,
     SampledLength,
     SplineLength,
+    simulate_contraction,
     solve_contraction,
 )
 from tendax.muscle import DeGrooteParams
@@ -179,3 +180,28 @@ def test_spline_of_a_ramp_is_the_ramp_in_fewer_steps():
     steps_spline, steps_sampled = int(r_spline.num_steps), int(r_sampled.num_steps)
     assert steps_sampled >= 100
     assert steps_sampled >= 3 * steps_spline, (steps_sampled, steps_spline)
+
+
+def test_one_record_per_member_of_a_batch():
+    # Two muscles, each along its own record, in one simulate_contraction: member m
+    # equals the one-muscle solve along record m (the same program as above, reused).
+    t_rec = np.linspace(0.0, T1, 101)
+    records = np.stack([0.29 + 0.1 * t_rec, 0.30 + 0.05 * np.sin(20 * t_rec)])  # m
+    F_max = np.array([800.0, 600.0])
+    muscles = DeGrooteParams(F_max=F_max, l_opt=0.09, alpha_opt=0.3, v_max=10.0, beta=0.02)
+    unit = MuscleTendonUnit(muscles, DeGrooteTendon(l_s=0.2))
+    path = SplineLength(t_rec, records)
+    assert path.n_records == 2 and path.coefficients.shape == (2, 3, 100)
+    both = simulate_contraction(unit, path, t1=T1, ts=TS, excitation=1.0)
+    assert both.tendon_force.shape == (2, TS.size)
+    for m in range(2):
+        one = MuscleTendonUnit(eqx.tree_at(lambda p: p.F_max, muscles, F_max[m]),
+                               DeGrooteTendon(l_s=0.2)).check()
+        ref = _solve(one, SplineLength(t_rec, records[m]))
+        np.testing.assert_allclose(both.mtu_length[m], ref.mtu_length, rtol=1e-14)
+        F = np.asarray(ref.tendon_force)
+        assert np.max(np.abs(np.asarray(both.tendon_force[m]) - F)) <= 1e-9 * np.max(F)
+    with pytest.raises(ValueError, match="SplineLength of 2 records needs a unit of one "
+                                         "muscle or a 1-D batch of 2"):
+        bad = eqx.tree_at(lambda p: p.F_max, muscles, np.array([800.0, 700.0, 600.0]))
+        simulate_contraction(MuscleTendonUnit(bad, DeGrooteTendon(l_s=0.2)), path, t1=T1)

@@ -24,7 +24,7 @@ import numpy as np
 from jaxtyping import Array
 
 from .._internal import _xarray
-from .._internal._batching import as_arrays, floats_as_arrays, map_over_batch
+from .._internal._batching import as_arrays, batch_shape, floats_as_arrays, map_over_batch
 from .._internal._errors import (
     SolverError,
     checked_jit,
@@ -42,7 +42,7 @@ from ..muscle._params import MuscleParams
 from ..muscle._thelen import ThelenParams
 from ..solvers import integrate, make_solver
 from ._fixed_end import all_concrete, check_dampers, check_save_times
-from ._paths import FixedLength, LengthPath, SampledLength
+from ._paths import FixedLength, LengthPath, SampledLength, SplineLength
 from ._tendons import (
     TENDON_LAWS,
     AbstractTendonLaw,
@@ -385,11 +385,17 @@ class _Problem(eqx.Module):
 
 
 def _solve_batch(problem, shared_path, ts, t1, excitation, **settings):
-    def one(q):
-        path = shared_path if q.path is None else q.path
+    def one(q, path):
+        path = path if q.path is None else q.path
         return solve_contraction(q.unit, path, ts, t1, excitation=excitation, **settings)
 
-    return map_over_batch(one, problem)
+    if isinstance(shared_path, SplineLength) and shared_path.n_records is not None:
+        # One record per member: member m runs along record m (the times are shared).
+        m = shared_path.n_records
+        flat = jax.tree.map(lambda v: jnp.broadcast_to(v, (m,)), problem)
+        axes = jax.tree.map(lambda v: 0 if v.ndim >= 2 else None, shared_path)
+        return jax.vmap(one, in_axes=(0, axes))(flat, shared_path)
+    return map_over_batch(lambda q: one(q, shared_path), problem)
 
 
 _solve_batch_jit = checked_jit(_solve_batch)
@@ -433,8 +439,16 @@ def simulate_contraction(unit: MuscleTendonUnit, path: LengthPath | None = None,
     t1, ts = check_save_times(t1, ts, 501)
     u_fn = floats_as_arrays(_as_excitation(excitation))
     solver = make_solver(solver, preset=SOLVER_PRESET)
-    # Sampled paths are shared by the batch (their sample axis is not a batch axis).
-    shared = as_arrays(path) if isinstance(path, SampledLength) else None
+    # Sampled paths are shared by the batch (their sample axis is not a batch axis); a
+    # SplineLength of M records pairs record m with member m of a batch of M.
+    sampled = isinstance(path, SampledLength | SplineLength)
+    shared = as_arrays(path) if sampled else None
+    if isinstance(path, SplineLength) and path.n_records is not None:
+        shape = batch_shape(_Problem(unit, None))
+        if shape not in ((), (path.n_records,)):
+            raise ValueError(f"path: a SplineLength of {path.n_records} records needs a unit "
+                             f"of one muscle or a 1-D batch of {path.n_records} (one per "
+                             f"record), got a batch of shape {shape}.")
     problem = as_arrays(_Problem(unit, None if shared is not None else path))
     eager = all_concrete(problem, shared, t1, ts, u_fn, solver, adjoint)
     rtol_, atol_ = tolerance_arrays(rtol, atol)  # traced: a new tolerance, same program

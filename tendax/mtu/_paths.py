@@ -177,24 +177,30 @@ class SplineLength(LengthPath):
 
     The coefficients are computed at construction in JAX (a tridiagonal solve), so
     `jax.grad` of the path with respect to `lengths` works, as do `jit` and `vmap`.
+
+    `lengths` of shape `(M, N)` holds one record per member of a batch (each muscle of a
+    model along its own length, sampled at the shared `times`): `simulate_contraction`
+    pairs record `m` with member `m` of the unit's batch of `M`.
     """
 
     times: Array
     """Sample times (s), strictly increasing, >= 0, shape `(N,)`, `N >= 3`."""
     lengths: Array
-    """MTU lengths (m) at `times`, shape `(N,)`, each in `(0, MAX_MTU_LENGTH]`."""
+    """MTU lengths (m) at `times`, shape `(N,)` (or `(M, N)`: `M` records), each in
+    `(0, MAX_MTU_LENGTH]`."""
     coefficients: Array
     """Per segment `[t_k, t_{k+1}]` the coefficients `(b_k, c_k, d_k)` of
-    `l = lengths[k] + b_k s + c_k s^2 + d_k s^3`, `s = t - t_k`; shape `(3, N - 1)`, in
-    m/s, m/s^2 and m/s^3."""
+    `l = lengths[k] + b_k s + c_k s^2 + d_k s^3`, `s = t - t_k`; shape `(3, N - 1)` (or
+    `(M, 3, N - 1)`), in m/s, m/s^2 and m/s^3."""
 
     def __init__(self, times, lengths):
         t = jnp.asarray(times, dtype=float)
         y = jnp.asarray(lengths, dtype=float)
-        if t.ndim != 1 or t.shape != y.shape or t.size < 3:
-            raise ValueError("SplineLength needs 1-D times and lengths of one length >= 3 "
-                             f"(a cubic spline), got shapes {t.shape} and {y.shape}. For two "
-                             "samples use SampledLength or Isokinetic.")
+        if t.ndim != 1 or y.ndim not in (1, 2) or y.shape[-1:] != t.shape or t.size < 3:
+            raise ValueError("SplineLength needs 1-D times of length N >= 3 (a cubic spline) "
+                             "and lengths of shape (N,), or (M, N) for M records, got "
+                             f"shapes {t.shape} and {y.shape}. For two samples use "
+                             "SampledLength or Isokinetic.")
         if is_concrete(t):
             tn = np.asarray(t)
             if not np.all(np.isfinite(tn)) or np.any(np.diff(tn) <= 0) or tn[0] < 0:
@@ -210,7 +216,13 @@ class SplineLength(LengthPath):
                     "the file with SplineLength.from_csv and a unit in the header "
                     "(`l_MT [mm]`).")
         self.times, self.lengths = t, y
-        self.coefficients = _natural_spline(t, y)
+        self.coefficients = (_natural_spline(t, y) if y.ndim == 1 else
+                             jax.vmap(_natural_spline, in_axes=(None, 0))(t, y))
+
+    @property
+    def n_records(self) -> int | None:
+        """`M` for `(M, N)` lengths (one record per batch member), else None."""
+        return self.lengths.shape[0] if self.lengths.ndim == 2 else None
 
     @classmethod
     def from_csv(cls, path, *, time="t", length="l_MT") -> SplineLength:
