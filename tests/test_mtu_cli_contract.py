@@ -3,6 +3,7 @@
 import json
 
 import numpy as np
+import pytest
 
 from tendax.cli import main
 
@@ -39,3 +40,37 @@ def test_contract_bad_options(tmp_path, capsys):
     assert "--speed" in capsys.readouterr().err
     assert main(["mtu", "contract", "--contraction", "file", "--out", str(tmp_path)]) == 2
     assert "--length-csv" in capsys.readouterr().err
+
+
+def test_every_muscle_of_a_model_along_its_own_length(tmp_path, capsys):
+    # The shipped two-muscle model, with a MuscleAnalysis-style length table (bare
+    # muscle-name columns, m) starting at t = 0.5 s: one batched solve, one .sto.
+    import tendax.examples
+    from tendax.mtu import read_sto, write_sto
+
+    t = 0.5 + np.linspace(0.0, 0.1, 21)
+    lengths = write_sto(tmp_path / "Length.sto", t,
+                        {"soleus": 0.29 + 0.2 * (t - 0.5), "tibialis_anterior": np.full(21, 0.33)},
+                        name="Length")
+    out = tmp_path / "m"
+    rc = main(["mtu", "contract", "--osim", str(tendax.examples.path("soleus.osim")),
+               "--lengths", lengths, "--samples", "11", "--out", str(out), "--no-figures"])
+    assert rc == 0
+    summary = json.loads((out / "contract_summary.json").read_text())
+    assert summary["muscle_class"] == "DeGrooteFregly2016Muscle"
+    assert summary["t1_s"] == pytest.approx(0.1, rel=1e-12)
+    assert summary["time_shift_s"] == pytest.approx(0.5, rel=1e-15)
+    table = read_sto(out / "contract.sto")
+    assert table.muscles() == ("soleus", "tibialis_anterior")
+    # the MTU length each muscle ran along is its column, shifted to start at 0
+    np.testing.assert_allclose(table.muscle_column("soleus", "length"),
+                               0.29 + 0.2 * table.time, rtol=1e-12)
+    np.testing.assert_allclose(table.muscle_column("tibialis_anterior", "length"), 0.33,
+                               rtol=1e-12)
+    for name, peak in summary["peak_tendon_force_N"].items():
+        assert peak == float(np.max(table.muscle_column(name, "tendon_force")))
+    assert "soleus: peak tendon force" in capsys.readouterr().out
+    # without --lengths, the model path says what it needs
+    assert main(["mtu", "contract", "--osim", str(tendax.examples.path("soleus.osim")),
+                 "--out", str(out)]) == 2
+    assert "needs --lengths" in capsys.readouterr().err

@@ -57,7 +57,18 @@ def _add_contract(actions) -> None:
                    help="muscle model: DeGroote-Fregly 2016 or Thelen 2003 (both with "
                         "OpenSim 4.6's defaults) or the [M12] cat soleus (default degroote)")
     c.add_argument("--osim", type=input_file,
-                   help="read the muscle from this OpenSim model file instead (with --name)")
+                   help="read the muscle from this OpenSim model file instead (with --name; "
+                        "without it, every muscle of the file along its --lengths column)")
+    c.add_argument("--lengths", type=input_file,
+                   help="with --osim and no --name: an OpenSim .sto/.mot table of MTU "
+                        "lengths (m), one column per muscle (e.g. MuscleAnalysis "
+                        "*_Length.sto)")
+    c.add_argument("--length-quantity", default=None,
+                   help="the quantity of path-style --lengths labels "
+                        "(/forceset/<muscle>/<quantity>); default: bare muscle names")
+    c.add_argument("--muscle-class", default=None,
+                   help="with --osim and no --name: only the muscles of this OpenSim class "
+                        "(needed when the file mixes classes)")
     c.add_argument("--name", help="muscle name in the --osim file")
     c.add_argument("--tendon", default=None, choices=TENDONS,
                    help="tendon law (default: the muscle's own, degroote or thelen; "
@@ -73,7 +84,8 @@ def _add_contract(actions) -> None:
                    help="CSV with columns t, l_MT (load_curve format)")
     c.add_argument("--excitation-csv", type=input_file,
                    help="CSV with columns t, u in [0, 1] (default: constant excitation 1)")
-    c.add_argument("--t1", type=float, default=0.5, help="final time (s)")
+    c.add_argument("--t1", type=float, default=None,
+                   help="final time (s); default 0.5, or the --lengths table's span")
     c.add_argument("--samples", type=int, default=501, help="save points")
     c.add_argument("--rtol", type=float, default=1e-8, help=TOLERANCE_HELP["rtol"])
     c.add_argument("--atol", type=float, default=1e-10,
@@ -89,7 +101,14 @@ CONTRACT_FIELDS = ("ts", "tendon_force", "fiber_length", "fiber_velocity", "penn
 
 def run_contract(args: argparse.Namespace) -> int:
     """Run one contraction; write `contract.npz` (the `CONTRACT_FIELDS`, SI units) and
-    `contract_summary.json` (settings, peak force)."""
+    `contract_summary.json` (settings, peak force). `--osim` without `--name`: every
+    muscle of the file (`_model_contract.run_model_contract`)."""
+    if args.osim and not args.name:
+        from ._model_contract import run_model_contract
+
+        return run_model_contract(args)
+    if args.t1 is None:
+        args.t1 = 0.5
     import jax.numpy as jnp
     import numpy as np
 
@@ -110,8 +129,6 @@ def run_contract(args: argparse.Namespace) -> int:
     from ..tendon import TendonParams
 
     if args.osim:
-        if not args.name:
-            raise ValueError("--osim needs --name, the muscle's name in the file.")
         unit = from_osim(args.osim, args.name)
     elif args.muscle == "degroote":
         unit = MuscleTendonUnit(DeGrooteParams(a_0=0.02), DeGrooteTendon())

@@ -219,6 +219,26 @@ class SplineLength(LengthPath):
         self.coefficients = (_natural_spline(t, y) if y.ndim == 1 else
                              jax.vmap(_natural_spline, in_axes=(None, 0))(t, y))
 
+    @classmethod
+    def from_sto(cls, path, muscles, *, quantity=None) -> SplineLength:
+        """The MTU lengths of `muscles` from an OpenSim `.sto`/`.mot` table (e.g. a
+        MuscleAnalysis `*_Length.sto`, whose columns are muscle names, in m), one record
+        per muscle in the order given (one muscle name: one record, shape `(N,)`).
+
+        **Arguments:** `path`; `muscles`: a name or a sequence of names (e.g.
+        `OsimMuscles.names`); `quantity`: the column's quantity for path-style or dotted
+        labels (`"length"` for `/forceset/<m>/length`); None: bare muscle-name columns.
+
+        **Raises:** `ValueError` from `tendax.mtu.read_sto`, for a muscle the table does
+        not have (naming those it has), or from `SplineLength`.
+        """
+        from .._internal._sto import read_sto
+
+        table = read_sto(path)
+        names = [muscles] if isinstance(muscles, str) else list(muscles)
+        rows = [table.muscle_column(m, quantity) for m in names]
+        return cls(table.time, rows[0] if isinstance(muscles, str) else np.stack(rows))
+
     @property
     def n_records(self) -> int | None:
         """`M` for `(M, N)` lengths (one record per batch member), else None."""
