@@ -11,8 +11,8 @@ Models (see `docs/index.md`):
   large resumable parameter grids.
 - `tendax.plot`: the figures (matplotlib); `tendax.cli`: the `tendax` command line.
 
-float64 is enabled before any model code runs (each model subpackage imports
-`tendax._internal._x64` first): the models are stiff and the tests use rtol <= 1e-8.
+float64 is enabled by `import tendax` itself (and again by each model subpackage, through
+`tendax._internal._x64`): the models are stiff and the tests use rtol <= 1e-8.
 
 `import tendax` is light: the subpackages (and jax, equinox, diffrax) load on first
 use of `tendax.<name>` (PEP 562 module `__getattr__`), so that the command line
@@ -23,7 +23,17 @@ from __future__ import annotations
 
 import importlib
 import importlib.metadata
+import os as _os
+import sys as _sys
 from typing import TYPE_CHECKING
+
+# float64 from `import tendax` on, before any model loads: jax reads JAX_ENABLE_X64 when it
+# is first imported; a jax imported already is switched now. (The model subpackages switch
+# it again through `_internal._x64`, in case a user turned it off in between.)
+if "jax" in _sys.modules:
+    _sys.modules["jax"].config.update("jax_enable_x64", True)
+else:
+    _os.environ["JAX_ENABLE_X64"] = "1"
 
 try:
     __version__ = importlib.metadata.version("tendax")

@@ -43,6 +43,7 @@ from ._hill import force_velocity_slope as force_velocity_slope
 from ._hill import muscle_force as muscle_force
 from ._hill import passive_force as passive_force
 from ._hill import solve_velocity as solve_velocity
+from ._interface import AbstractFixedWidthMuscle as AbstractFixedWidthMuscle
 from ._interface import AbstractMuscle as AbstractMuscle
 from ._millard import MillardParams as MillardParams
 from ._millard import millard_activation_rate as millard_activation_rate

@@ -84,3 +84,24 @@ class AbstractMuscle(Params):
         length `l` (m) and velocity `v` (m/s), from `fiber_force_parts`."""
         A, P, c = self.fiber_force_parts(a, l)
         return A * self.force_velocity_multiplier(v, a) + P + c * v
+
+
+class AbstractFixedWidthMuscle(AbstractMuscle):
+    """A muscle with OpenSim's fixed-width pennation and a minimum fiber length
+    (`MuscleFixedWidthPennationModel`: Thelen 2003, Millard 2012; abstract).
+
+    The fiber is clamped at `minimum_fiber_length()`, the larger of the active curve's
+    floor and the length at the maximum pennation angle, where it may not shorten.
+    """
+
+    @abc.abstractmethod
+    def minimum_fiber_length(self):
+        """The shortest fiber (m) the model allows."""
+
+    def clamp_fiber_length(self, l):
+        """`max(l, minimum_fiber_length())` (m), as OpenSim."""
+        return jnp.maximum(l, self.minimum_fiber_length())
+
+    def clamp_fiber_velocity(self, l, v):
+        """As OpenSim: a fiber at its minimum length does not shorten (`v = 0`)."""
+        return jnp.where((l <= self.minimum_fiber_length()) & (v <= 0), 0.0, v)

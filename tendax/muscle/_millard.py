@@ -43,7 +43,7 @@ from ._bezier import (
     millard_force_velocity_curve,
     millard_force_velocity_inverse_curve,
 )
-from ._interface import AbstractMuscle
+from ._interface import AbstractFixedWidthMuscle
 
 #: OpenSim's damping below which the classic (undamped) model is used.
 MIN_DAMPING = 0.001
@@ -78,7 +78,7 @@ def millard_activation_rate(params: MillardParams, u, a):
     return (u - a_c) / tau
 
 
-class MillardParams(AbstractMuscle):
+class MillardParams(AbstractFixedWidthMuscle):
     """Parameters of the Millard 2012 equilibrium muscle (OpenSim
     `Millard2012EquilibriumMuscle`) [Millard 2013].
 
@@ -437,14 +437,6 @@ class MillardParams(AbstractMuscle):
     def pennation_at_optimal(self):
         """`alpha_opt` (rad)."""
         return self.alpha_opt
-
-    def clamp_fiber_length(self, l):
-        """`max(l, minimum_fiber_length())` (m), as OpenSim."""
-        return jnp.maximum(l, self.minimum_fiber_length())
-
-    def clamp_fiber_velocity(self, l, v):
-        """As OpenSim: a fiber at its minimum length does not shorten (`v = 0`)."""
-        return jnp.where((l <= self.minimum_fiber_length()) & (v <= 0), 0.0, v)
 
     def _velocity_scale(self):
         return self.v_max * self.l_opt

@@ -33,7 +33,7 @@ from jaxtyping import ArrayLike
 
 from .._internal._params import param
 from .._internal._validate import is_concrete
-from ._interface import AbstractMuscle
+from ._interface import AbstractFixedWidthMuscle
 
 # Tendon toe region: F_toe = 0.33 at eps_toe, curvature k_toe = 3, and the exact toe
 # strain eps_toe / eps0 = 99 e^3 / (166 e^3 - 67) that makes the linear part reach
@@ -210,7 +210,7 @@ def thelen_activation_rate(params: ThelenParams, u, a):
     return (u - a_c) / tau
 
 
-class ThelenParams(AbstractMuscle):
+class ThelenParams(AbstractFixedWidthMuscle):
     """Parameters of the Thelen 2003 muscle (OpenSim `Thelen2003Muscle`) [T03].
 
     Defaults are OpenSim 4.6's. The tendon (slack length, `FmaxTendonStrain`) is a
@@ -301,14 +301,6 @@ class ThelenParams(AbstractMuscle):
     def pennation_at_optimal(self):
         """`alpha_opt` (rad)."""
         return self.alpha_opt
-
-    def clamp_fiber_length(self, l):
-        """`max(l, minimum_fiber_length())` (m), as OpenSim."""
-        return jnp.maximum(l, self.minimum_fiber_length())
-
-    def clamp_fiber_velocity(self, l, v):
-        """As OpenSim: a fiber at its minimum length does not shorten (`v = 0`)."""
-        return jnp.where((l <= self.minimum_fiber_length()) & (v <= 0), 0.0, v)
 
     def _velocity_scale(self):
         return self.v_max * self.l_opt
