@@ -52,9 +52,12 @@ def test_every_muscle_of_a_model_along_its_own_length(tmp_path, capsys):
     lengths = write_sto(tmp_path / "Length.sto", t,
                         {"soleus": 0.29 + 0.2 * (t - 0.5), "tibialis_anterior": np.full(21, 0.33)},
                         name="Length")
+    controls = write_sto(tmp_path / "controls.sto", t,
+                         {"soleus": np.full(21, 1.0), "tibialis_anterior": np.full(21, 0.5)})
     out = tmp_path / "m"
     rc = main(["mtu", "contract", "--osim", str(tendax.examples.path("soleus.osim")),
-               "--lengths", lengths, "--samples", "11", "--out", str(out), "--no-figures"])
+               "--lengths", lengths, "--excitations", controls, "--samples", "11",
+               "--out", str(out), "--no-figures"])
     assert rc == 0
     summary = json.loads((out / "contract_summary.json").read_text())
     assert summary["muscle_class"] == "DeGrooteFregly2016Muscle"
@@ -67,6 +70,10 @@ def test_every_muscle_of_a_model_along_its_own_length(tmp_path, capsys):
                                0.29 + 0.2 * table.time, rtol=1e-12)
     np.testing.assert_allclose(table.muscle_column("tibialis_anterior", "length"), 0.33,
                                rtol=1e-12)
+    # each muscle its own excitation: the tibialis' activation stays at its 0.5
+    np.testing.assert_allclose(table.muscle_column("tibialis_anterior", "activation"), 0.5,
+                               atol=1e-6)
+    assert np.max(table.muscle_column("soleus", "activation")) > 0.9
     for name, peak in summary["peak_tendon_force_N"].items():
         assert peak == float(np.max(table.muscle_column(name, "tendon_force")))
     assert "soleus: peak tendon force" in capsys.readouterr().out

@@ -201,7 +201,34 @@ def test_one_record_per_member_of_a_batch():
         np.testing.assert_allclose(both.mtu_length[m], ref.mtu_length, rtol=1e-14)
         F = np.asarray(ref.tendon_force)
         assert np.max(np.abs(np.asarray(both.tendon_force[m]) - F)) <= 1e-9 * np.max(F)
-    with pytest.raises(ValueError, match="SplineLength of 2 records needs a unit of one "
-                                         "muscle or a 1-D batch of 2"):
+    with pytest.raises(ValueError, match="path: 2 records need a unit of one muscle or a 1-D "
+                                         "batch of 2"):
         bad = eqx.tree_at(lambda p: p.F_max, muscles, np.array([800.0, 700.0, 600.0]))
         simulate_contraction(MuscleTendonUnit(bad, DeGrooteTendon(l_s=0.2)), path, t1=T1)
+
+
+def test_one_excitation_record_per_member():
+    # Per-muscle excitations (e.g. CMC controls): Samples of shape (M, N) pair record m
+    # with member m, like a SplineLength of M records; member m equals the one-muscle solve.
+    from tendax.muscle import Samples
+
+    t_rec = np.linspace(0.0, T1, 101)
+    records = np.stack([0.29 + 0.1 * t_rec, 0.30 + 0.05 * np.sin(20 * t_rec)])  # m
+    u = np.stack([np.full(101, 1.0), 0.3 + 0.5 * t_rec / T1])  # -
+    F_max = np.array([800.0, 600.0])
+    muscles = DeGrooteParams(F_max=F_max, l_opt=0.09, alpha_opt=0.3, v_max=10.0, beta=0.02)
+    both = simulate_contraction(MuscleTendonUnit(muscles, DeGrooteTendon(l_s=0.2)),
+                                SplineLength(t_rec, records), t1=T1, ts=TS,
+                                excitation=Samples(t_rec, u), rtol=1e-10, atol=1e-12)
+    for m in range(2):
+        one = MuscleTendonUnit(eqx.tree_at(lambda p: p.F_max, muscles, F_max[m]),
+                               DeGrooteTendon(l_s=0.2))
+        ref = simulate_contraction(one, SplineLength(t_rec, records[m]), t1=T1, ts=TS,
+                                   excitation=Samples(t_rec, u[m]), rtol=1e-10, atol=1e-12)
+        F = np.asarray(ref.tendon_force)
+        assert np.max(np.abs(np.asarray(both.tendon_force[m]) - F)) <= 1e-9 * np.max(F)
+    assert not np.allclose(both.activation[0], both.activation[1])  # they differ
+    with pytest.raises(ValueError, match="different numbers of records"):
+        simulate_contraction(MuscleTendonUnit(muscles, DeGrooteTendon(l_s=0.2)),
+                             SplineLength(t_rec, records), t1=T1,
+                             excitation=Samples(t_rec, np.stack([u[0]] * 3)))

@@ -1,5 +1,6 @@
-"""`tendax mtu contract --osim FILE --lengths FILE.sto`: every muscle of a model, each along
-its own MTU length, in one batched solve; results per muscle by name (`.sto`, JSON, PNG)."""
+"""`tendax mtu contract --osim FILE --lengths FILE.sto [--excitations FILE.sto]`: every
+muscle of a model, each along its own MTU length with its own excitation, in one batched
+solve; results per muscle by name (`.sto`, JSON, PNG)."""
 
 from __future__ import annotations
 
@@ -38,7 +39,21 @@ def run_model_contract(args: argparse.Namespace) -> int:
         raise ValueError(f"--t1 must be > 0 s, got {t1}.")
     if args.samples < 2:
         raise ValueError(f"--samples must be >= 2, got {args.samples}.")
-    excitation = excitation_from_csv(args.excitation_csv) if args.excitation_csv else 1.0
+    if args.excitations and args.excitation_csv:
+        raise ValueError("give --excitations (one column per muscle) or --excitation-csv "
+                         "(one excitation for all), not both.")
+    if args.excitations:
+        from ..muscle import Samples
+
+        ex = read_sto(args.excitations)
+        u = np.stack([ex.muscle_column(m, args.excitation_quantity) for m in muscles.names])
+        if np.any(u < 0) or np.any(u > 1):
+            raise ValueError(f"--excitations {args.excitations}: excitations must lie in "
+                             f"[0, 1], got {u.min():g} .. {u.max():g}.")
+        # the same time shift as the lengths: both tables on one clock
+        excitation = Samples(ex.time - table.time[0], u)
+    else:
+        excitation = excitation_from_csv(args.excitation_csv) if args.excitation_csv else 1.0
     ts = jnp.linspace(0.0, t1, args.samples)
     res = simulate_contraction(muscles.unit, path, t1=t1, ts=ts, excitation=excitation,
                                rtol=args.rtol, atol=args.atol)

@@ -66,6 +66,12 @@ def _add_contract(actions) -> None:
     c.add_argument("--length-quantity", default=None,
                    help="the quantity of path-style --lengths labels "
                         "(/forceset/<muscle>/<quantity>); default: bare muscle names")
+    c.add_argument("--excitations", type=input_file,
+                   help="with --lengths: an OpenSim .sto table of excitations in [0, 1], one "
+                        "column per muscle (e.g. CMC controls), on the --lengths clock")
+    c.add_argument("--excitation-quantity", default=None,
+                   help="the quantity of path-style --excitations labels; default: bare "
+                        "muscle names")
     c.add_argument("--muscle-class", default=None,
                    help="with --osim and no --name: only the muscles of this OpenSim class "
                         "(needed when the file mixes classes)")

@@ -34,7 +34,7 @@ from .._internal._errors import (
 )
 from .._internal._root import bracketed_newton
 from .._internal._validate import tolerance_arrays
-from ..muscle._activation import Command, Pulse
+from ..muscle._activation import Command, Pulse, Samples
 from ..muscle._degroote import DeGrooteParams
 from ..muscle._interface import AbstractMuscle
 from ..muscle._millard import MillardParams
@@ -384,18 +384,32 @@ class _Problem(eqx.Module):
     path: LengthPath | None
 
 
-def _solve_batch(problem, shared_path, ts, t1, excitation, **settings):
-    def one(q, path):
-        path = path if q.path is None else q.path
-        return solve_contraction(q.unit, path, ts, t1, excitation=excitation, **settings)
+def _records(x) -> int | None:
+    """`M` when `x` is a path or excitation of one record per batch member, else None."""
+    return x.n_records if isinstance(x, SplineLength | Samples) else None
 
-    if isinstance(shared_path, SplineLength) and shared_path.n_records is not None:
-        # One record per member: member m runs along record m (the times are shared).
-        m = shared_path.n_records
+
+def _record_axes(x):
+    """`vmap` axes of `x` over its records: its 2-D and higher arrays (lengths, values,
+    coefficients) are per member, the shared times are not."""
+    if _records(x) is None:
+        return None
+    return jax.tree.map(lambda v: 0 if v.ndim >= 2 else None, x)
+
+
+def _solve_batch(problem, shared_path, ts, t1, excitation, **settings):
+    def one(q, path, u):
+        path = path if q.path is None else q.path
+        return solve_contraction(q.unit, path, ts, t1, excitation=u, **settings)
+
+    m = _records(shared_path) or _records(excitation)
+    if m is not None:
+        # One record per member: member m runs along path record m with excitation
+        # record m (the sample times are shared).
         flat = jax.tree.map(lambda v: jnp.broadcast_to(v, (m,)), problem)
-        axes = jax.tree.map(lambda v: 0 if v.ndim >= 2 else None, shared_path)
-        return jax.vmap(one, in_axes=(0, axes))(flat, shared_path)
-    return map_over_batch(lambda q: one(q, shared_path), problem)
+        axes = (0, _record_axes(shared_path), _record_axes(excitation))
+        return jax.vmap(one, in_axes=axes)(flat, shared_path, excitation)
+    return map_over_batch(lambda q: one(q, shared_path, excitation), problem)
 
 
 _solve_batch_jit = checked_jit(_solve_batch)
@@ -443,12 +457,19 @@ def simulate_contraction(unit: MuscleTendonUnit, path: LengthPath | None = None,
     # SplineLength of M records pairs record m with member m of a batch of M.
     sampled = isinstance(path, SampledLength | SplineLength)
     shared = as_arrays(path) if sampled else None
-    if isinstance(path, SplineLength) and path.n_records is not None:
-        shape = batch_shape(_Problem(unit, None))
-        if shape not in ((), (path.n_records,)):
-            raise ValueError(f"path: a SplineLength of {path.n_records} records needs a unit "
-                             f"of one muscle or a 1-D batch of {path.n_records} (one per "
-                             f"record), got a batch of shape {shape}.")
+    counts = {name: _records(x) for name, x in (("path", path), ("excitation", u_fn))
+              if _records(x) is not None}
+    if counts:
+        if len(set(counts.values())) > 1:
+            raise ValueError(f"path and excitation hold different numbers of records "
+                             f"({counts['path']} and {counts['excitation']}); give one per "
+                             "muscle to both.")
+        shape = batch_shape(_Problem(unit, None if sampled else path))
+        for name, m in counts.items():
+            if shape not in ((), (m,)):
+                raise ValueError(f"{name}: {m} records need a unit of one muscle or a 1-D "
+                                 f"batch of {m} (one per record), got a batch of shape "
+                                 f"{shape}.")
     problem = as_arrays(_Problem(unit, None if shared is not None else path))
     eager = all_concrete(problem, shared, t1, ts, u_fn, solver, adjoint)
     rtol_, atol_ = tolerance_arrays(rtol, atol)  # traced: a new tolerance, same program

@@ -190,6 +190,10 @@ def elastic_force(table: TendonTable, eps):
 def _as_command(u):
     if u is None:
         return tetanus()
+    if isinstance(u, Samples) and u.n_records is not None:
+        raise ValueError("u: Samples of several records (one per muscle) are for "
+                         "tendax.mtu.simulate_contraction; the fixed-end contraction takes one "
+                         "command (1-D values), shared by a batch.")
     if isinstance(u, Command) or callable(u):
         return u
     if isinstance(u, tuple) and len(u) == 2:

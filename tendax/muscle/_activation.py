@@ -97,13 +97,16 @@ class Samples(Command):
     """A command given by samples `(times, values)`: piecewise linear or held.
 
     Outside `[times[0], times[-1]]` the end values are held. With `hold="zero"`
-    (zero-order hold) `u(t) = values[k]` on `[times[k], times[k+1])`.
+    (zero-order hold) `u(t) = values[k]` on `[times[k], times[k+1])`. `values` of shape
+    `(M, N)` holds one record per member of a batch (each muscle of a model its own
+    excitation, at the shared `times`): `tendax.mtu.simulate_contraction` pairs record
+    `m` with member `m`.
     """
 
     times: Array
     """Sample times (s), 1-D, strictly increasing."""
     values: Array
-    """Command samples (-), same shape as `times`."""
+    """Command samples (-), shape `(N,)` as `times`, or `(M, N)` for `M` records."""
     hold: str = eqx.field(static=True, default="linear")
     """`"linear"` (interpolate) or `"zero"` (zero-order hold)."""
 
@@ -113,10 +116,12 @@ class Samples(Command):
         self.times = jnp.asarray(times, dtype=float)
         self.values = jnp.asarray(values, dtype=float)
         self.hold = hold
-        if self.times.ndim != 1 or self.times.shape != self.values.shape:
+        if (self.times.ndim != 1 or self.values.ndim not in (1, 2)
+                or self.values.shape[-1:] != self.times.shape):
             raise ValueError(
-                "Samples needs 1-D times and values of one length, got shapes "
-                f"{self.times.shape} and {self.values.shape}."
+                "Samples needs 1-D times and values of the same length (or values of shape "
+                f"(M, N) for M records), got shapes {self.times.shape} and "
+                f"{self.values.shape}."
             )
         if self.times.size < 2:
             raise ValueError("Samples needs at least two samples.")
@@ -127,6 +132,11 @@ class Samples(Command):
                 raise ValueError(
                     "Samples.times must be finite, >= 0 and strictly increasing."
                 )
+
+    @property
+    def n_records(self) -> int | None:
+        """`M` for `(M, N)` values (one record per batch member), else None."""
+        return self.values.shape[0] if self.values.ndim == 2 else None
 
     def __call__(self, t):
         if self.hold == "linear":
