@@ -139,6 +139,11 @@ def test_contraction_view_is_over_time_with_units():
     frame = ds.isel(batch0=0).to_dataframe()
     assert frame.index.name == "time" and len(frame) == 4
     np.testing.assert_array_equal(frame["fiber_velocity"].values, f[0])
+    named = r.to_xarray(muscles=("soleus", "gastroc"))  # the muscle axis, by name
+    assert named.tendon_force.dims == ("muscle", "time")
+    np.testing.assert_array_equal(named.tendon_force.sel(muscle="gastroc").values, f[1])
+    with pytest.raises(ValueError, match="3 names for a result of batch shape"):
+        r.to_xarray(muscles=("a", "b", "c"))
 
 
 def test_steady_state_view_over_frequencies_and_named_dims():

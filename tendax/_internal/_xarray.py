@@ -93,12 +93,21 @@ def fec_to_xarray(res):
     return _time_series(res, units, "force")
 
 
-def contraction_to_xarray(res):
+def contraction_to_xarray(res, muscles=None):
     """A `tendax.mtu.ContractionResult` as a Dataset over `(batch..., time)` with `time`
-    (s) the save times."""
+    (s) the save times; `muscles` (one name per member of a 1-D batch) makes the batch
+    axis `muscle`, labelled by name."""
     units = {"tendon_force": "N", "fiber_length": "m", "fiber_velocity": "m/s",
              "pennation": "rad", "tendon_length": "m", "mtu_length": "m", "activation": "-"}
-    return _time_series(res, units, "tendon_force")
+    ds = _time_series(res, units, "tendon_force")
+    if muscles is None:
+        return ds
+    names = list(muscles)
+    if ds.sizes.get("batch0") != len(names) or "batch1" in ds.sizes:
+        raise ValueError(f"muscles: {len(names)} names for a result of batch shape "
+                         f"{tuple(v for k, v in ds.sizes.items() if k != 'time')}; give one "
+                         "name per member of a 1-D batch.")
+    return ds.rename({"batch0": "muscle"}).assign_coords(muscle=("muscle", names))
 
 
 def steady_to_xarray(st, dims=None):

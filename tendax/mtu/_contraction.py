@@ -123,10 +123,13 @@ class ContractionResult(eqx.Module):
         """Largest saved `tendon_force` (N)."""
         return jnp.max(self.tendon_force, axis=-1)
 
-    def to_xarray(self):
+    def to_xarray(self, muscles=None):
         """The contraction as an `xarray.Dataset` over `(batch..., time)`, each variable
-        with its `units`; `.to_dataframe()` of it is one row per save time."""
-        return _xarray.contraction_to_xarray(self)
+        with its `units`; `.to_dataframe()` of it is one row per save time. `muscles`
+        (e.g. `OsimMuscles.names`, one per member of a 1-D batch) names the batch axis
+        `muscle`, so `ds.sel(muscle="soleus")` picks one. **Raises:** `ValueError` when
+        the names do not match the batch."""
+        return _xarray.contraction_to_xarray(self, muscles)
 
     def to_sto(self, path, muscles="muscle") -> str:
         """Write the contraction as an OpenSim `.sto` table (`tendax.mtu.write_sto`).
