@@ -81,3 +81,23 @@ def test_every_muscle_of_a_model_along_its_own_length(tmp_path, capsys):
     assert main(["mtu", "contract", "--osim", str(tendax.examples.path("soleus.osim")),
                  "--out", str(out)]) == 2
     assert "needs --lengths" in capsys.readouterr().err
+
+
+def test_a_failed_muscle_of_a_model_is_named(tmp_path, monkeypatch):
+    # The solve's error names a batch index; the command names the muscle (no solve here).
+    import tendax.examples
+    import tendax.mtu
+    from tendax import SolverError
+    from tendax.mtu import write_sto
+
+    def fails(*args, **kwargs):
+        raise SolverError("tendax.mtu.simulate_contraction: the solver ran out of steps "
+                          "(max_steps=5) for batch member 1. Raise max_steps.")
+
+    monkeypatch.setattr(tendax.mtu, "simulate_contraction", fails)
+    t = np.linspace(0.0, 0.1, 5)
+    lengths = write_sto(tmp_path / "L.sto", t, {"soleus": np.full(5, 0.29),
+                                                "tibialis_anterior": np.full(5, 0.33)})
+    with pytest.raises(SolverError, match=r"for muscle 'tibialis_anterior' \(batch member 1\)"):
+        main(["mtu", "contract", "--osim", str(tendax.examples.path("soleus.osim")),
+              "--lengths", lengths, "--out", str(tmp_path / "o"), "--no-figures"])
