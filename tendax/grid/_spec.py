@@ -449,22 +449,15 @@ def rupture_member(p, args, *, failure, fraction, rtol, atol, max_steps):
     `tendax.tendon.rupture_strain` / `rupture_force` (the strain ODE with the collagen
     strain `eps_c` as the independent variable, from 0 to `D^-1(fraction)`), with its
     step count. `args` holds the failure distribution's fields (`"failure.<field>"`)."""
-    from ..tendon._damage import _collagen_rates
-    from ..tendon._stress_strain import _solve, initial_state
+    from ..tendon._damage import rupture_solve
 
     fail = _failure_classes()[failure](
         **{k.removeprefix("failure."): v for k, v in args.items()})
-    u1 = fail.quantile(fraction)
-    y0 = initial_state(p)
-    z0 = jnp.stack([jnp.zeros_like(y0[0]), y0[0], y0[1]])
-    zs, steps, result = _solve(lambda u, z, a: _collagen_rates(u, z, a), z0, u1, u1[None],
-                               p, rtol=rtol, atol=atol, max_steps=max_steps,
-                               adjoint="reverse", throw=False)
-    eps, sigma_f = zs[0, 0], zs[0, 1] * p.E_hat
-    stress = p.V_f * (1 - fraction) * sigma_f + (1 - p.V_f) * p.E_m * eps
+    eps, force, steps, result = rupture_solve(p, fail, fraction, rtol=rtol, atol=atol,
+                                              max_steps=max_steps)
     code = result_code(result)
     ok = code == CODE_SUCCESS
-    return {"rupture_force": jnp.where(ok, p.A_t * stress, jnp.nan),
+    return {"rupture_force": jnp.where(ok, force, jnp.nan),
             "rupture_strain": jnp.where(ok, eps, jnp.nan),
             "num_steps": steps, "result": code}
 

@@ -306,16 +306,27 @@ def _collagen_rates(u, z, p: TendonParams):
 # filter_jit: the tolerances and `max_steps` are static; `fraction` is traced.
 @checked_jit
 def _rupture_point(t: _Tendon, fraction, *, rtol, atol, max_steps, adjoint, throw=False):
-    p, fail = t.params, t.failure
     fraction = eqx.error_if(
         fraction,
         (fraction <= 0) | (fraction >= 1),
         "fraction (of fibrils broken) must lie in (0, 1).",
     )
+    eps, force, _, result = rupture_solve(t.params, t.failure, fraction, rtol=rtol, atol=atol,
+                                          max_steps=max_steps, adjoint=adjoint, throw=throw)
+    return eps, force, result
+
+
+def rupture_solve(p, fail, fraction, *, rtol, atol, max_steps, adjoint="reverse", throw=False):
+    """The one rupture solve (unchecked, unbatched; `rupture_strain`, `rupture_force` and
+    `tendax.grid.rupture_model` call it): the strain ODE with the collagen strain `eps_c`
+    as the independent variable, from 0 to `D^-1(fraction)`.
+
+    **Returns:** `(strain (-), elastic force (N), solver steps, diffrax result)`.
+    """
     u1 = fail.quantile(fraction)
     y0 = initial_state(p)
     z0 = jnp.stack([jnp.zeros_like(y0[0]), y0[0], y0[1]])
-    zs, _, result = _solve(
+    zs, steps, result = _solve(
         lambda u, z, args: _collagen_rates(u, z, args),
         z0,
         u1,
@@ -329,7 +340,7 @@ def _rupture_point(t: _Tendon, fraction, *, rtol, atol, max_steps, adjoint, thro
     )
     eps, sigma_f = zs[0, 0], zs[0, 1] * p.E_hat
     stress = p.V_f * (1 - fraction) * sigma_f + (1 - p.V_f) * p.E_m * eps
-    return eps, p.A_t * stress, result
+    return eps, p.A_t * stress, steps, result
 
 
 def _rupture(params, failure, fraction, rtol, atol, max_steps, adjoint, throw, what):
