@@ -176,3 +176,35 @@ def run_python_blocks(blocks, label: str, tmp_path, timeout: int = 900):
         timeout=timeout, env={**os.environ, "MPLBACKEND": "Agg"},
     )
     return proc.returncode, proc.stderr
+
+
+def opensim_prescribed_rig(osim, muscle, function, *, excitation: float = 1.0,
+                           default=None):
+    """An OpenSim slider rig: ground -> slider -> one body, pulled by `muscle` (already
+    configured, no path points yet) from the origin to the body, so the MTU length is
+    the slider coordinate `x`, prescribed to follow `function` (an OpenSim `Function`
+    of time); a `PrescribedController` holds the excitation constant. `default`: the
+    coordinate's default value. Returns the model with connections finalized."""
+    model = osim.Model()
+    model.setName("one_muscle")
+    body = osim.Body("b", 1.0, osim.Vec3(0), osim.Inertia(1))
+    model.addBody(body)
+    joint = osim.SliderJoint("j", model.getGround(), body)
+    model.addJoint(joint)
+    coord = joint.updCoordinate()
+    coord.setName("x")
+    coord.setRangeMin(-10.0)
+    coord.setRangeMax(10.0)
+    coord.setPrescribedFunction(function)
+    if default is not None:
+        coord.setDefaultValue(float(default))
+    coord.setDefaultIsPrescribed(True)
+    muscle.addNewPathPoint("o", model.getGround(), osim.Vec3(0))
+    muscle.addNewPathPoint("i", body, osim.Vec3(0))
+    model.addForce(muscle)
+    ctrl = osim.PrescribedController()
+    ctrl.addActuator(muscle)
+    ctrl.prescribeControlForActuator(muscle.getName(), osim.Constant(float(excitation)))
+    model.addController(ctrl)
+    model.finalizeConnections()
+    return model

@@ -32,6 +32,7 @@ OpenSim runs: ~12 s for the file on 2 cores, most of it tendax's compile.
 
 import numpy as np
 import pytest
+from helpers import opensim_prescribed_rig
 
 osim = pytest.importorskip("opensim")
 osim.Logger.setLevelString("Warn")  # not one info block per integrate() call
@@ -69,38 +70,17 @@ def _arm26_lengths():
 
 def _rig(source, lengths):
     """One arm26 muscle (all properties but its path) on a slider following `lengths`."""
-    model = osim.Model()
-    model.setName("one_muscle")
-    body = osim.Body("b", 1.0, osim.Vec3(0), osim.Inertia(1))
-    model.addBody(body)
-    joint = osim.SliderJoint("j", model.getGround(), body)
-    model.addJoint(joint)
-    coord = joint.updCoordinate()
-    coord.setName("x")
-    coord.setRangeMin(-10.0)
-    coord.setRangeMax(10.0)
     spline = osim.GCVSpline()  # degree 3, no smoothing: the natural cubic spline
     spline.setDegree(3)
     for t, length in zip(TIMES, lengths, strict=True):
         spline.addPoint(float(t), float(length))
-    coord.setPrescribedFunction(spline)
-    coord.setDefaultValue(float(lengths[0]))
-    coord.setDefaultIsPrescribed(True)
     m = osim.Thelen2003Muscle()
     for i in range(source.getNumProperties()):
         name = source.getPropertyByIndex(i).getName()
         if name not in ("components", "path"):
             m.updPropertyByName(name).assign(source.getPropertyByName(name))
     m.setName("m")
-    m.addNewPathPoint("o", model.getGround(), osim.Vec3(0))
-    m.addNewPathPoint("i", body, osim.Vec3(0))
-    model.addForce(m)
-    ctrl = osim.PrescribedController()
-    ctrl.addActuator(m)
-    ctrl.prescribeControlForActuator("m", osim.Constant(1.0))
-    model.addController(ctrl)
-    model.finalizeConnections()
-    return model, m
+    return opensim_prescribed_rig(osim, m, spline, default=lengths[0]), m
 
 
 def _simulate(source, lengths, fiber_length):

@@ -21,6 +21,7 @@ integrate the same initial state.
 
 import numpy as np
 import pytest
+from helpers import opensim_prescribed_rig
 
 osim = pytest.importorskip("opensim")
 osim.Logger.setLevelString("Warn")  # not one info block per integrate() call
@@ -37,32 +38,13 @@ ALPHA, A_0 = 0.2, 0.02
 
 
 def _model(speed, cls="DeGrooteFregly2016Muscle", excitation=1.0):
-    model = osim.Model()
-    model.setName("one_muscle")
-    body = osim.Body("b", 1.0, osim.Vec3(0), osim.Inertia(1))
-    model.addBody(body)
-    joint = osim.SliderJoint("j", model.getGround(), body)
-    model.addJoint(joint)
-    coord = joint.updCoordinate()
-    coord.setName("x")
-    coord.setRangeMin(-10.0)
-    coord.setRangeMax(10.0)
-    coord.setPrescribedFunction(osim.LinearFunction(float(speed), L_MT0))
-    coord.setDefaultIsPrescribed(True)
     m = getattr(osim, cls)()
     m.setName("m")
     m.set_pennation_angle_at_optimal(ALPHA)
     m.set_default_activation(A_0)
-    m.addNewPathPoint("o", model.getGround(), osim.Vec3(0))
-    m.addNewPathPoint("i", body, osim.Vec3(0))
-    model.addForce(m)
-    ctrl = osim.PrescribedController()
-    ctrl.addActuator(m)
-    ctrl.prescribeControlForActuator("m", osim.Constant(float(excitation)))
-    model.addController(ctrl)
-    model.finalizeConnections()
+    model = opensim_prescribed_rig(osim, m, osim.LinearFunction(float(speed), L_MT0),
+                                   excitation=excitation)
     return model, m
-
 
 def _simulate(speed, cls="DeGrooteFregly2016Muscle", fiber_length=None, excitation=1.0,
               ts=TS):

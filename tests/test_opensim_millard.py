@@ -19,6 +19,7 @@ the same initial state.
 
 import numpy as np
 import pytest
+from helpers import opensim_prescribed_rig
 
 osim = pytest.importorskip("opensim")
 osim.Logger.setLevelString("Warn")  # not one info block per integrate() call
@@ -36,18 +37,6 @@ LABELS = [(0, "fixed end"), (1, "stretch"), (2, "shortening")]
 
 
 def _model(speed, damping, excitation=1.0, setup=None):
-    model = osim.Model()
-    model.setName("one_muscle")
-    body = osim.Body("b", 1.0, osim.Vec3(0), osim.Inertia(1))
-    model.addBody(body)
-    joint = osim.SliderJoint("j", model.getGround(), body)
-    model.addJoint(joint)
-    coord = joint.updCoordinate()
-    coord.setName("x")
-    coord.setRangeMin(-10.0)
-    coord.setRangeMax(10.0)
-    coord.setPrescribedFunction(osim.LinearFunction(float(speed), L_MT0))
-    coord.setDefaultIsPrescribed(True)
     m = osim.Millard2012EquilibriumMuscle()
     m.setName("m")
     m.set_pennation_angle_at_optimal(ALPHA)
@@ -55,16 +44,9 @@ def _model(speed, damping, excitation=1.0, setup=None):
     m.set_fiber_damping(damping)
     if setup is not None:
         setup(m)
-    m.addNewPathPoint("o", model.getGround(), osim.Vec3(0))
-    m.addNewPathPoint("i", body, osim.Vec3(0))
-    model.addForce(m)
-    ctrl = osim.PrescribedController()
-    ctrl.addActuator(m)
-    ctrl.prescribeControlForActuator("m", osim.Constant(float(excitation)))
-    model.addController(ctrl)
-    model.finalizeConnections()
+    model = opensim_prescribed_rig(osim, m, osim.LinearFunction(float(speed), L_MT0),
+                                   excitation=excitation)
     return model, m
-
 
 def _simulate(speed, damping, fiber_length, excitation=1.0):
     model, m = _model(speed, damping, excitation)
