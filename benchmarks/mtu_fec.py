@@ -67,7 +67,7 @@ def main(argv=None) -> int:
             tendax.TendonParams.cat_soleus(eta_t=eta_t, r_a=r_a),
             ts=ts, rtol=rtol, atol=atol,
         )
-        return res.force, res.num_steps
+        return res.tendon_force, res.num_steps
 
     batched = jax.jit(jax.vmap(one))
     args_j = (jnp.asarray(F), jnp.asarray(E), jnp.asarray(R))

@@ -208,3 +208,16 @@ def opensim_prescribed_rig(osim, muscle, function, *, excitation: float = 1.0,
     model.addController(ctrl)
     model.finalizeConnections()
     return model
+
+
+def result_codes(codes):
+    """A batched `diffrax.RESULTS` of the shape of `codes`: 0 successful, 1 max steps
+    reached (for result types built by hand)."""
+    import diffrax
+    import jax
+    import jax.numpy as jnp
+
+    items = {0: diffrax.RESULTS.successful, 1: diffrax.RESULTS.max_steps_reached}
+    flat = [items[int(c)] for c in np.ravel(codes)]
+    stacked = jax.tree.map(lambda *v: jnp.stack(v), *flat)
+    return jax.tree.map(lambda v: v.reshape(np.shape(codes)), stacked)

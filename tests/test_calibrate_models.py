@@ -115,15 +115,15 @@ def mtu_case():
     true = cal.MTUParams.cat_soleus()
     ts = np.linspace(0.0, 1.0, 41)
     fec = tendax.mtu.fixed_end_contraction(true.muscle, true.tendon, t1=1.0, ts=ts)
-    return true, ts, np.asarray(fec.force)
+    return true, ts, np.asarray(fec.tendon_force)
 
 
 def test_mtu_residual_model_matches_fixed_end_contraction(mtu_case):
     true, ts, clean = mtu_case
     # Residuals of the noise-free trace at the true parameters, in units of 1e-5 of the
     # peak (the first loss of a one-step fit reuses the fit's compiled model): the
-    # forward-mode replica of fixed_end_contraction agrees to its rtol (1e-7; measured
-    # 5e-7 of the peak).
+    # forward-mode solve of the same unit with the fit's solver agrees with
+    # fixed_end_contraction to their rtol (1e-8), far below 1e-5 of the peak.
     unit = 1e-5 * np.max(clean)
     res = cal.fit_mtu({"t": ts, "force": clean}, true, noise=unit, steps=1,
                       uncertainty=False, progress=False)

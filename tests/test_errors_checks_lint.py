@@ -17,7 +17,7 @@ GUARDS = {"check_positive", "check_finite", "check_nonnegative"}
 #: (file, function): why a dropped result is right there.
 CONCRETE_ONLY = {
     ("tendax/string/_lyapunov.py", "_check_sweep_args"): "NumPy inputs (np.asarray first)",
-    ("tendax/mtu/_fixed_end.py", "check_dampers"): "runs only when both are concrete",
+    ("tendax/mtu/_contraction.py", "check_dampers"): "runs only when both are concrete",
     ("tendax/mtu/_paths.py", "__init__"): "inside `if is_concrete(...)`",
     ("tendax/muscle/_activation.py", "__init__"): "inside `if is_concrete(...)`",
     ("tendax/dynamics/_lyapunov.py", "lyapunov_spectrum"): "inside `if all(is_concrete(...))`",

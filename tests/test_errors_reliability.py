@@ -60,7 +60,7 @@ def test_stress_strain_under_jit_refuses_bad_fields(field, value):
 def test_fixed_end_contraction_under_jit_refuses_bad_muscle(field, value):
     fn = jax.jit(lambda v: fixed_end_contraction(
         eqx.tree_at(lambda p: getattr(p, field), M, v), T, t1=0.05, ts=jnp.linspace(0, .05, 3),
-        tendon_model="linear").force)
+        tendon_model="linear").tendon_force)
     _raises_at_run(fn, value, match=f"MuscleParams.{field} must be")
 
 
@@ -79,9 +79,9 @@ def test_traced_y0_and_ts_in_simulate():
 
 def test_traced_ts_in_fixed_end_contraction():
     ts = jnp.linspace(0.0, 0.05, 3)
-    eager = fixed_end_contraction(M, T, t1=0.05, ts=ts, tendon_model="linear").force
+    eager = fixed_end_contraction(M, T, t1=0.05, ts=ts, tendon_model="linear").tendon_force
     traced = jax.jit(lambda s: fixed_end_contraction(M, T, t1=0.05, ts=s,
-                                                     tendon_model="linear").force)(ts)
+                                                     tendon_model="linear").tendon_force)(ts)
     np.testing.assert_allclose(traced, eager, rtol=1e-10, atol=1e-12)
 
 
@@ -89,17 +89,17 @@ def test_callable_command():
     ts = jnp.linspace(0.0, 0.2, 5)
     res = fixed_end_contraction(M, T, t1=0.2, ts=ts, tendon_model="linear",
                                 u=lambda t: jnp.where(t < 0.1, 1.0, 0.0))
-    assert res.force.shape == (5,) and float(res.force[2]) > 1.0
+    assert res.tendon_force.shape == (5,) and float(res.tendon_force[2]) > 1.0
 
 
 def test_batched_muscle_through_fixed_end_contraction():
     ts = jnp.linspace(0.0, 0.1, 3)
     batch = eqx.tree_at(lambda p: p.F_max, M, jnp.array([30.0, 36.0]))
     res = fixed_end_contraction(batch, T, t1=0.1, ts=ts, tendon_model="linear")
-    assert res.force.shape == (2, 3)
+    assert res.tendon_force.shape == (2, 3)
     one = fixed_end_contraction(MuscleParams(F_max=30.0), T, t1=0.1, ts=ts,
                                 tendon_model="linear")
-    np.testing.assert_allclose(res.force[0], one.force, rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(res.tendon_force[0], one.tendon_force, rtol=1e-10, atol=1e-12)
 
 
 def test_wrong_order_muscle_and_tendon_is_a_type_error():

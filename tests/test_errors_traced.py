@@ -37,7 +37,7 @@ def _sweep(f0, E):
 def _fec(t1, F_max):
     m = eqx.tree_at(lambda q: q.F_max, tendax.MuscleParams.cat_soleus(), F_max)
     return mtu.fixed_end_contraction(m, tendax.TendonParams.cat_soleus(), t1=t1, ts=TS,
-                                     tendon_model="linear").force[..., -1]
+                                     tendon_model="linear").tendon_force[..., -1]
 
 
 def _contraction(t1, F_max):

@@ -135,9 +135,11 @@ def fake_tendon_curves():
 def fake_fec(scale=1.0):
     ts = np.linspace(0.0, 1.0, 201)
     rise = scale * (1 - np.exp(-ts / 0.05)) * (ts < 0.5)
-    return types.SimpleNamespace(ts=ts, force=35 * rise, muscle_length=0.0408 - 0.004 * rise,
-                                 muscle_velocity=np.gradient(-0.004 * rise, ts), n_a=rise,
-                                 n_e=(ts < 0.5) * 1.0)
+    n_e = (ts < 0.5) * 1.0
+    return types.SimpleNamespace(
+        ts=ts, tendon_force=35 * rise, fiber_length=0.0408 - 0.004 * rise,
+        fiber_velocity=np.gradient(-0.004 * rise, ts), activation=rise,
+        state=np.stack([1.0 - 0.1 * rise, n_e, rise], axis=-1))
 
 
 class FakeTable:

@@ -5,24 +5,19 @@ where the view must put it; the grid's own view is tested in test_grid*.py.
 """
 
 import diffrax
-import jax
-import jax.numpy as jnp
 import numpy as np
 import pytest
+from helpers import result_codes
 
 from tendax.dynamics import LyapunovSpectrum
-from tendax.mtu import ContractionResult, FECResult
+from tendax.mtu import ContractionResult
 from tendax.string import SteadyState, StringParams, SweepResult, load_sweep, save_sweep
 from tendax.tendon import StressStrain
 
 B, F, T, P = 2, 3, 9, 2  # batch, frequencies, samples, Poincaré points
 
 
-def _codes(codes):
-    items = {0: diffrax.RESULTS.successful, 1: diffrax.RESULTS.max_steps_reached}
-    flat = [items[int(c)] for c in np.ravel(codes)]
-    stacked = jax.tree.map(lambda *v: jnp.stack(v), *flat)
-    return jax.tree.map(lambda v: v.reshape(np.shape(codes)), stacked)
+_codes = result_codes
 
 
 @pytest.fixture
@@ -87,19 +82,6 @@ def test_stress_strain_view_has_the_strain_coordinate():
     assert float(ds.sigma_t.sel(strain=0.02).isel(batch0=1)) == vals["sigma_t"][1, 1]
 
 
-def test_fec_view_is_over_time():
-    ts = np.linspace(0, 1, 5)
-    force = np.outer([1.0, 2.0], ts)
-    r = FECResult(ts=np.broadcast_to(ts, (2, 5)), force=force, elastic_force=force,
-                  muscle_length=force, muscle_velocity=force, n_e=force, n_a=force,
-                  tendon_elongation=force, num_steps=np.array([3, 4]),
-                  result=_codes([0, 1]))
-    ds = r.to_xarray()
-    assert ds.force.dims == ("batch0", "time") and ds.time.attrs["units"] == "s"
-    assert float(ds.force.sel(time=0.5).isel(batch0=1)) == 1.0
-    np.testing.assert_array_equal(ds.result.values, [0, 1])
-
-
 def test_sweep_view_has_time_and_cycle_coordinates_and_state_units(sweep):
     ds = sweep.to_xarray()
     # t is a coordinate (each frequency its own times), cycle the shared periods
@@ -132,7 +114,8 @@ def test_contraction_view_is_over_time_with_units():
     f = np.outer([10.0, 20.0], ts)
     r = ContractionResult(ts=np.broadcast_to(ts, (2, 4)), tendon_force=f, fiber_length=f,
                           fiber_velocity=f, pennation=f, tendon_length=f, mtu_length=f,
-                          activation=f, num_steps=np.array([5, 6]), result=_codes([0, 0]))
+                          activation=f, state=f[..., None], num_steps=np.array([5, 6]),
+                          result=_codes([0, 0]))
     ds = r.to_xarray()
     assert ds.tendon_force.dims == ("batch0", "time") and ds.pennation.attrs["units"] == "rad"
     assert float(ds.tendon_force.sel(time=ts[2]).isel(batch0=1)) == f[1, 2]

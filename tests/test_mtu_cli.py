@@ -15,10 +15,12 @@ def test_fec_command_writes_outputs(tmp_path, capsys):
     assert rc == 0
     data = np.load(out / "fec.npz")
     for label in ("linear", "multiscale", "multiscale_trained"):
-        assert data[f"{label}/force"].shape == (1001,)
+        assert data[f"{label}/tendon_force"].shape == (1001,)
+        assert data[f"{label}/state"].shape == (1001, 3)  # (l / l_opt, n_e, n_a)
         # l + x = l_o + x_o [M12, eq. 21] (round-off).
-        np.testing.assert_allclose(data[f"{label}/muscle_length"]
-                                   + data[f"{label}/tendon_elongation"], 0.0408, rtol=1e-14)
+        np.testing.assert_allclose(data[f"{label}/fiber_length"]
+                                   + data[f"{label}/tendon_length"], 0.0408 + 0.055,
+                                   rtol=1e-14)
     summary = json.loads((out / "fec_summary.json").read_text())["runs"]
     # [M12] §4.1: the compliant multiscale tendon lets the muscle shorten more, so the
     # force rises later and the plateau is lower than with the stiffer linear tendon;

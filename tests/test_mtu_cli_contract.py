@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 import pytest
+from helpers import result_codes
 
 from tendax.cli import main
 
@@ -84,20 +85,28 @@ def test_every_muscle_of_a_model_along_its_own_length(tmp_path, capsys):
 
 
 def test_a_failed_muscle_of_a_model_is_named(tmp_path, monkeypatch):
-    # The solve's error names a batch index; the command names the muscle (no solve here).
+    # A failed member is named by its muscle (raise_if_failed with names), and the
+    # command hands the model's muscle names to the solve (no solve here).
     import tendax.examples
     import tendax.mtu
     from tendax import SolverError
+    from tendax._internal._errors import raise_if_failed
     from tendax.mtu import write_sto
 
+    names = ("soleus", "tibialis_anterior")
+    with pytest.raises(SolverError, match=r"for 'tibialis_anterior' \(batch member 1\)"):
+        raise_if_failed(result_codes([0, 1]), what="x", max_steps=5, names=names)
+    seen = {}
+
     def fails(*args, **kwargs):
-        raise SolverError("tendax.mtu.simulate_contraction: the solver ran out of steps "
-                          "(max_steps=5) for batch member 1. Raise max_steps.")
+        seen.update(kwargs)
+        raise SolverError("stop")
 
     monkeypatch.setattr(tendax.mtu, "simulate_contraction", fails)
     t = np.linspace(0.0, 0.1, 5)
     lengths = write_sto(tmp_path / "L.sto", t, {"soleus": np.full(5, 0.29),
                                                 "tibialis_anterior": np.full(5, 0.33)})
-    with pytest.raises(SolverError, match=r"for muscle 'tibialis_anterior' \(batch member 1\)"):
+    with pytest.raises(SolverError, match="stop"):
         main(["mtu", "contract", "--osim", str(tendax.examples.path("soleus.osim")),
               "--lengths", lengths, "--out", str(tmp_path / "o"), "--no-figures"])
+    assert tuple(seen["names"]) == names

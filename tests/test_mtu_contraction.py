@@ -128,17 +128,21 @@ def test_degroote_outputs_consistent(degroote_batch):
     assert res.peak_force().shape == (3,)
 
 
-def test_hill_linear_tendon_is_fixed_end_contraction():
-    """[M12] muscle + linear collagen tendon + fixed length = `fixed_end_contraction`."""
+def test_equilibrium_start_of_the_fixed_end_unit_is_the_m12_rest():
+    """[M12] muscle + linear collagen tendon at `l_MT = l_o + x_o`: the default start
+    (the fiber in equilibrium at zero activation, by bisection and one implicit Newton
+    step) is the rest state `l = l_o` that `fixed_end_contraction` starts from."""
     m, t = MuscleParams(), TendonParams()
     ts = np.linspace(0.0, 0.6, 13)
     ref = fixed_end_contraction(m, t, t1=0.6, ts=ts, tendon_model="linear")
     res = simulate_contraction(MuscleTendonUnit(m, CollagenTendon(t, "linear")),
                                FixedLength(m.l_o + t.x_o), t1=0.6, ts=ts)
-    # Two states (eps_t vs l/l_opt) at rtol 1e-8: measured 1.2e-7 of the peak force.
-    assert np.max(np.abs(res.tendon_force - ref.force)) / np.max(ref.force) < 1e-6
-    np.testing.assert_allclose(res.fiber_length, ref.muscle_length, rtol=1e-8)
-    np.testing.assert_allclose(res.activation, ref.n_a, atol=1e-8)
+    np.testing.assert_allclose(res.fiber_length[0], m.l_o, rtol=1e-15)
+    # The same vector field from starts equal to round-off (9e-17 N apart): the step
+    # sequences part, so the two agree to the solver's tolerance (rtol 1e-8), measured
+    # 2.9e-8 of the peak force.
+    assert np.max(np.abs(res.tendon_force - ref.tendon_force)) / np.max(ref.tendon_force) < 2e-7
+    np.testing.assert_allclose(res.state, ref.state, rtol=0, atol=1e-8)
 
 
 def test_paths_and_files(tmp_path):

@@ -163,17 +163,17 @@ def test_against_scipy_reference(params, law, ts, model):
     # force 1.8e-8 / 3.2e-8 of the peak, speed 1.5e-7 / 4.8e-8 of the peak speed
     # (linear / multiscale). 1e-6 leaves room for solver-setting changes and is far
     # below any modelling error (a 1 % change of any parameter moves the force > 1e-3).
-    np.testing.assert_allclose(res.force, ref["force"], rtol=0, atol=1e-6 * peak)
+    np.testing.assert_allclose(res.tendon_force, ref["force"], rtol=0, atol=1e-6 * peak)
     vscale = np.max(np.abs(ref["muscle_velocity"]))
-    np.testing.assert_allclose(res.muscle_velocity, ref["muscle_velocity"], rtol=0,
+    np.testing.assert_allclose(res.fiber_velocity, ref["muscle_velocity"], rtol=0,
                                atol=1e-6 * vscale)
     # n_a just after the jump at 0.5 s: both rtol-1e-10 solves carry ~1e-8 global error
     # there (measured against rtol 1e-11 runs), so 5e-8 absolute.
-    np.testing.assert_allclose(res.n_a, ref["n_a"], rtol=0, atol=5e-8)
-    np.testing.assert_allclose(res.tendon_elongation, tendon.x_o * ref["eps"], rtol=0,
+    np.testing.assert_allclose(res.activation, ref["n_a"], rtol=0, atol=5e-8)
+    np.testing.assert_allclose(res.tendon_length - tendon.x_o, tendon.x_o * ref["eps"], rtol=0,
                                atol=1e-6 * np.max(tendon.x_o * ref["eps"]))
     # Geometry [M12, eq. 21]: l + x = l_o + x_o at every save time (round-off).
-    np.testing.assert_allclose(res.muscle_length + res.tendon_elongation, muscle.l_o,
+    np.testing.assert_allclose(res.fiber_length + res.tendon_length, muscle.l_o + tendon.x_o,
                                rtol=1e-14)
 
 
@@ -187,12 +187,12 @@ def test_plateau_balance(params, law, ts):
     for model in ("linear", "multiscale"):
         res = _fec(muscle, tendon, ts, model)
         i = int(np.argmin(np.abs(ts - 0.5)))
-        v = np.asarray(res.muscle_velocity)
+        v = np.asarray(res.fiber_velocity)
         assert abs(v[i]) < 1e-3 * np.max(np.abs(v))
-        l = res.muscle_length[i]
-        lhs = (muscle.F_max * res.n_a[i] * tendax.muscle.force_length(muscle, l)
+        l = res.fiber_length[i]
+        lhs = (muscle.F_max * res.activation[i] * tendax.muscle.force_length(muscle, l)
                + tendax.muscle.passive_force(muscle, l))
-        eps = float(res.tendon_elongation[i] / tendon.x_o)
+        eps = float(res.tendon_length[i] / tendon.x_o - 1.0)
         F_kt = law(eps) if model == "multiscale" else linear_tendon_force(tendon)(eps)
         np.testing.assert_allclose(lhs, F_kt, rtol=2e-3)
 
@@ -208,9 +208,9 @@ def test_long_tetanus_equilibrium_linear(params):
     fl = lambda l: math.exp(-(((l - 0.0408) / (0.0408 * 0.35)) ** 2))  # noqa: E731
     l_eq = scipy.optimize.brentq(lambda l: 36.0 * fl(l) - k * (0.0408 - l), 0.02, 0.0408,
                                  xtol=1e-16)
-    np.testing.assert_allclose(res.force[-1], k * (0.0408 - l_eq), rtol=1e-8)
-    np.testing.assert_allclose(res.muscle_length[-1], l_eq, rtol=1e-9)
-    assert abs(float(res.muscle_velocity[-1])) < 1e-10
+    np.testing.assert_allclose(res.tendon_force[-1], k * (0.0408 - l_eq), rtol=1e-8)
+    np.testing.assert_allclose(res.fiber_length[-1], l_eq, rtol=1e-9)
+    assert abs(float(res.fiber_velocity[-1])) < 1e-10
 
 
 def test_long_tetanus_equilibrium_multiscale(params, law):
@@ -220,11 +220,11 @@ def test_long_tetanus_equilibrium_multiscale(params, law):
     muscle, tendon = params
     ts = np.linspace(0.0, 2.0, N_TS)
     res = _fec(muscle, tendon, ts, "multiscale", u=tendax.muscle.tetanus(2.0))
-    l = res.muscle_length[-1]
-    F_kt = law(float(res.tendon_elongation[-1] / tendon.x_o))
+    l = res.fiber_length[-1]
+    F_kt = law(float(res.tendon_length[-1] / tendon.x_o - 1.0))
     np.testing.assert_allclose(muscle.F_max * tendax.muscle.force_length(muscle, l), F_kt,
                                rtol=1e-8)
-    np.testing.assert_allclose(res.force[-1], F_kt, rtol=1e-8)
+    np.testing.assert_allclose(res.tendon_force[-1], F_kt, rtol=1e-8)
 
 
 def test_linear_table_is_eq_11(params):

@@ -10,7 +10,7 @@ import pytest
 import scipy.optimize
 
 import tendax
-from tendax.mtu import fixed_end_contraction, solve_velocity
+from tendax.mtu import fiber_velocity_root, fixed_end_contraction
 
 RTOL, ATOL = 1e-10, 1e-12  # same settings as test_mtu_reference: one forward compile
 TS = np.linspace(0.0, 1.0, 1001)
@@ -56,7 +56,9 @@ def test_vmap_equals_loop():
     # separate calls. Batched, the members' step sequences may differ from the
     # unbatched ones in the last bits (batched linear algebra rounds differently and
     # an accept/reject decision can flip), so they agree to the solvers' global error,
-    # ~1e-8 of the force at rtol 1e-10 (measured: 7e-9); bound 3e-8 of F_max.
+    # ~1e-8 of the force at rtol 1e-10 (measured: 7e-9); bound 3e-8 of F_max. The fiber
+    # length (the state l / l_opt, error-controlled at rtol 1e-10): measured 1.0e-9
+    # relative, bound 3e-9.
     F = jnp.array([30.0, 36.0, 42.0])
     eta = jnp.array([2.0, 4.0, 6.0])
     ra = jnp.array([0.06, 0.075, 0.09])
@@ -67,22 +69,22 @@ def test_vmap_equals_loop():
             tendax.TendonParams.cat_soleus(eta_t=eta_t, r_a=r_a),
             ts=TS, rtol=RTOL, atol=ATOL,
         )
-        return res.force, res.muscle_length
+        return res.tendon_force, res.fiber_length
 
     forces, lengths = jax.vmap(one)(F, eta, ra)
     for i in range(3):
         f_i, l_i = one(float(F[i]), float(eta[i]), float(ra[i]))
         np.testing.assert_allclose(forces[i], f_i, rtol=0, atol=3e-8 * float(F[i]))
-        np.testing.assert_allclose(lengths[i], l_i, rtol=1e-9)
+        np.testing.assert_allclose(lengths[i], l_i, rtol=3e-9)
 
 
-def test_solve_velocity_root_and_ift():
+def test_m12_fiber_velocity_root_and_ift():
     # The bracketed Newton root against brentq (1e-14 m/s, round-off), and its
     # implicit-function-theorem derivatives against central differences (rtol 1e-6).
     muscle = tendax.MuscleParams.cat_soleus()
     f_v = jax.jit(lambda s: tendax.muscle.force_velocity(muscle, s))
-    solve = jax.jit(lambda A, G, c: solve_velocity(A, G, c, muscle))
-    grad = jax.jit(jax.grad(lambda A, G, c: solve_velocity(A, G, c, muscle),
+    solve = jax.jit(lambda A, G, c: fiber_velocity_root(A, G, c, muscle))
+    grad = jax.jit(jax.grad(lambda A, G, c: fiber_velocity_root(A, G, c, muscle),
                             argnums=(0, 1, 2)))
     cases = [(30.0, -5.0, 12.0), (30.0, 3.0, 12.0), (0.5, -20.0, 12.0), (0.0, -2.0, 12.0),
              (20.0, -0.1, 8.0)]
@@ -121,7 +123,8 @@ def test_solve_velocity_root_and_ift():
         ({}, {}, dict(t1=-1.0), "t1"),
         ({}, {}, dict(t1=0.5, ts=np.linspace(0, 1, 11)), "ts"),
         ({}, {}, dict(tendon_model="elastic"), "tendon_model"),
-        ({}, {}, dict(u=3.0), "u must be"),
+        ({}, {}, dict(u=3.0), r"u must lie in \[0, 1\]"),
+        ({}, {}, dict(u="tetanus"), "u must be None"),
     ],
 )
 def test_bad_input(muscle_kw, tendon_kw, call_kw, match):

@@ -28,14 +28,18 @@ def test_string_solve_vmapped_equals_batched_simulate():
     assert np.all(np.abs(np.asarray(by_hand) - np.asarray(checked)) <= 1e-6 * amp)
 
 
+def _fixed_end_by_hand(params, ts):
+    unit, path = tendax.mtu.fixed_end_unit(params, "linear")
+    return tendax.mtu.solve_contraction(unit, path, ts, 0.1, initial="slack_tendon")
+
+
 def test_mtu_solve_vmapped_equals_batched_fixed_end_contraction():
     ts = jnp.linspace(0.0, 0.1, 3)
     F_max = jnp.array([30.0, 36.0])
     base = MTUParams.cat_soleus()
-    by_hand = jax.jit(jax.vmap(
-        lambda f: tendax.mtu.solve(eqx.tree_at(lambda p: p.muscle.F_max, base, f), ts, 0.1,
-                                   tendon_model="linear").force))(F_max)
+    by_hand = jax.jit(jax.vmap(lambda f: _fixed_end_by_hand(
+        eqx.tree_at(lambda p: p.muscle.F_max, base, f), ts).tendon_force))(F_max)
     muscles = eqx.tree_at(lambda p: p.F_max, tendax.MuscleParams(), F_max)
     checked = tendax.mtu.fixed_end_contraction(muscles, tendax.TendonParams(), t1=0.1, ts=ts,
-                                               tendon_model="linear").force
+                                               tendon_model="linear").tendon_force
     np.testing.assert_allclose(by_hand, checked, rtol=1e-8, atol=1e-10)

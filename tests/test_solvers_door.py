@@ -203,7 +203,7 @@ def test_traced_ts_under_jit_matches_eager(string_eager):
 
 
 def _fec(muscle, ts):
-    return fixed_end_contraction(muscle, T, t1=0.1, ts=ts, tendon_model="linear", **KW).force
+    return fixed_end_contraction(muscle, T, t1=0.1, ts=ts, tendon_model="linear", **KW).tendon_force
 
 
 def test_fixed_end_contraction_traced_ts_under_jit_matches_eager():

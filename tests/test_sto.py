@@ -4,11 +4,9 @@ No solves: the tables are built from known numbers, so every value read back can
 compared exactly (the writer prints 17 significant digits).
 """
 
-import diffrax
-import jax
-import jax.numpy as jnp
 import numpy as np
 import pytest
+from helpers import result_codes
 
 from tendax.mtu import ContractionResult, read_sto, write_sto
 
@@ -77,7 +75,7 @@ def test_written_table_reads_back_exactly(tmp_path):
 
 
 def _codes(n):
-    return jax.tree.map(lambda *v: jnp.stack(v), *[diffrax.RESULTS.successful] * n)
+    return result_codes([0] * n)
 
 
 def test_contraction_result_as_sto_per_muscle(tmp_path):
@@ -85,7 +83,8 @@ def test_contraction_result_as_sto_per_muscle(tmp_path):
     f = np.outer([1.0, 2.0], 100 * ts + 1)
     res = ContractionResult(ts=np.broadcast_to(ts, (2, 5)), tendon_force=f, fiber_length=f / 1e3,
                             fiber_velocity=f, pennation=f / 1e3, tendon_length=f, mtu_length=f,
-                            activation=f / 100, num_steps=np.array([3, 4]), result=_codes(2))
+                            activation=f / 100, state=f[..., None], num_steps=np.array([3, 4]),
+                            result=_codes(2))
     table = read_sto(res.to_sto(tmp_path / "c.sto", muscles=("soleus", "gastroc")))
     assert table.muscles() == ("soleus", "gastroc")
     np.testing.assert_array_equal(table.muscle_column("gastroc", "tendon_force"), f[1])

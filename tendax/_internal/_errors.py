@@ -45,7 +45,7 @@ def result_code(result):
     )
 
 
-def raise_if_failed(result, *, what: str, max_steps: int) -> None:
+def raise_if_failed(result, *, what: str, max_steps: int, names=None) -> None:
     """Raise `SolverError` if a (possibly batched) diffrax result is not success.
 
     A traced result (inside the caller's `jax.jit`/`vmap`/`grad`) cannot be read now
@@ -57,8 +57,10 @@ def raise_if_failed(result, *, what: str, max_steps: int) -> None:
     - `result`: a `diffrax.RESULTS` item, possibly batched.
     - `what`: a description of the solve for the message.
     - `max_steps`: the step budget the solve ran with.
+    - `names`: one name per member of a 1-D batch (e.g. muscles), or None.
 
-    **Raises:** `SolverError` naming the first failing batch member and what to change.
+    **Raises:** `SolverError` naming the first failing batch member (by its name when
+    `names` are given) and what to change.
     """
     if not all(is_concrete(x) for x in jax.tree_util.tree_leaves(result)):
         return
@@ -66,15 +68,17 @@ def raise_if_failed(result, *, what: str, max_steps: int) -> None:
     if np.all(ok):
         return
     bad = int(np.argmax(~ok.reshape(-1)))
+    member = (f"batch member {bad}" if names is None or len(names) != ok.size
+              else f"{names[bad]!r} (batch member {bad})")
     # The failing member's item: index the (batched) enumeration as a pytree.
     item = jax.tree_util.tree_map(lambda v: jnp.reshape(v, -1)[bad], result)
     if bool(item == diffrax.RESULTS.max_steps_reached):
         raise SolverError(
-            f"{what}: the solver ran out of steps (max_steps={max_steps}) for batch "
-            f"member {bad}. Raise max_steps, shorten t1, or loosen rtol/atol."
+            f"{what}: the solver ran out of steps (max_steps={max_steps}) for {member}. "
+            "Raise max_steps, shorten t1, or loosen rtol/atol."
         )
     message = str(diffrax.RESULTS[item]).rstrip(".")
-    raise SolverError(f"{what}: the solve failed for batch member {bad}: {message}.")
+    raise SolverError(f"{what}: the solve failed for {member}: {message}.")
 
 
 #: A solve warns (`ToleranceWarning`) when its whole solution stays below this many

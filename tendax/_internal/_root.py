@@ -1,10 +1,9 @@
 """A Newton iteration kept inside a sign bracket, for a scalar increasing residual.
 
-Shared by the [M12] muscle-velocity solve (`tendax.muscle.solve_velocity`) and the
-general MTU's fiber-velocity solve (`tendax.mtu.fiber_velocity_root`): both solve
-`e(v) = A f_v(v) + G + c v = 0` with `e` increasing in `v`. Only the primal
-iteration lives here; each caller differentiates its root by the implicit-function
-theorem (a `jax.custom_jvp`), never through the loop.
+Used by the muscle-tendon unit's fiber-velocity solve (`tendax.mtu.fiber_velocity_root`):
+`e(v) = A f_v(v) + G + c v = 0` with `e` increasing in `v`. Only the primal iteration
+lives here; the caller differentiates its root by the implicit-function theorem (a
+`jax.custom_jvp`), never through the loop.
 """
 
 from __future__ import annotations

@@ -85,14 +85,6 @@ def stress_strain_to_xarray(ss):
     return xr.Dataset(data, coords=coords)
 
 
-def fec_to_xarray(res):
-    """A `tendax.mtu.FECResult` as a Dataset over `(batch..., time)` with `time` (s)
-    the save times."""
-    units = {"force": "N", "elastic_force": "N", "muscle_length": "m",
-             "muscle_velocity": "m/s", "n_e": "-", "n_a": "-", "tendon_elongation": "m"}
-    return _time_series(res, units, "force")
-
-
 def contraction_to_xarray(res, muscles=None):
     """A `tendax.mtu.ContractionResult` as a Dataset over `(batch..., time)` with `time`
     (s) the save times; `muscles` (one name per member of a 1-D batch) makes the batch

@@ -126,15 +126,13 @@ class StringResiduals(AbstractShootingResiduals):
         solve as `predict`)."""
         import diffrax
 
-        from ..solvers import integrate
-        from ..string._model import vector_field
+        from ..string import solve
 
-        ys, _, _ = integrate(
-            vector_field, y0, t1, ts, (params, data["freq"], self.forcing),
+        ys = solve(
+            params, data["freq"], t1, ts, y0, forcing=self.forcing,
             solver=_fit_solver(self.solver), rtol=self.rtol, atol=self.atol,
-            max_steps=self.max_steps, dt0=1e-4 / data["freq"], t0=t0,
-            adjoint=diffrax.ForwardMode(),
-        )
+            max_steps=self.max_steps, adjoint=diffrax.ForwardMode(), t0=t0,
+        ).ys
         return ys[:, :2], ys
 
     def shooting_guess(self, params, data, idx):
@@ -312,8 +310,8 @@ class MTUResiduals(AbstractShootingResiduals):
     vector field, tendon table, solver and controller) in forward mode."""
 
     tendon_model: str = "multiscale"
-    rtol: float = 1e-7
-    atol: float = 1e-9
+    rtol: float = 1e-8
+    atol: float = 1e-10
     max_steps: int = 16_384
     jac_mode = "forward"
 
@@ -323,7 +321,9 @@ class MTUResiduals(AbstractShootingResiduals):
 
     def record(self, data):
         """Times, observations `(N, 1)`, scale, initial state (rest), end time (the
-        record interface of `fit_shooting`)."""
+        record interface of `fit_shooting`). The shooting state is `(eps_t, n_e, n_a)`
+        with the tendon strain `eps_t = (x - x_o) / x_o` in place of the fiber length:
+        at rest it is 0 whatever the parameters, and all three are O(0.01-1)."""
         return {"ts": data["ts"], "obs": data["force"][:, None],
                 "scale": jnp.reshape(data["scale"], (1,)), "y0": jnp.zeros(3),
                 "t1": data["t1"]}
@@ -337,22 +337,31 @@ class MTUResiduals(AbstractShootingResiduals):
     def _solve(self, params, ts, t1, **start):
         import diffrax
 
-        from ..mtu import solve
+        from ..mtu import fixed_end_unit, solve_contraction
 
         # table_throw=False: a failed table solve gives a NaN loss (the line search
         # backs off) instead of an error in the middle of a fit.
-        return solve(
-            params, ts, t1, tendon_model=self.tendon_model, solver=_fit_solver(None),
-            rtol=self.rtol, atol=self.atol, max_steps=self.max_steps,
-            adjoint=diffrax.ForwardMode(), table_throw=False, **start,
+        return solve_contraction(
+            *fixed_end_unit(params, self.tendon_model), ts, t1, initial="slack_tendon",
+            solver=_fit_solver(None), rtol=self.rtol, atol=self.atol,
+            max_steps=self.max_steps, adjoint=diffrax.ForwardMode(), table_throw=False,
+            **start,
         )
+
+    @staticmethod
+    def _shooting_state(params, res):
+        """`(eps_t, n_e, n_a)` `(m, 3)` of a fixed-end `ContractionResult`
+        ([M12, eq. 21]: `x - x_o = l_o - l`)."""
+        eps = (params.muscle.l_o - res.fiber_length) / params.tendon.x_o
+        return jnp.concatenate([eps[:, None], res.state[:, 1:]], axis=-1)
 
     def segment(self, params, data, t0, t1, y0, ts):
         """Force `(m, 1)` and states `(eps_t, n_e, n_a)` `(m, 3)` at `ts` from the state
         `y0` at `t0` (the solve of `predict`, started mid-record)."""
-        res = self._solve(params, ts, t1, y0=y0, t0=t0)
-        eps = res.tendon_elongation / params.tendon.x_o
-        return res.force[:, None], jnp.stack([eps, res.n_e, res.n_a], axis=-1)
+        l = params.muscle.l_o - params.tendon.x_o * y0[0]
+        start = jnp.concatenate([jnp.reshape(l / params.muscle.l_opt, (1,)), y0[1:]])
+        res = self._solve(params, ts, t1, y0=start, t0=t0)
+        return res.tendon_force[:, None], self._shooting_state(params, res)
 
     def shooting_guess(self, params, data, idx):
         """States `(len(idx), 3)` at the samples `idx` of the solve at `params` (the
@@ -362,13 +371,12 @@ class MTUResiduals(AbstractShootingResiduals):
         fec = fixed_end_contraction(params.muscle, params.tendon, t1=float(data["t1"]),
                                     ts=np.asarray(data["ts"]),
                                     tendon_model=self.tendon_model)
-        eps = np.asarray(fec.tendon_elongation) / float(params.tendon.x_o)
-        ys = np.stack([eps, np.asarray(fec.n_e), np.asarray(fec.n_a)], axis=-1)
+        ys = np.asarray(self._shooting_state(params, fec))
         return ys[np.asarray(idx, dtype=int)]
 
     def predict(self, params, data):
         """Model MTU force `F = F_kt(x) + eta_t x'` (N) at `data["ts"]` [M12, eq. 20]."""
-        return self._solve(params, data["ts"], data["t1"]).force
+        return self._solve(params, data["ts"], data["t1"]).tendon_force
 
     def __call__(self, params, data):
         return (self.predict(params, data) - data["force"]) / data["scale"]
@@ -393,7 +401,7 @@ MTU_SEGMENTS = 4
 
 
 def fit_mtu(data, params0=None, *, free=MTU_FREE, tendon_model="multiscale", t1=None,
-            noise=None, rtol=1e-7, atol=1e-9, n_starts=1, method="single", n_segments=None,
+            noise=None, rtol=1e-8, atol=1e-10, n_starts=1, method="single", n_segments=None,
             **kwargs):
     """Fit muscle and tendon fields (default `F_max`, `eta_t`) to a fixed-end force trace.
 

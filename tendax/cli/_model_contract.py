@@ -7,7 +7,6 @@ from __future__ import annotations
 import argparse
 import json
 import pathlib
-import re
 
 
 def run_model_contract(args: argparse.Namespace) -> int:
@@ -22,7 +21,6 @@ def run_model_contract(args: argparse.Namespace) -> int:
     import jax.numpy as jnp
     import numpy as np
 
-    from .._internal._errors import SolverError
     from .._internal._sto import read_sto
     from ..mtu import SplineLength, from_osim, simulate_contraction
     from ..mtu._paths import excitation_from_csv
@@ -57,13 +55,8 @@ def run_model_contract(args: argparse.Namespace) -> int:
     else:
         excitation = excitation_from_csv(args.excitation_csv) if args.excitation_csv else 1.0
     ts = jnp.linspace(0.0, t1, args.samples)
-    try:
-        res = simulate_contraction(muscles.unit, path, t1=t1, ts=ts, excitation=excitation,
-                                   rtol=args.rtol, atol=args.atol)
-    except SolverError as err:  # name the muscle, not only its batch index
-        raise SolverError(re.sub(r"batch member (\d+)",
-                                 lambda m: f"muscle {muscles.names[int(m[1])]!r} (batch "
-                                           f"member {m[1]})", str(err))) from None
+    res = simulate_contraction(muscles.unit, path, t1=t1, ts=ts, excitation=excitation,
+                               rtol=args.rtol, atol=args.atol, names=muscles.names)
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     res.to_sto(out / "contract.sto", muscles=muscles.names)

@@ -9,9 +9,6 @@ import pathlib
 
 from ._args import input_file
 
-FIELDS = ("ts", "force", "muscle_length", "muscle_velocity", "n_e", "n_a",
-          "tendon_elongation")
-
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register `tendax mtu fec`."""
@@ -103,6 +100,9 @@ def _add_contract(actions) -> None:
 
 CONTRACT_FIELDS = ("ts", "tendon_force", "fiber_length", "fiber_velocity", "pennation",
                    "tendon_length", "mtu_length", "activation")
+FEC_FIELDS = CONTRACT_FIELDS + ("state",)
+"""The arrays of `fec.npz` per run: a `ContractionResult`'s (the [M12] state
+`(l / l_opt, n_e, n_a)` last)."""
 
 
 def run_contract(args: argparse.Namespace) -> int:
@@ -203,17 +203,18 @@ def run_contract(args: argparse.Namespace) -> int:
     return 0
 
 
-def summarize(res) -> dict:
-    """Peak force (N), its time (s), time to half peak (s), elongation at the peak (mm)."""
+def summarize(res, x_o) -> dict:
+    """Peak force (N), its time (s), time to half peak (s), tendon elongation at the peak
+    (mm, from the rest length `x_o`, m), muscle length at the peak (mm)."""
     import numpy as np
 
-    i = int(np.argmax(np.asarray(res.force)))
+    i = int(np.argmax(np.asarray(res.tendon_force)))
     return {
-        "peak_force_N": float(res.force[i]),
+        "peak_force_N": float(res.tendon_force[i]),
         "time_of_peak_s": float(res.ts[i]),
         "time_to_half_peak_s": float(res.time_to_fraction(0.5)),
-        "elongation_at_peak_mm": 1e3 * float(res.tendon_elongation[i]),
-        "muscle_length_at_peak_mm": 1e3 * float(res.muscle_length[i]),
+        "elongation_at_peak_mm": 1e3 * (float(res.tendon_length[i]) - float(x_o)),
+        "muscle_length_at_peak_mm": 1e3 * float(res.fiber_length[i]),
         "num_steps": int(res.num_steps),
     }
 
@@ -222,9 +223,10 @@ def run_fec(args: argparse.Namespace) -> int:
     """Run the comparisons, write `fec.npz`, `fec_summary.json` and the figures.
 
     `fec.npz` holds, for every run label `L` (`linear`, `multiscale`,
-    `multiscale_trained` or `linear_trained`), the arrays `L/ts` (s), `L/force` (N),
-    `L/muscle_length` (m), `L/muscle_velocity` (m/s), `L/n_e`, `L/n_a` (-),
-    `L/tendon_elongation` (m).
+    `multiscale_trained` or `linear_trained`), the `FEC_FIELDS` of its
+    `ContractionResult`: `L/ts` (s), `L/tendon_force` (N), `L/fiber_length` (m),
+    `L/fiber_velocity` (m/s), `L/pennation` (rad), `L/tendon_length` (m),
+    `L/mtu_length` (m), `L/activation` (-), `L/state` (`(l / l_opt, n_e, n_a)`, -).
     """
     import jax.numpy as jnp
     import numpy as np
@@ -246,9 +248,9 @@ def run_fec(args: argparse.Namespace) -> int:
     runs[f"{trained_model}_trained"] = fixed_end_contraction(
         muscle, trained, tendon_model=trained_model, **kw)
     np.savez(out / "fec.npz", **{f"{label}/{f}": np.asarray(getattr(r, f))
-                                  for label, r in runs.items() for f in FIELDS})
+                                  for label, r in runs.items() for f in FEC_FIELDS})
     summary = {"trained_changes": TRAINED_CHANGES,
-               "runs": {label: summarize(r) for label, r in runs.items()}}
+               "runs": {label: summarize(r, tendon.x_o) for label, r in runs.items()}}
     (out / "fec_summary.json").write_text(json.dumps(summary, indent=2))
     print(f"{'run':<22}{'peak F (N)':>12}{'t_half (ms)':>13}{'elong. (mm)':>13}")
     for label, s in summary["runs"].items():

@@ -321,11 +321,12 @@ def tendon_model(params=None, *, strains=(0.01, 0.02, 0.04), law: str = "multisc
 
 def mtu_member(p, args, *, t1, n_save, tendon_model, rtol, atol, max_steps):
     """Peak force and time to half the peak of one fixed-end contraction [M12 §3.3]."""
-    from ..mtu._fixed_end import solve
+    from ..mtu import fixed_end_unit, solve_contraction
 
     ts = jnp.linspace(0.0, t1, n_save)
-    r = solve(p, ts, t1, tendon_model=tendon_model, rtol=rtol, atol=atol,
-              max_steps=max_steps, throw=False, table_throw=False)
+    r = solve_contraction(*fixed_end_unit(p, tendon_model), ts, t1, initial="slack_tendon",
+                          rtol=rtol, atol=atol, max_steps=max_steps, throw=False,
+                          table_throw=False)
     code = result_code(r.result)
     ok = code == CODE_SUCCESS
     return {
@@ -341,11 +342,12 @@ def mtu_model(params=None, *, t1: float = 1.0, n_save: int = 1001,
     """The muscle-tendon unit in fixed-end contraction [M12 §3.3, eqs. 19-22] as a
     `GridModel` (axes: any float field of `MTUParams`, dotted: `"muscle.F_max"`,
     `"tendon.eta_t"`); per member the peak force (N) and the time to half the peak
-    (s) of the default tetanus, from `tendax.mtu.solve` (saved at `n_save` times).
+    (s) of the default tetanus, from `tendax.mtu.solve_contraction` of
+    `tendax.mtu.fixed_end_unit` (saved at `n_save` times).
 
     **Raises:** `ValueError` for non-scalar `params`, `t1 <= 0`, bad counts.
     """
-    from ..mtu._fixed_end import TENDON_MODELS
+    from ..mtu import TENDON_MODELS
     from ..mtu._params import MTUParams
 
     check_choice("tendon_model", tendon_model, TENDON_MODELS)

@@ -33,7 +33,13 @@ from .._internal._errors import (
     warn_if_implausible,
 )
 from .._internal._root import bracketed_newton
-from .._internal._validate import tolerance_arrays
+from .._internal._validate import (
+    check_choice,
+    check_positive,
+    check_ts,
+    is_concrete,
+    tolerance_arrays,
+)
 from ..muscle._activation import Command, Pulse, Samples
 from ..muscle._degroote import DeGrooteParams
 from ..muscle._interface import AbstractMuscle
@@ -41,7 +47,6 @@ from ..muscle._millard import MillardParams
 from ..muscle._params import MuscleParams
 from ..muscle._thelen import ThelenParams
 from ..solvers import integrate, make_solver
-from ._fixed_end import all_concrete, check_dampers, check_save_times
 from ._paths import FixedLength, LengthPath, SampledLength, SplineLength
 from ._tendons import (
     TENDON_LAWS,
@@ -52,7 +57,15 @@ MUSCLE_MODELS = (MuscleParams, DeGrooteParams, ThelenParams, MillardParams)
 """The muscle models tendax has (each an `AbstractMuscle`)."""
 
 SOLVER_PRESET = "newton"
-"""Solver preset (as the fixed-end contraction: Kvaerno5 with full Newton stages)."""
+"""The solver preset (`tendax.solvers.PRESETS`): full Newton stages, since the Jacobian
+of this vector field changes fast when the activation switches (see
+`tendax.solvers.newton_root_finder` for the measurements)."""
+
+DEFAULT_SOLVER = make_solver(None, preset=SOLVER_PRESET)
+"""The solver `solver=None` gives: Kvaerno5 with full Newton stages."""
+
+INITIAL_STATES = ("equilibrium", "slack_tendon")
+"""How a contraction starts (`solve_contraction(initial=...)`)."""
 
 
 class MuscleTendonUnit(eqx.Module):
@@ -114,6 +127,10 @@ class ContractionResult(eqx.Module):
     """Prescribed `l_MT` (m)."""
     activation: Array
     """Activation (-)."""
+    state: Array
+    """The integrated state `(l / l_opt, activation state...)` (-), last axis: what
+    `solve_contraction(y0=...)` takes; for the [M12] muscle `(l / l_opt, n_e, n_a)`
+    with the neural excitation `n_e`."""
     num_steps: Array
     """Solver steps."""
     result: diffrax.RESULTS
@@ -122,6 +139,16 @@ class ContractionResult(eqx.Module):
     def peak_force(self):
         """Largest saved `tendon_force` (N)."""
         return jnp.max(self.tendon_force, axis=-1)
+
+    def time_to_fraction(self, fraction=0.5):
+        """First time (s) the tendon force reaches `fraction` of its peak, linearly
+        interpolated between save times (differentiable through the interpolation). For
+        one trajectory; map over a batch with `jax.vmap`."""
+        F, ts = self.tendon_force, self.ts
+        target = fraction * jnp.max(F)
+        i = jnp.clip(jnp.argmax(F >= target), 1, F.shape[-1] - 1)
+        w = (target - F[i - 1]) / (F[i] - F[i - 1])
+        return ts[i - 1] + w * (ts[i] - ts[i - 1])
 
     def to_xarray(self, muscles=None):
         """The contraction as an `xarray.Dataset` over `(batch..., time)`, each variable
@@ -289,16 +316,21 @@ def initial_fiber_length(unit, table, path, a, *, iterations=200):
     return jnp.sqrt(along**2 + h**2)
 
 
-def _as_excitation(u):
+def _as_excitation(u, name="excitation"):
     if u is None:
         return Pulse(t_on=0.0, duration=0.5)
     if isinstance(u, Command) or callable(u):
         return u
-    if isinstance(u, int | float):
+    if isinstance(u, int | float) and not isinstance(u, bool):
+        if not 0.0 <= u <= 1.0:
+            raise ValueError(f"{name} must lie in [0, 1] (an excitation, -), got {u!r}.")
         return Pulse(t_on=0.0, duration=1e9, amplitude=float(u))
-    raise ValueError("excitation must be None (the tetanus h(t) - h(t - 0.5)), a number (a "
-                     "constant excitation), a tendax.muscle command or a callable t -> u; "
-                     f"got {u!r}.")
+    if isinstance(u, tuple) and len(u) == 2:
+        return Samples(*u)
+    raise ValueError(f"{name} must be None (the tetanus h(t) - h(t - 0.5)), a number in [0, 1] "
+                     "(a constant excitation), a tendax.muscle command (tetanus, twitch, "
+                     "Ramp, Samples), samples (times, values) or a callable t -> u; got "
+                     f"{u!r}.")
 
 
 def _jump_ts(u_fn, path):
@@ -307,17 +339,42 @@ def _jump_ts(u_fn, path):
     return jnp.sort(jnp.concatenate(parts)) if parts else None
 
 
+def initial_state(unit, table, path, initial: str = "equilibrium", t0=0.0):
+    """The state `(l / l_opt, activation state)` a contraction starts from at `t0`.
+
+    The activation state is the muscle's resting one; the fiber length is
+    `"equilibrium"`: in force equilibrium with a still tendon (`initial_fiber_length`,
+    OpenSim's `computeInitialFiberEquilibrium`), or `"slack_tendon"`: the length that
+    leaves the tendon at its slack length, `l = sqrt((l_MT - l_s)^2 + h^2)` (the rest
+    state of the [M12 §3.3] fixed-end contraction, `l = l_o`, `x = x_o`).
+
+    **Raises:** `ValueError` for another `initial`.
+    """
+    check_choice("initial", initial, INITIAL_STATES)
+    muscle = unit.muscle
+    z0 = muscle.initial_activation_state()
+    if initial == "equilibrium":
+        l0 = initial_fiber_length(unit, table, path, muscle.activation(z0))
+    else:
+        h = unit.fiber_width()
+        l0 = jnp.sqrt((path(t0) - table.slack_length()) ** 2 + h**2)
+    return jnp.concatenate([jnp.reshape(l0 / muscle.optimal_fiber_length(), (1,)), z0])
+
+
 def solve_contraction(unit: MuscleTendonUnit, path: LengthPath, ts, t1, *, excitation=None,
                       solver=None, rtol: float = 1e-8, atol: float = 1e-10,
                       max_steps: int = 100_000, throw: bool = False, adjoint=None,
-                      table_throw: bool = True) -> ContractionResult:
-    """The core solve of one contraction of the general MTU (`docs/mtu.md#general-mtu`).
+                      table_throw: bool = True, initial: str = "equilibrium", y0=None,
+                      t0=0.0) -> ContractionResult:
+    """The core solve of one contraction of the muscle-tendon unit (`docs/mtu.md`).
 
-    Pure and jittable, no input checks and no batching (`simulate_contraction` has
-    both): prepares the tendon (the collagen law's table), finds the initial fiber
-    equilibrium (`initial_fiber_length`) and integrates `(l/l_opt, activation)`
-    through `tendax.solvers.integrate`, with the jumps of the excitation and of the
-    path's velocity handed to the step-size controller.
+    The one MTU solve that `simulate_contraction`, `fixed_end_contraction`, the
+    calibration residuals (`tendax.calibrate.MTUResiduals`), the grids and the CLI
+    call. Pure and jittable, no input checks and no batching (`simulate_contraction`
+    has both): prepares the tendon (the collagen law's table), takes the initial state
+    (`initial_state`) and integrates `(l/l_opt, activation state)` through
+    `tendax.solvers.integrate`, with the jumps of the excitation and of the path's
+    velocity handed to the step-size controller.
 
     **Arguments:**
 
@@ -327,23 +384,30 @@ def solve_contraction(unit: MuscleTendonUnit, path: LengthPath, ts, t1, *, excit
     - `ts`: save times (s) in `[0, t1]`; `t1`: final time (s).
     - `excitation`: None (tetanus `h(t) - h(t - 0.5)`), a number (constant), a
       `tendax.muscle` command or a callable `t -> u`.
-    - `solver`, `rtol`, `atol` (on `(l/l_opt, activation)`), `max_steps`, `throw`,
-      `adjoint`: as `fixed_end_contraction`; `table_throw`: let a failed tendon-table
-      solve raise (False: NaN table).
+    - `solver`: None (`DEFAULT_SOLVER`, Kvaerno5 with full Newton stages), a method
+      name (`"kvaerno3"`, `"trbdf2"`, ..., with the same Newton stages) or a diffrax
+      implicit solver; `rtol`, `atol` (on the state `(l/l_opt, activation state)`),
+      `max_steps`: as `tendax.string.simulate`.
+    - `throw`: raise inside jit (diffrax's runtime error) when the solve fails.
+    - `adjoint`: a diffrax adjoint; None = `RecursiveCheckpointAdjoint` (reverse mode,
+      `jax.grad`); `diffrax.ForwardMode()` for `jax.jvp`/`jacfwd`.
+    - `table_throw`: let a failed tendon-table solve raise (False: NaN table).
+    - `initial`: `"equilibrium"` or `"slack_tendon"` (`initial_state`).
+    - `y0`, `t0`: start from the state `y0` (as `ContractionResult.state`) at time
+      `t0` instead (a segment of a multiple-shooting fit).
 
     **Returns:** a `ContractionResult`.
     """
     u_fn = _as_excitation(excitation)
     table = unit.tendon.prepare(adjoint="reverse" if adjoint is None else adjoint,
                                 throw=table_throw)
-    z0 = unit.muscle.initial_activation_state()
-    l0 = initial_fiber_length(unit, table, path, unit.muscle.activation(z0))
-    y0 = jnp.concatenate([jnp.reshape(l0 / unit.muscle.optimal_fiber_length(), (1,)), z0])
+    if y0 is None:
+        y0 = initial_state(unit, table, path, initial, t0)
     ys, num_steps, result = integrate(
         contraction_vector_field, y0, t1, ts, (unit, table, path, u_fn),
         solver=make_solver(solver, preset=SOLVER_PRESET), rtol=rtol, atol=atol,
         max_steps=max_steps, dt0=1e-4, throw=throw, jump_ts=_jump_ts(u_fn, path),
-        adjoint=adjoint,
+        adjoint=adjoint, t0=t0,
     )
     v, cos, l_T, l_MT, F_T, a = jax.vmap(
         lambda t, y: _state_of(unit, table, path, t, y))(ts, ys)
@@ -352,7 +416,7 @@ def solve_contraction(unit: MuscleTendonUnit, path: LengthPath, ts, t1, *, excit
         fiber_length=unit.muscle.clamp_fiber_length(
             ys[:, 0] * unit.muscle.optimal_fiber_length()),
         fiber_velocity=v, pennation=jnp.arccos(jnp.clip(cos, -1.0, 1.0)), tendon_length=l_T,
-        mtu_length=l_MT, activation=a, num_steps=num_steps, result=result,
+        mtu_length=l_MT, activation=a, state=ys, num_steps=num_steps, result=result,
     )
 
 
@@ -380,6 +444,34 @@ def _passive_hint(unit, res) -> str:
             "muscle; OpenSim's DeGroote-Fregly muscle fails likewise). Give the fiber "
             "damping (DeGrooteParams.beta, OpenSim's fiber_damping, e.g. 0.01), a damped "
             "tendon, or an excitation that keeps the activation above ~0.01.")
+
+
+def check_dampers(eta_m, eta_t):
+    """`ValueError` unless `eta_m + eta_t > 0` (N s/m), when both are concrete: the
+    dampers make the [M12] velocity equation strictly increasing even at zero activation."""
+    if is_concrete(eta_m) and is_concrete(eta_t):
+        check_positive("eta_m + eta_t", np.asarray(eta_m) + np.asarray(eta_t), unit="N s/m")
+
+
+def check_save_times(t1, ts, n: int):
+    """`(t1, ts)`: `t1 > 0` (s) and the save times `ts` in `[0, t1]` (default `n`
+    equispaced points) as a float array; `ValueError` otherwise.
+
+    A traced `t1` comes back guarded: the solve must use the returned one, so that
+    its check runs before diffrax's own checks of the save times against it."""
+    t1 = check_positive("t1", t1, unit="s")
+    if ts is None:
+        ts = jnp.linspace(0.0, t1, n)
+    ts = jnp.asarray(ts, dtype=float)
+    check_ts(ts, t1)
+    return t1, ts
+
+
+def all_concrete(*trees) -> bool:
+    """Whether every leaf of every input is concrete (then the solve runs eagerly and its
+    failure is raised after it; a traced input alone, e.g. the caller's jit, makes the
+    result traced)."""
+    return all(is_concrete(x) for x in jax.tree_util.tree_leaves(trees))
 
 
 class _Problem(eqx.Module):
@@ -422,8 +514,9 @@ _solve_batch_jit = checked_jit(_solve_batch)
 def simulate_contraction(unit: MuscleTendonUnit, path: LengthPath | None = None, *, t1=0.5,
                          ts=None, excitation=None, solver=None, rtol: float = 1e-8,
                          atol: float = 1e-10, max_steps: int = 100_000, throw: bool = True,
-                         adjoint=None) -> ContractionResult:
-    """A contraction of the general muscle-tendon unit, checked and batched.
+                         adjoint=None, initial: str = "equilibrium",
+                         names=None) -> ContractionResult:
+    """A contraction of the muscle-tendon unit, checked and batched.
 
     Batched fields of `unit` and `path` (one common batch shape `S`, scalars shared)
     are mapped over; every array of the result gains `S` in front.
@@ -434,8 +527,10 @@ def simulate_contraction(unit: MuscleTendonUnit, path: LengthPath | None = None,
     - `path`: the prescribed MTU length; None holds it at `l_opt cos(alpha_opt) + l_s`
       (optimal fiber, slack tendon).
     - `t1`: final time (s), > 0; `ts`: save times (s) in `[0, t1]`, default 501 points.
-    - `excitation`, `solver`, `rtol`, `atol`, `max_steps`, `throw`, `adjoint`: as
-      `solve_contraction`.
+    - `excitation`, `solver`, `rtol`, `atol`, `max_steps`, `throw`, `adjoint`,
+      `initial`: as `solve_contraction`.
+    - `names`: one name per member of a 1-D batch (e.g. `OsimMuscles.names`): a failed
+      solve names its muscle.
 
     **Returns:** a `ContractionResult`.
 
@@ -451,10 +546,27 @@ def simulate_contraction(unit: MuscleTendonUnit, path: LengthPath | None = None,
                            + unit.slack_length())
     if not isinstance(path, LengthPath):
         raise TypeError(f"path must be a tendax.mtu LengthPath, got {type(path).__name__}.")
+    return run_contraction(
+        unit, path, t1=t1, ts=ts, n_ts=501, excitation=excitation, solver=solver,
+        rtol=rtol, atol=atol, max_steps=max_steps, throw=throw, adjoint=adjoint,
+        initial=initial, names=names, what="tendax.mtu.simulate_contraction",
+        hint="that the tendon's slack (rest) length suits the muscle and the path "
+             "(a tendon shorter than the slack length of the muscle it replaces starts "
+             "stretched), and the units of the lengths")
+
+
+def run_contraction(unit, path, *, t1, ts, n_ts, excitation, solver, rtol, atol, max_steps,
+                    throw, adjoint, initial, what, hint, names=None,
+                    excitation_name="excitation") -> ContractionResult:
+    """The checked, batched solve behind `simulate_contraction` and
+    `fixed_end_contraction`, for a checked `unit` and a `LengthPath`: checks the
+    settings, batches, solves, raises a failure (named `what`) and warns of an
+    implausible result (with `hint`)."""
     if isinstance(unit.muscle, MuscleParams):
         check_dampers(unit.muscle.eta_m, unit.tendon.damping())
-    t1, ts = check_save_times(t1, ts, 501)
-    u_fn = floats_as_arrays(_as_excitation(excitation))
+    check_choice("initial", initial, INITIAL_STATES)
+    t1, ts = check_save_times(t1, ts, n_ts)
+    u_fn = floats_as_arrays(_as_excitation(excitation, excitation_name))
     solver = make_solver(solver, preset=SOLVER_PRESET)
     # Sampled paths are shared by the batch (their sample axis is not a batch axis); a
     # SplineLength of M records pairs record m with member m of a batch of M.
@@ -478,17 +590,13 @@ def simulate_contraction(unit: MuscleTendonUnit, path: LengthPath | None = None,
     rtol_, atol_ = tolerance_arrays(rtol, atol)  # traced: a new tolerance, same program
     res = _solve_batch_jit(problem, shared, ts, jnp.asarray(t1, float), u_fn, solver=solver,
                            rtol=rtol_, atol=atol_, max_steps=max_steps,
-                           throw=throw and not eager, adjoint=adjoint)
+                           throw=throw and not eager, adjoint=adjoint, initial=initial)
     if throw and eager:
         try:
-            raise_if_failed(res.result, what="tendax.mtu.simulate_contraction",
-                            max_steps=max_steps)
+            raise_if_failed(res.result, what=what, max_steps=max_steps, names=names)
         except SolverError as err:
             raise SolverError(str(err) + _passive_hint(unit, res)) from None
-    warn_if_implausible(
-        "tendax.mtu.simulate_contraction", force=res.tendon_force, F_max=unit.muscle.F_max,
-        tendon_length=res.tendon_length, rest_length=unit.slack_length(),
-        hint="that the tendon's slack (rest) length suits the muscle and the path "
-             "(a tendon shorter than the slack length of the muscle it replaces starts "
-             "stretched), and the units of the lengths")
+    warn_if_implausible(what, force=res.tendon_force, F_max=unit.muscle.F_max,
+                        tendon_length=res.tendon_length, rest_length=unit.slack_length(),
+                        hint=hint)
     return res

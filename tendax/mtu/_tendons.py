@@ -15,15 +15,64 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import ArrayLike
 
+from .._internal._batching import floats_as_arrays
+from .._internal._errors import checked_jit
 from .._internal._params import Params, param
 from .._internal._validate import check_choice, is_concrete
 from ..muscle._bezier import millard_tendon_force_length_curve
 from ..muscle._degroote import degroote_tendon_force_length, degroote_tendon_force_length_slope
 from ..muscle._millard import _curve_eval
 from ..muscle._thelen import thelen_tendon_force_length, thelen_tendon_force_length_slope
-from ..tendon._force import TendonTable
+from ..tendon._force import TendonTable, force_table, linear_force_table
 from ..tendon._params import TendonParams
-from ._fixed_end import N_TABLE, TENDON_MODELS, elastic_force, tendon_table
+
+TENDON_MODELS = ("multiscale", "linear")
+"""The laws of the [M12] tendon (`CollagenTendon.law`, `tendon_table`)."""
+
+N_TABLE = 961
+"""Nodes of the tendon force table (uniform in strain, step 2.5e-4): the Hermite
+table is then within 1e-7 N of the cat-soleus law (4th order: 2.5e-5 N at 241 nodes)."""
+EPS_TABLE_MAX = 0.24
+"""Largest tabulated tendon strain; beyond it the table continues linearly, which is
+exact once the fibers are straight (`eps > pi^2 r_a^2`, [M12, eq. 2]) for the default
+constant collagen modulus."""
+
+
+@checked_jit
+def _multiscale_table_jit(tendon, n, adjoint, *, throw):
+    return force_table(tendon, EPS_TABLE_MAX, n, adjoint=adjoint, throw=throw)
+
+
+def tendon_table(tendon, tendon_model: str = "multiscale", *, n: int = N_TABLE,
+                 adjoint="reverse", throw: bool = True) -> TendonTable:
+    """The force table of the [M12] tendon for `tendon_model` (`"multiscale"` or `"linear"`).
+
+    A `tendax.tendon.TendonTable` on `[0, EPS_TABLE_MAX]` with `n` nodes: the multiscale
+    law [M12 §2, eqs. 1-3, 10] from `tendax.tendon.force_table`, or the linear bound
+    [M12, eq. 11] from `tendax.tendon.linear_force_table` (exact with any `n`; built
+    with the same `n` so that both laws share one compiled contraction solve). In
+    compression it is the matrix-only branch; a fixed-end contraction reaches
+    `eps_t < 0` only by a rounding-sized overshoot after relaxation. Differentiable with
+    respect to the tendon parameters; `adjoint` (as for `tendax.tendon.stress_strain`:
+    `"reverse"`, `"forward"` or a diffrax adjoint) is that of the strain ODE of the
+    multiscale law; `throw=False` gives a NaN table instead of raising when that solve
+    fails.
+
+    **Raises:** `ValueError` for an unknown `tendon_model`; `SolverError` when the
+    multiscale table's solve fails (with `throw=True`).
+    """
+    check_choice("tendon_model", tendon_model, TENDON_MODELS)
+    if tendon_model == "linear":
+        return linear_force_table(tendon, EPS_TABLE_MAX, n)
+    # n fixes array shapes: an int, static under filter_jit like the adjoint.
+    return _multiscale_table_jit(floats_as_arrays(tendon), int(n), adjoint, throw=throw)
+
+
+def elastic_force(table: TendonTable, eps):
+    """`F_kt = A_t sigma_t(eps_t)` (N) from a `TendonTable` at the tendon strain `eps_t`
+    [M12, eq. 10] (at the strain itself rather than `table.force(x)`, which would
+    recompute it from `x = x_o (1 + eps_t)` with a rounding error)."""
+    return table.A_t * table.stress(eps)
 
 
 class AbstractTendonLaw(Params):

@@ -42,7 +42,6 @@ from ._hill import force_velocity as force_velocity
 from ._hill import force_velocity_slope as force_velocity_slope
 from ._hill import muscle_force as muscle_force
 from ._hill import passive_force as passive_force
-from ._hill import solve_velocity as solve_velocity
 from ._interface import AbstractFixedWidthMuscle as AbstractFixedWidthMuscle
 from ._interface import AbstractMuscle as AbstractMuscle
 from ._millard import MillardParams as MillardParams
@@ -73,4 +72,8 @@ def __getattr__(name):
         warnings.warn(f"tendax.muscle.{name} moved to tendax.mtu.{name}; import it from "
                       "there.", DeprecationWarning, stacklevel=2)
         return getattr(_osim, name)
+    if name == "solve_velocity":
+        raise AttributeError("tendax.muscle.solve_velocity (the [M12] muscle's own velocity "
+                             "root) is gone since tendax 0.4: every muscle's fiber velocity "
+                             "is tendax.mtu.fiber_velocity_root(A, G, c, muscle).")
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -11,10 +11,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-import jax
 import jax.numpy as jnp
-
-from .._internal._root import bracketed_newton
 
 if TYPE_CHECKING:  # _params imports this module for the muscle's methods
     from ._params import MuscleParams
@@ -65,7 +62,7 @@ def force_velocity(params: MuscleParams, v):
 def force_velocity_slope(params: MuscleParams, v):
     """`d f_v / d v` (s/m) of [M12, eq. 18], one-sided (right) at the kinks.
 
-    Used by the Newton iteration for `l'`; 0 for `v <= v_m`.
+    Used by the Newton iteration for the fiber velocity; 0 for `v <= v_m`.
     """
     v_m, C_s, C_l, C_m = params.v_m, params.C_s, params.C_l, params.C_m
     v = jnp.asarray(v, dtype=float)
@@ -123,51 +120,3 @@ def muscle_force(params: MuscleParams, n_a, l, v):
         + passive_force(params, l)
         + damper_force(params, v)
     )
-
-
-def _residual(v, A, G, c, muscle):
-    """`e = A f_v(v) + G + c v` [M12, eq. 22] with `A = F_max n_a f_l`, `G = F_km - F_kt`."""
-    return A * force_velocity(muscle, v) + G + c * v
-
-
-def _newton(A, G, c, muscle):
-    """Root of `e(v)` by Newton from `v = 0`, kept inside a sign bracket.
-
-    `e` is increasing, convex for `v <= 0` and concave for `v >= 0` ([M12, eq. 18]:
-    the shortening branch of `f_v` is convex, the lengthening one concave, and the
-    slope drops at 0), so Newton from 0 converges monotonically; the bracket
-    `[-(G + A max(1, C_m))/c, -G/c]` (from `0 <= f_v <= max(1, C_m)`) only guards
-    against round-off. Runs to machine precision (quadratic convergence).
-    """
-    lo = -(G + A * jnp.maximum(1.0, muscle.C_m)) / c
-    hi = -G / c
-    tol = 4 * jnp.finfo(float).eps * (jnp.abs(muscle.v_m) + jnp.abs(hi) + jnp.abs(lo))
-    return bracketed_newton(
-        lambda v: _residual(v, A, G, c, muscle),
-        lambda v: A * force_velocity_slope(muscle, v) + c,
-        lo, hi, jnp.clip(jnp.zeros_like(hi), lo, hi), tol=tol, max_iter=60)
-
-
-@jax.custom_jvp
-def solve_velocity(A, G, c, muscle):
-    """Muscle velocity `l'` solving `A f_v(l') + G + c l' = 0` [M12, eq. 22].
-
-    **Arguments:**
-
-    - `A`: `F_max n_a f_l(l)` (N), >= 0.
-    - `G`: `F_km(l) - F_kt(x)` (N).
-    - `c`: `eta_m + eta_t` (N s/m), > 0.
-    - `muscle`: a `MuscleParams` (the `f_v` constants).
-
-    **Returns:** `l'` (m/s). Derivatives follow the implicit-function theorem,
-    `dl' = -de / (de/dl')`, never the Newton iterations.
-    """
-    return _newton(A, G, c, muscle)
-
-
-@solve_velocity.defjvp
-def _solve_velocity_jvp(primals, tangents):
-    A, G, c, muscle = primals
-    v = solve_velocity(A, G, c, muscle)
-    _, de = jax.jvp(lambda *p: _residual(v, *p), primals, tangents)
-    return v, -de / (A * force_velocity_slope(muscle, v) + c)

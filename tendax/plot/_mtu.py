@@ -21,11 +21,13 @@ def _finish(fig, axes, path):
 
 
 def plot_fec(results: dict, path=None, *, title: str = ""):
-    """Force, muscle length, muscle velocity and activation against time.
+    """Force, muscle length, muscle velocity and activation of fixed-end contractions
+    [M12 §4.1-4.2] against time.
 
     **Arguments:**
 
-    - `results`: label -> `FECResult` (one curve per label).
+    - `results`: label -> `tendax.mtu.ContractionResult` of
+      `tendax.mtu.fixed_end_contraction` (one curve per label).
     - `path`: where to save the PNG (None: don't save).
     - `title`: figure title.
 
@@ -36,12 +38,12 @@ def plot_fec(results: dict, path=None, *, title: str = ""):
     for k, (label, res) in enumerate(results.items()):
         ts = np.asarray(res.ts)
         color = f"C{k}"
-        ax_f.plot(ts, np.asarray(res.force), color=color, label=label)
-        ax_l.plot(ts, 1e3 * np.asarray(res.muscle_length), color=color, label=label)
-        ax_v.plot(ts, 1e3 * np.asarray(res.muscle_velocity), color=color, label=label)
-        ax_a.plot(ts, np.asarray(res.n_a), color=color, label=f"$n_a$ {label}")
-        if k == 0:
-            ax_a.plot(ts, np.asarray(res.n_e), "k:", lw=1, label="$n_e$")
+        ax_f.plot(ts, np.asarray(res.tendon_force), color=color, label=label)
+        ax_l.plot(ts, 1e3 * np.asarray(res.fiber_length), color=color, label=label)
+        ax_v.plot(ts, 1e3 * np.asarray(res.fiber_velocity), color=color, label=label)
+        ax_a.plot(ts, np.asarray(res.activation), color=color, label=f"$n_a$ {label}")
+        if k == 0:  # the [M12] state (l / l_opt, n_e, n_a): n_e is the excitation
+            ax_a.plot(ts, np.asarray(res.state)[..., 1], "k:", lw=1, label="$n_e$")
     ax_f.set_ylabel("MTU force F (N)")
     ax_l.set_ylabel("muscle length l (mm)")
     ax_v.set_ylabel("muscle velocity l' (mm/s)")

@@ -121,8 +121,9 @@ def solve(
     adjoint=None,
     progress: bool = False,
     stepsize_controller=None,
+    t0=0.0,
 ) -> StringSolution:
-    """The core solve of the string model [P14, eq. 17]: one trajectory, 0 to `t1`.
+    """The core solve of the string model [P14, eq. 17]: one trajectory, `t0` to `t1`.
 
     The one solve of the model that `simulate`, `sweep`, `tendax.sweep_grid`, the
     calibration residuals (`tendax.calibrate.StringResiduals`), the CLI and the
@@ -139,6 +140,8 @@ def solve(
       `stepsize_controller`: as `simulate`.
     - `throw`: raise inside jit (diffrax's runtime error) when the solve fails.
     - `progress`: a tqdm progress bar of the solve.
+    - `t0`: start time (s) of `y0` (default 0; a segment of a multiple-shooting fit
+      starts mid-record). The forcing is that of [P14, eq. 17] at the absolute time.
 
     **Returns:** a `StringSolution` (`ys` NaN at save times a failed solve did not
     reach).
@@ -148,7 +151,7 @@ def solve(
     ys, num_steps, result = integrate(
         vector_field, y0, t1, ts, (params, freq, forcing), solver=_string_solver(solver),
         rtol=rtol, atol=atol, max_steps=max_steps, dt0=1e-4 / freq, throw=throw,
-        progress=progress, adjoint=adjoint, stepsize_controller=stepsize_controller,
+        progress=progress, adjoint=adjoint, stepsize_controller=stepsize_controller, t0=t0,
     )
     return StringSolution(ts=ts, ys=ys, num_steps=num_steps, result=result)
 
