@@ -54,6 +54,11 @@ markdown_extensions:
   - pymdownx.arithmatex:
       generic: true
 
+# Equations: arithmatex (generic) leaves \( \) / \[ \] in class "arithmatex" for MathJax 3.
+extra_javascript:
+  - javascripts/mathjax.js
+  - https://cdn.jsdelivr.net/npm/mathjax@3/es5/tex-mml-chtml.js
+
 hooks:
   - mkdocs_hooks.py
 
