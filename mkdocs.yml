@@ -20,6 +20,7 @@ nav:
       - Multiscale tendon [M12]: tendon.md
       - Hill muscle [M12]: muscle.md
       - Muscle-tendon unit [M12]: mtu.md
+      - Figures: gallery.md
   - Parameter grids: grid.md
   - Calibration: calibration.md
   - API reference:
@@ -46,6 +47,7 @@ validation:
 markdown_extensions:
   - admonition
   - attr_list
+  - md_in_html
   - tables
   - toc:
       permalink: true
