@@ -23,6 +23,14 @@ nav:
       - Figures: gallery.md
   - Parameter grids: grid.md
   - Calibration: calibration.md
+  - Examples (notebooks):
+      - 01 String sweep [P14]: notebooks/01_string_sweep.md
+      - 02 Multiscale tendon [M12]: notebooks/02_multiscale_tendon.md
+      - 03 Fixed-end contraction [M12]: notebooks/03_mtu_fixed_end.md
+      - 04 Calibration: notebooks/04_calibration.md
+      - 05 Fitting an oscillatory record: notebooks/05_string_fit.md
+      - 06 Gradients through the solvers: notebooks/06_gradients.md
+      - 07 An OpenSim muscle: notebooks/07_opensim.md
   - API reference:
       - Overview: api/index.md
       - tendax.string: api/string.md
