@@ -2,9 +2,10 @@
 
 - `docs/cli.md` holds the marker `<!-- tendax-cli-help -->`; it is replaced with the
   `--help` text of every `tendax` command (from `tendax.cli._main.build_parser`).
-- An API page line `::: tendax.<sub>` gets the list of that namespace's public names:
+- An API page line `::: tendax.<sub>` becomes one block per public name of that
+  namespace, entry points first (`ENTRY_POINTS`), then functions, classes, constants:
   they are re-exports (`from ._solve import simulate as simulate`), which mkdocstrings
-  renders only when asked for by name.
+  renders only when asked for by name, and in an order it cannot be told.
 - Every `notebooks/*.ipynb` becomes a page `notebooks/<name>.md` with its stored outputs
   (text, and its PNG figures as files beside it); the build does not run them
   (`notebooks/store_outputs.py` refreshes the outputs). Only `nbformat` is needed.
@@ -40,14 +41,62 @@ def _import_checkout():
         sys.path.insert(0, str(ROOT))
 
 
+# The entry points of each namespace, in the order a reader needs them: they open its API
+# page. Then come its other functions (in the order of its __init__), its classes
+# (parameters, results, warnings), and last its constants. A name that is gone is skipped.
+ENTRY_POINTS = {
+    "tendax.string": ["sweep", "simulate", "steady_state", "lyapunov_sweep", "save_sweep",
+                      "load_sweep", "solve"],
+    "tendax.tendon": ["stress_strain", "force", "stiffness", "linear_stiffness",
+                      "force_stiffness", "force_table", "load_cycle", "hysteresis",
+                      "damage_curve", "damage_cycle", "rupture_strain", "rupture_force",
+                      "trained_tendon"],
+    "tendax.muscle": ["muscle_force", "contractile_force", "force_length", "force_velocity",
+                      "passive_force", "damper_force", "activation", "activation_rate",
+                      "tetanus", "twitch"],
+    "tendax.mtu": ["simulate_contraction", "fixed_end_contraction", "from_osim",
+                   "solve_contraction", "solve", "trained_tendon"],
+    "tendax.dynamics": ["lyapunov_spectrum", "poincare_section", "section_times",
+                        "rotation_number", "locked_period", "frequency_ratio"],
+    "tendax.calibrate": ["fit", "fit_tendon", "fit_string", "fit_mtu", "multistart",
+                         "fit_batch", "covariance", "profile", "sample_posterior",
+                         "fit_verdict", "load_curve", "save_curve"],
+    "tendax.grid": ["run_grid", "sweep_grid", "open", "string_model", "tendon_model",
+                    "mtu_model", "rupture_model", "lyapunov_model"],
+    "tendax.solvers": ["integrate", "make_solver", "get_preset"],
+}
+
+
+def ordered_members(module) -> list[tuple[str, list[str]]]:
+    """`(group title, names)` of the public names of `module`: entry points, other
+    functions, classes, constants."""
+    names = [n for n, v in vars(module).items()
+             if not n.startswith("_") and not inspect.ismodule(v)]
+    entry = [n for n in ENTRY_POINTS.get(module.__name__, ()) if n in names]
+    rest = [n for n in names if n not in entry]
+    value = vars(module).__getitem__
+    functions = [n for n in rest if callable(value(n)) and not inspect.isclass(value(n))]
+    classes = [n for n in rest if inspect.isclass(value(n))]
+    constants = [n for n in rest if n not in functions and n not in classes]
+    groups = [("Entry points", entry), ("Functions", functions), ("Classes", classes),
+              ("Constants", constants)]
+    if not entry:  # e.g. tendax.plot: every name is a function
+        groups[1] = ("Functions", functions)
+    return [(title, group) for title, group in groups if group]
+
+
 def api_members(match: re.Match) -> str:
-    """`::: tendax.<sub>` with an explicit `members:` list of its public names."""
+    """`::: tendax.<sub>`: its docstring, then one block per public name, entry points
+    first (`ENTRY_POINTS`), grouped under headings."""
     _import_checkout()
     module = importlib.import_module(match[1])
-    names = [
-        n for n, v in vars(module).items() if not n.startswith("_") and not inspect.ismodule(v)
-    ]
-    return f"::: {match[1]}\n    options:\n      members: [{', '.join(names)}]\n"
+    parts = [f"::: {match[1]}\n    options:\n      members: false\n"]
+    for title, group in ordered_members(module):
+        parts.append(f"## {title}\n")
+        parts += [f"::: {match[1]}.{name}\n    options:\n      show_root_heading: true\n"
+                  f"      show_root_full_path: false\n      heading_level: 3\n"
+                  for name in group]
+    return "\n".join(parts)
 
 
 def cli_reference() -> str:
