@@ -2,25 +2,94 @@
 
 Strict mode turns every warning into an error: a link to a missing page or anchor, an
 API reference to a name that does not exist, a docstring mkdocstrings cannot render,
-a page missing from the navigation.
+a page missing from the navigation. The built HTML is then read back (one build per
+module): the equations reach MathJax as TeX, every `<img>` points at a file of the
+site, the notebooks are pages, and the API pages open with their entry points.
 """
 
+import html
 import os
+import re
 import subprocess
 import sys
+import urllib.parse
 
+import pytest
 from helpers import ROOT
 
+pytest.importorskip("mkdocs", reason="the docs extra is not installed (pip install -e '.[docs]')")
 
-def test_mkdocs_build_strict(tmp_path):
+MATH = re.compile(r'<(span|div) class="arithmatex">(.*?)</\1>', re.S)
+IMG = re.compile(r'<img\b[^>]*\bsrc="([^"]+)"')
+
+
+@pytest.fixture(scope="module")
+def site(tmp_path_factory):
+    out = tmp_path_factory.mktemp("site")
     proc = subprocess.run(
-        [sys.executable, "-m", "mkdocs", "build", "--strict", "--site-dir", str(tmp_path)],
+        [sys.executable, "-m", "mkdocs", "build", "--strict", "--site-dir", str(out)],
         cwd=ROOT, capture_output=True, text=True, timeout=600,
         env={**os.environ, "NO_MKDOCS_2_WARNING": "1"},
     )
     assert proc.returncode == 0, proc.stdout[-4000:] + proc.stderr[-4000:]
+    return out
+
+
+def page(site, name: str) -> str:
+    return (site / name / "index.html").read_text("utf-8")
+
+
+def test_mkdocs_build_strict(site):
     # The generated pages are there: the API reference and the CLI help.
-    api = (tmp_path / "api" / "string" / "index.html").read_text()
+    api = page(site, "api/string")
     assert "steady_state" in api and "simulate" in api
-    cli = (tmp_path / "cli" / "index.html").read_text()
-    assert "tendax string sweep" in cli
+    assert "tendax string sweep" in page(site, "cli")
+
+
+@pytest.mark.parametrize("name, at_least", [("string", 40), ("tendon", 15), ("muscle", 15),
+                                            ("mtu", 5), ("calibration", 3)])
+def test_equations_reach_mathjax_as_tex(site, name, at_least):
+    text = page(site, name)
+    equations = [html.unescape(body) for _, body in MATH.findall(text)]
+    assert len(equations) >= at_least, f"{name}: {len(equations)} typeset equations"
+    # arithmatex (generic) hands MathJax delimited TeX: \( \) inline, \[ \] display
+    for eq in equations:
+        assert (eq.startswith("\\(") and eq.endswith("\\)")) or (
+            eq.startswith("\\[") and eq.endswith("\\]")), eq[:80]
+    assert any("\\frac" in eq or "\\dot" in eq or "\\ddot" in eq for eq in equations)
+    assert "javascripts/mathjax.js" in text and "mathjax@3" in text
+    assert "$$" not in text  # no display equation left untypeset
+
+
+def test_images_resolve(site):
+    """Every `<img>` of every page points at a file that the build wrote."""
+    pages = sorted(site.rglob("index.html"))
+    seen = 0
+    for p in pages:
+        for src in IMG.findall(p.read_text("utf-8")):
+            if src.startswith(("http:", "https:", "data:")):
+                continue
+            target = (p.parent / urllib.parse.unquote(src)).resolve()
+            assert target.is_file(), f"{p.relative_to(site)}: <img src={src!r}> is missing"
+            seen += 1
+    gallery = page(site, "gallery")
+    assert gallery.count("<figcaption") >= 9
+    assert seen >= 20, seen  # the figures of the pages and the notebooks' outputs
+
+
+def test_notebooks_are_pages_with_their_outputs(site):
+    notebooks = sorted((ROOT / "notebooks").glob("*.ipynb"))
+    assert notebooks
+    for nb in notebooks:
+        text = page(site, f"notebooks/{nb.stem}")
+        assert f"notebooks/{nb.name}" in text
+        assert "<img" in text, f"{nb.name}: no stored figure on its page"
+
+
+def test_api_pages_open_with_entry_points(site):
+    text = page(site, "api/string")
+    ids = re.findall(r'<h[23] id="([^"]+)"', text)
+    assert ids.index("tendax.string.sweep") < ids.index("tendax.string.StringParams")
+    assert ids.index("tendax.string.simulate") < ids.index("tendax.string.FORCINGS")
+    cal = re.findall(r'<h[23] id="([^"]+)"', page(site, "api/calibrate"))
+    assert cal.index("tendax.calibrate.fit_tendon") < cal.index("tendax.calibrate.UNITS")
