@@ -21,7 +21,7 @@ def test_readme_keeps_the_commands():
 @pytest.mark.slow
 def test_readme_python_blocks_run(tmp_path):
     blocks = python_blocks(README.read_text(encoding="utf-8"))
-    assert len(blocks) >= 5, "README.md lost its examples"
+    assert len(blocks) >= 3, "README.md lost its examples"  # one per model; more in docs/
     code, stderr = run_python_blocks(blocks, "README.md", tmp_path)
     assert code == 0, (
         f"README.md examples failed (exit {code}); the last block named below is the one "
