@@ -1,6 +1,10 @@
 site_name: tendax
 site_description: A differentiable, vectorised JAX simulator of tendons and muscle-tendon units
 docs_dir: docs
+# scripts that live beside the pages but are not part of the site
+exclude_docs: |
+  make_figures.py
+  check_math.js
 strict: true
 theme:
   name: material

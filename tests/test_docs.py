@@ -8,8 +8,10 @@ site, the notebooks are pages, and the API pages open with their entry points.
 """
 
 import html
+import json
 import os
 import re
+import shutil
 import subprocess
 import sys
 import urllib.parse
@@ -59,6 +61,29 @@ def test_equations_reach_mathjax_as_tex(site, name, at_least):
     assert any("\\frac" in eq or "\\dot" in eq or "\\ddot" in eq for eq in equations)
     assert "javascripts/mathjax.js" in text and "mathjax@3" in text
     assert "$$" not in text  # no display equation left untypeset
+
+
+def test_mathjax_accepts_every_equation(site, tmp_path):
+    """MathJax 3's own TeX parser (npm mathjax-full, run by node: no browser) typesets
+    every equation of the site without an error (an unescaped `&` in `\\text{}`, an
+    unknown macro, unbalanced braces)."""
+    node = shutil.which("node")
+    if node is None:
+        pytest.skip("node is not installed: MathJax cannot be run headless")
+    found = subprocess.run([node, "-e", "require.resolve('mathjax-full/js/mathjax.js')"],
+                           cwd=ROOT, capture_output=True)
+    if found.returncode != 0:
+        pytest.skip("npm package mathjax-full@3 not found by node (npm install "
+                    "mathjax-full@3, or set NODE_PATH)")
+    items = []
+    for p in sorted(site.rglob("index.html")):
+        for _, body in MATH.findall(p.read_text("utf-8")):
+            tex = html.unescape(body).strip()
+            items.append([str(p.relative_to(site)), tex[2:-2], tex.startswith("\\[")])
+    assert len(items) > 100
+    proc = subprocess.run([node, str(ROOT / "docs" / "check_math.js")], input=json.dumps(items),
+                          capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert proc.returncode == 0, proc.stdout[-4000:] + proc.stderr[-2000:]
 
 
 def test_images_resolve(site):
