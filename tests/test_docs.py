@@ -86,6 +86,18 @@ def test_mathjax_accepts_every_equation(site, tmp_path):
     assert proc.returncode == 0, proc.stdout[-4000:] + proc.stderr[-2000:]
 
 
+def test_lists_hold_together(site):
+    """No paragraph of the site holds a Markdown list item as text: in Python-Markdown a
+    list item's later paragraphs (after an equation, say) need 4 spaces of indent, and a
+    blank line before the next item; otherwise the rest of the list renders as prose."""
+    for p in sorted(site.rglob("index.html")):
+        text = p.read_text("utf-8")
+        article = text[text.find("<article"):text.find("</article>")]
+        for para in re.findall(r"<p>(.*?)</p>", article, re.S):
+            assert not re.search(r"\n\s*([-*]|\d+\.) \S", para), (
+                f"{p.relative_to(site)}: a list item rendered as text: {para[:160]!r}")
+
+
 def test_images_resolve(site):
     """Every `<img>` of every page points at a file that the build wrote."""
     pages = sorted(site.rglob("index.html"))
