@@ -1,6 +1,10 @@
 site_name: tendax
 site_description: A differentiable, vectorised JAX simulator of tendons and muscle-tendon units
 docs_dir: docs
+# scripts that live beside the pages but are not part of the site
+exclude_docs: |
+  make_figures.py
+  check_math.js
 strict: true
 theme:
   name: material
@@ -20,8 +24,17 @@ nav:
       - Multiscale tendon [M12]: tendon.md
       - Hill muscle [M12]: muscle.md
       - Muscle-tendon unit [M12]: mtu.md
+      - Figures: gallery.md
   - Parameter grids: grid.md
   - Calibration: calibration.md
+  - Examples (notebooks):
+      - 01 String sweep [P14]: notebooks/01_string_sweep.md
+      - 02 Multiscale tendon [M12]: notebooks/02_multiscale_tendon.md
+      - 03 Fixed-end contraction [M12]: notebooks/03_mtu_fixed_end.md
+      - 04 Calibration: notebooks/04_calibration.md
+      - 05 Fitting an oscillatory record: notebooks/05_string_fit.md
+      - 06 Gradients through the solvers: notebooks/06_gradients.md
+      - 07 An OpenSim muscle: notebooks/07_opensim.md
   - API reference:
       - Overview: api/index.md
       - tendax.string: api/string.md
@@ -46,6 +59,7 @@ validation:
 markdown_extensions:
   - admonition
   - attr_list
+  - md_in_html
   - tables
   - toc:
       permalink: true
@@ -53,6 +67,11 @@ markdown_extensions:
   - pymdownx.highlight
   - pymdownx.arithmatex:
       generic: true
+
+# Equations: arithmatex (generic) leaves \( \) / \[ \] in class "arithmatex" for MathJax 3.
+extra_javascript:
+  - javascripts/mathjax.js
+  - https://cdn.jsdelivr.net/npm/mathjax@3/es5/tex-mml-chtml.js
 
 hooks:
   - mkdocs_hooks.py
