@@ -7,7 +7,8 @@ the linear bound [M12, eq. 11], force--stiffness curves [M12, Fig. 2], force
 tables for use inside other ODEs, the Kelvin--Voigt load cycle and hysteresis
 [M12, Fig. 3], the trained tendon [M12 §2.3] and the curves of the tendon figures
 (`figure_curves`, drawn by `tendax.plot`); fibril damage, yield and rupture: the
-failure distributions `WeibullFailure`, `GaussianFailure` (`AbstractFibrilFailure`), the
+failure distributions `WeibullFailure`, `GaussianFailure` (`AbstractFibrilFailure`),
+fibrils that yield before they rupture `YieldingFailure`, the
 damaged law on its loading path `damage_curve` (`DamageCurve`), a strain history with
 the running maximum as its state `damage_cycle` (`DamageCycle`), and the strain and
 force at which a fraction of the fibrils has broken, `rupture_strain`, `rupture_force`;
@@ -55,3 +56,4 @@ from ._viscoelastic import LoadCycle as LoadCycle
 from ._viscoelastic import hysteresis as hysteresis
 from ._viscoelastic import load_cycle as load_cycle
 from ._viscoelastic import running_force as running_force
+from ._yield import YieldingFailure as YieldingFailure

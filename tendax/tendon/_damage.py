@@ -65,6 +65,7 @@ from ._stress_strain import (
     strain_rates,
     stress_strain,
 )
+from ._yield import YieldingFailure, yield_rate
 
 
 class DamageCurve(eqx.Module):
@@ -84,6 +85,9 @@ class DamageCurve(eqx.Module):
     """Collagen material strain `eps_c` (-), the failure variable."""
     result: diffrax.RESULTS | None = None
     """diffrax result code of the strain ODE (see `StressStrain.result`)."""
+    yielded: Array | None = None
+    """Fraction of fibrils yielded `Y(eps_c)` (-), broken or not (`YieldingFailure`;
+    0 for brittle fibrils)."""
 
 
 class DamageCycle(eqx.Module):
@@ -135,21 +139,48 @@ def _collagen_strain_rate(eps, ss: StressStrain, p: TendonParams):
 
 
 @eqx.filter_jit
-def _on_loading_path(p: TendonParams, fail, eps, ss: StressStrain) -> DamageCurve:
-    """The damaged law at strains `eps` of the virgin path, from the undamaged `ss`."""
+def _on_loading_path(p: TendonParams, fail, eps, ss: StressStrain, J=None) -> DamageCurve:
+    """The damaged law at strains `eps` of the virgin path, from the undamaged `ss` (and,
+    for a `YieldingFailure`, the yield integral `J` (Pa) at the same strains)."""
     eps_c = ss.collagen_strain
     S = fail.surviving(eps_c)
-    loss = fail.density(eps_c) * _collagen_strain_rate(eps, ss, p) * ss.sigma_f
+    if isinstance(fail, YieldingFailure):
+        carried = fail.carried(ss.sigma_f, J, eps_c)
+        E_carried = ss.E_f * fail.tangent_factor(eps_c)
+        yielded = jnp.where(eps >= 0, fail.yielded(eps_c), 0.0)
+    else:
+        carried, E_carried, yielded = ss.sigma_f, ss.E_f, jnp.zeros_like(eps)
+    loss = fail.density(eps_c) * _collagen_strain_rate(eps, ss, p) * carried
     matrix = (1 - p.V_f) * p.E_m
     return DamageCurve(
         eps=eps,
-        sigma_t=p.V_f * S * ss.sigma_f + matrix * eps,
+        sigma_t=p.V_f * S * carried + matrix * eps,
         sigma_f=ss.sigma_f,
         damage=fail.broken(eps_c),
-        E_t=p.V_f * (S * ss.E_f - loss) + matrix,
+        E_t=p.V_f * (S * E_carried - loss) + matrix,
         collagen_strain=eps_c,
         result=ss.result,
+        yielded=yielded,
     )
+
+
+def _yield_vector_field(eps, y, args):
+    """The strain ODE with the yield integral `J/Ê` as a fourth state (`_yield.py`)."""
+    p, fail = args
+    r = strain_rates(eps, y[:3], p)
+    return jnp.concatenate([r, yield_rate(fail, y[0], y[2], r[2])[None]])
+
+
+@eqx.filter_jit
+def _yield_integral(p: TendonParams, fail, eps, rtol, atol, max_steps, adjoint, throw):
+    """`J(eps_c(eps))` (Pa) at strains `eps` (any order; 0 in compression): one solve."""
+    order = jnp.argsort(eps)
+    ts = jnp.maximum(eps[order], 0.0)
+    y0 = jnp.concatenate([initial_state(p), jnp.zeros(1)])
+    ys, _, _ = _solve(_yield_vector_field, y0, jnp.maximum(ts[-1], 1e-12), ts, (p, fail),
+                      rtol=rtol, atol=atol, max_steps=max_steps, adjoint=adjoint, throw=throw)
+    J = jnp.where(eps[order] > 0, ys[:, 3] * p.E_hat, 0.0)
+    return jnp.take(J, jnp.argsort(order))
 
 
 @host_checked
@@ -176,7 +207,9 @@ def damage_curve(
     **Arguments:**
 
     - `params`: a `TendonParams`.
-    - `failure`: a fibril failure distribution (`WeibullFailure`, `GaussianFailure`).
+    - `failure`: a fibril failure distribution (`WeibullFailure`, `GaussianFailure`), or
+      a `YieldingFailure` (fibrils that yield before they rupture; one more solve, for
+      the yield integral).
     - `eps`: tissue strains (-), any shape and order.
     - `rtol`, `atol`, `max_steps`, `adjoint`, `throw`: as for `stress_strain`.
 
@@ -192,11 +225,25 @@ def damage_curve(
     kwargs = dict(rtol=rtol, atol=atol, max_steps=max_steps, adjoint=adjoint, throw=throw)
 
     def one(t: _Tendon, flat):
-        return _on_loading_path(t.params, t.failure, flat, stress_strain(t.params, flat, **kwargs))
+        ss = stress_strain(t.params, flat, **kwargs)
+        J = None
+        if isinstance(t.failure, YieldingFailure):
+            J = _yield_integral(t.params, t.failure, flat, rtol, atol, max_steps,
+                                _adjoint(adjoint), throw)
+        return _on_loading_path(t.params, t.failure, flat, ss, J)
 
     out = map_over_batch(one, tendon, e.reshape(-1))
     lead = batch_shape(tendon)
     return jax.tree.map(lambda v: v.reshape(lead + shape) if v.ndim > len(lead) else v, out)
+
+
+def _refuse_yield(failure, what):
+    if isinstance(failure, YieldingFailure):
+        raise ValueError(
+            f"{what} takes brittle fibrils only (WeibullFailure, GaussianFailure): a "
+            "YieldingFailure's yielded fibrils unload along paths the [M12] law does not "
+            "carry; use damage_curve for its loading path, or pass its .rupture."
+        )
 
 
 def _strain_history(strain, ts):
@@ -277,9 +324,11 @@ def damage_cycle(
     **Returns:** a `DamageCycle` at `ts`.
 
     **Raises:** `ValueError` as `damage_curve`, for `ts` not 1-D and strictly
-    increasing, or for samples not of the shape of `ts`.
+    increasing, for samples not of the shape of `ts`, or for a `YieldingFailure` (the
+    unloading path of yielded fibrils is not modelled).
     """
     tendon = _prepare(params, failure)
+    _refuse_yield(tendon.failure, "damage_cycle")
     ts = jnp.asarray(check_finite("ts", ts), dtype=float)
     if ts.ndim != 1 or ts.shape[0] == 0:
         raise ValueError(f"ts must be a non-empty 1-D array of times (s), got shape {ts.shape}.")
@@ -326,12 +375,23 @@ def rupture_solve(p, fail, fraction, *, rtol, atol, max_steps, adjoint="reverse"
     u1 = fail.quantile(fraction)
     y0 = initial_state(p)
     z0 = jnp.stack([jnp.zeros_like(y0[0]), y0[0], y0[1]])
+    yielding = isinstance(fail, YieldingFailure)
+    if yielding:  # the yield integral J/Ê as a fourth state (brittle: the 3-state solve)
+        z0 = jnp.concatenate([z0, jnp.zeros(1)])
+
+    def rates(u, z, args):
+        q, f = args
+        dz = _collagen_rates(u, z[:3], q)
+        if not yielding:
+            return dz
+        return jnp.concatenate([dz, yield_rate(f, z[1], u, jnp.ones_like(u))[None]])
+
     zs, steps, result = _solve(
-        lambda u, z, args: _collagen_rates(u, z, args),
+        rates,
         z0,
         u1,
         u1[None],
-        p,
+        (p, fail),
         rtol=rtol,
         atol=atol,
         max_steps=max_steps,
@@ -339,6 +399,8 @@ def rupture_solve(p, fail, fraction, *, rtol, atol, max_steps, adjoint="reverse"
         throw=throw,
     )
     eps, sigma_f = zs[0, 0], zs[0, 1] * p.E_hat
+    if yielding:
+        sigma_f = fail.carried(sigma_f, zs[0, 3] * p.E_hat, u1)
     stress = p.V_f * (1 - fraction) * sigma_f + (1 - p.V_f) * p.E_m * eps
     return eps, p.A_t * stress, steps, result
 
