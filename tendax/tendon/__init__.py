@@ -10,7 +10,8 @@ tables for use inside other ODEs, the Kelvin--Voigt load cycle and hysteresis
 failure distributions `WeibullFailure`, `GaussianFailure` (`AbstractFibrilFailure`),
 fibrils that yield before they rupture `YieldingFailure`, the
 damaged law on its loading path `damage_curve` (`DamageCurve`), a strain history with
-the running maximum as its state `damage_cycle` (`DamageCycle`), and the strain and
+the running maximum as its state `damage_cycle` (`DamageCycle`), a force history
+(quasi-static) `damage_force_cycle` (`ForceCycle`), and the strain and
 force at which a fraction of the fibrils has broken, `rupture_strain`, `rupture_force`;
 `patellar_fascicle`, human patellar fascicles calibrated to Haraldsson et al. (2005);
 pathology presets next to the trained tendon: `PATHOLOGY_CHANGES`, `pathological_tendon`,
@@ -38,6 +39,8 @@ from ._figures import figure_curves as figure_curves
 from ._figures import figure_parameter_sets as figure_parameter_sets
 from ._figures import stack_params as stack_params
 from ._force import TendonTable as TendonTable
+from ._force_cycle import ForceCycle as ForceCycle
+from ._force_cycle import damage_force_cycle as damage_force_cycle
 from ._force import force_stiffness as force_stiffness
 from ._force import force_table as force_table
 from ._force import linear_force_table as linear_force_table
