@@ -3,8 +3,9 @@
 Public namespace. The generic machinery (`fit`, `multistart`, `fit_batch`,
 `covariance`) works with any residual function and params Module; the ready-made
 fits (`fit_string`, `fit_tendon`, `fit_mtu`) wrap the models of `docs/string.md`,
-`docs/tendon.md` and `docs/mtu.md`; `load_curve`/`save_curve` read and write the CSV
-data files.
+`docs/tendon.md` and `docs/mtu.md`, and `fit_failure` (`DamageResiduals`) the fibril
+failure law of the damaged tendon on a curve to rupture; `load_curve`/`save_curve` read
+and write the CSV data files.
 """
 
 from .._internal import _x64 as _x64  # float64 before any array is made
@@ -15,6 +16,11 @@ from .._internal._csv import save_curve as save_curve
 from ._covariance import Uncertainty as Uncertainty
 from ._covariance import covariance as covariance
 from ._covariance import covariance_from_jacobian as covariance_from_jacobian
+from ._damage_fit import FAILURE_FREE as FAILURE_FREE
+from ._damage_fit import DamagedTendon as DamagedTendon
+from ._damage_fit import DamageResiduals as DamageResiduals
+from ._damage_fit import damage_data as damage_data
+from ._damage_fit import fit_failure as fit_failure
 from ._fit import STOP_REASONS as STOP_REASONS
 from ._fit import FitResult as FitResult
 from ._fit import default_optimizer as default_optimizer
