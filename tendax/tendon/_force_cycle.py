@@ -222,10 +222,11 @@ def damage_force_cycle(
     kwargs = dict(rtol=rtol, atol=atol, max_steps=max_steps, adjoint=adjoint, throw=throw)
 
     def one(t: _Tendon, F):
-        top, _, _, _ = rupture_solve(t.params, t.failure, 1 - 1e-6, rtol=rtol, atol=atol,
-                                     max_steps=max_steps, adjoint=adjoint)
         # The nodes' placement is no parameter of the law: no derivative through it.
-        grid = jax.lax.stop_gradient(1.1 * top) * jnp.linspace(0.0, 1.0, int(n))
+        held = jax.lax.stop_gradient(t)
+        top, _, _, _ = rupture_solve(held.params, held.failure, 1 - 1e-6, rtol=rtol,
+                                     atol=atol, max_steps=max_steps, adjoint=adjoint)
+        grid = 1.1 * top * jnp.linspace(0.0, 1.0, int(n))
         ss = stress_strain(t.params, grid, **kwargs)
         eps, f_max, eps_max, damage, ruptured, F_pk, e_pk = _invert(t, grid, ss, F)
         return ForceCycle(ts=ts, force=F, eps=eps, force_max=f_max, eps_max=eps_max,
