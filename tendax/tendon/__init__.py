@@ -39,11 +39,11 @@ from ._figures import figure_curves as figure_curves
 from ._figures import figure_parameter_sets as figure_parameter_sets
 from ._figures import stack_params as stack_params
 from ._force import TendonTable as TendonTable
-from ._force_cycle import ForceCycle as ForceCycle
-from ._force_cycle import damage_force_cycle as damage_force_cycle
 from ._force import force_stiffness as force_stiffness
 from ._force import force_table as force_table
 from ._force import linear_force_table as linear_force_table
+from ._force_cycle import ForceCycle as ForceCycle
+from ._force_cycle import damage_force_cycle as damage_force_cycle
 from ._params import TendonParams as TendonParams
 from ._pathology import PATHOLOGY_CHANGES as PATHOLOGY_CHANGES
 from ._pathology import pathological_tendon as pathological_tendon
