@@ -7,9 +7,11 @@ the linear bound [M12, eq. 11], force--stiffness curves [M12, Fig. 2], force
 tables for use inside other ODEs, the Kelvin--Voigt load cycle and hysteresis
 [M12, Fig. 3], the trained tendon [M12 §2.3] and the curves of the tendon figures
 (`figure_curves`, drawn by `tendax.plot`); fibril damage, yield and rupture: the
-failure distributions `WeibullFailure`, `GaussianFailure` (`AbstractFibrilFailure`), the
+failure distributions `WeibullFailure`, `GaussianFailure` (`AbstractFibrilFailure`),
+fibrils that yield before they rupture `YieldingFailure`, the
 damaged law on its loading path `damage_curve` (`DamageCurve`), a strain history with
-the running maximum as its state `damage_cycle` (`DamageCycle`), and the strain and
+the running maximum as its state `damage_cycle` (`DamageCycle`), a force history
+(quasi-static) `damage_force_cycle` (`ForceCycle`), and the strain and
 force at which a fraction of the fibrils has broken, `rupture_strain`, `rupture_force`;
 `patellar_fascicle`, human patellar fascicles calibrated to Haraldsson et al. (2005);
 pathology presets next to the trained tendon: `PATHOLOGY_CHANGES`, `pathological_tendon`,
@@ -40,6 +42,8 @@ from ._force import TendonTable as TendonTable
 from ._force import force_stiffness as force_stiffness
 from ._force import force_table as force_table
 from ._force import linear_force_table as linear_force_table
+from ._force_cycle import ForceCycle as ForceCycle
+from ._force_cycle import damage_force_cycle as damage_force_cycle
 from ._params import TendonParams as TendonParams
 from ._pathology import PATHOLOGY_CHANGES as PATHOLOGY_CHANGES
 from ._pathology import pathological_tendon as pathological_tendon
@@ -55,3 +59,4 @@ from ._viscoelastic import LoadCycle as LoadCycle
 from ._viscoelastic import hysteresis as hysteresis
 from ._viscoelastic import load_cycle as load_cycle
 from ._viscoelastic import running_force as running_force
+from ._yield import YieldingFailure as YieldingFailure
