@@ -36,6 +36,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .._internal._errors import runtime_checks
 from ._residuals import as_residuals
 from ._transforms import make_spec, natural_values, pack, real_scales, unpack
 
@@ -193,7 +194,12 @@ def sample_posterior(residuals, params, data, *, free, kinds=None, sigma2=1.0,
     z0 = pack(params, spec, scales)
     f, r_of_z = _residual_fn(residuals, spec, params, scales, data, jac_mode)
     jacobian = jax.jacfwd if jac_mode == "forward" else jax.jacrev
-    r0, jac0 = jax.jit(lambda z: (f(z), jacobian(f)(z)))(z0)
+    # The checks of traced values give NaN instead of raising through a host callback
+    # (as in the fit's `Evaluator`): the programs are then callback-free and the
+    # persistent cache keeps them (the sampler's is the largest of a calibration). In
+    # the chains a NaN potential is a divergence, which the summary reports.
+    with runtime_checks(False):
+        r0, jac0 = jax.jit(lambda z: (f(z), jacobian(f)(z)))(z0)
     if r0.ndim != 1 or r0.size <= z0.size:
         raise ValueError("sample_posterior needs a vector of more residuals than "
                          f"parameters, got shape {r0.shape} for {z0.size} parameters.")
@@ -229,9 +235,10 @@ def sample_posterior(residuals, params, data, *, free, kinds=None, sigma2=1.0,
     mcmc = MCMC(kernel, num_warmup=int(num_warmup), num_samples=int(num_samples),
                 num_chains=int(num_chains), chain_method=chain_method,
                 progress_bar=progress)
-    mcmc.run(jax.random.PRNGKey(seed), init_params=jnp.asarray(z_init if num_chains > 1
-                                                                else z_init[0]),
-             extra_fields=("diverging", "accept_prob"))
+    with runtime_checks(False):  # traced, lowered and compiled inside the run
+        mcmc.run(jax.random.PRNGKey(seed),
+                 init_params=jnp.asarray(z_init if num_chains > 1 else z_init[0]),
+                 extra_fields=("diverging", "accept_prob"))
     zs = np.asarray(mcmc.get_samples(group_by_chain=True)).reshape(
         int(num_chains), int(num_samples), z0.size)
     xs = np.asarray(jax.vmap(jax.vmap(natural))(jnp.asarray(zs)))
