@@ -102,6 +102,7 @@ def test_potential_gradient_through_diffrax():
     2 x 800 draws of the closed-form run.)"""
     import jax
 
+    from tendax._internal._errors import runtime_checks
     from tendax.calibrate import _posterior as po
     from tendax.calibrate import _transforms as tr
 
@@ -113,7 +114,10 @@ def test_potential_gradient_through_diffrax():
 
     def value_and_grad(model):
         _, r = po._residual_fn(model, spec, params, scales, data, "forward")
-        return jax.jit(jax.value_and_grad(lambda zz: 0.5 * r(zz) @ r(zz)))(z)
+        # Traced as `sample_posterior` traces its potential (checks as NaN): no host
+        # callback, so the persistent cache keeps the program.
+        with runtime_checks(False):
+            return jax.jit(jax.value_and_grad(lambda zz: 0.5 * r(zz) @ r(zz)))(z)
 
     v_ode, g_ode = value_and_grad(ODEResiduals())
     v_ref, g_ref = value_and_grad(ForwardResiduals())

@@ -98,7 +98,9 @@ def _mean_x2(params, freq, t1=2.0):
     ts = jnp.linspace(t1 / 2, t1, 41)
     # rtol 1e-9: tighter requests stall in the beta ~ 1e7 1/s start-up layer (see
     # tendax.solvers.NEWTON_RTOL_MIN); FD noise ~ 1e-9 / 1e-4 = 1e-5 relative.
-    sol = simulate(params, freq, t1, ts=ts, rtol=1e-9, atol=1e-12)
+    # throw=False under the jit: a failure gives NaN (the comparisons then fail) and the
+    # program holds no host callback, so the persistent cache keeps it across runs.
+    sol = simulate(params, freq, t1, ts=ts, rtol=1e-9, atol=1e-12, throw=False)
     return jnp.mean(sol.ys[:, 1])
 
 
@@ -133,8 +135,10 @@ def test_gradient_wrt_freq_matches_finite_difference(params, mean_x2_and_grad):
 
 
 def test_simulate_under_jit(params):
+    # throw=False: a cacheable program (the in-graph raise of throw=True under jit is
+    # tested in test_errors_traced.py).
     ts = jnp.linspace(0, 1.0, 11)
-    jitted = jax.jit(lambda p, f: simulate(p, f, 1.0, ts=ts).ys)
+    jitted = jax.jit(lambda p, f: simulate(p, f, 1.0, ts=ts, throw=False).ys)
     np.testing.assert_allclose(jitted(params, 1.0), simulate(params, 1.0, 1.0, ts=ts).ys,
                                rtol=1e-12, atol=1e-16)
 
