@@ -15,6 +15,7 @@ from helpers import string_reference
 
 import tendax
 from tendax import calibrate as cal
+from tendax._internal._errors import runtime_checks
 
 TRUTH_E = 24e6
 FREQ = 1.25
@@ -31,13 +32,21 @@ def record():
     return {"t": ts, "X1": obs[:, 0], "X2": obs[:, 1]}, sig
 
 
-START = tendax.StringParams(E=20e6)
 # From 20 MPa the plain fit's line search happens to land in the truth's basin; from
 # 16 MPa it stops in the side lobe near 25.9 MPa (measured: also from 21 MPa).
 SIDE_LOBE_START = tendax.StringParams(E=16e6)
 
 
-def test_single_shooting_is_reported_bad(record):
+@pytest.fixture(scope="module")
+def shooting_fit(record):
+    # One multiple-shooting fit (the default method) from the side-lobe start, shared
+    # by the two tests below: each fit of the 8 s record costs about a minute.
+    data, sig = record
+    return cal.fit_string(data, SIDE_LOBE_START, free=("E",), freq=FREQ, noise=sig,
+                          progress=False)
+
+
+def test_single_shooting_is_reported_bad(record, shooting_fit):
     data, sig = record
     res = cal.fit_string(data, SIDE_LOBE_START, free=("E",), freq=FREQ, noise=sig,
                          method="single", progress=False)
@@ -46,15 +55,14 @@ def test_single_shooting_is_reported_bad(record):
     assert res.verdict.reduced_chi2 > 10 and res.verdict.runs_p < 1e-3
     assert abs(res.values[0] - TRUTH_E) > 10 * res.uncertainty.stderr[0]
     # Multiple shooting from the same start finds the truth.
-    ms = cal.fit_string(data, SIDE_LOBE_START, free=("E",), freq=FREQ, noise=sig,
-                        progress=False)
+    ms = shooting_fit
     assert ms.method == "multiple shooting" and ms.converged and ms.fit_ok, ms.summary()
     assert abs(ms.values[0] - TRUTH_E) <= K_SE * ms.uncertainty.stderr[0], ms.summary()
 
 
-def test_multiple_shooting_finds_the_truth(record):
-    data, sig = record
-    res = cal.fit_string(data, START, free=("E",), freq=FREQ, noise=sig, progress=False)
+def test_multiple_shooting_finds_the_truth(shooting_fit):
+    # From the start where single shooting fails (above), not an easier one.
+    res = shooting_fit
     assert res.method == "multiple shooting"  # the default for a record this long
     assert res.converged and res.fit_ok, res.summary()
     assert abs(res.values[0] - TRUTH_E) <= K_SE * res.uncertainty.stderr[0], res.summary()
@@ -131,8 +139,13 @@ def test_block_jacobian_equals_dense_forward_mode():
     def to_params(zz):
         return tr.unpack(zz, sp, spec, scales)
 
-    r, jac = jax.jit(lambda zz: res.residuals_and_jacobian(zz, to_params, sd))(z)
-    dense = jax.jit(jax.jacfwd(lambda zz: res(to_params(zz), sd)))(z)
-    np.testing.assert_allclose(r, res(to_params(z), sd), rtol=0, atol=1e-9 * np.max(abs(r)))
+    # Traced with the checks as NaN (as a fit traces its residuals): the two programs
+    # then hold no host callback and the persistent cache keeps them across runs.
+    with runtime_checks(False):
+        r, jac = jax.jit(lambda zz: res.residuals_and_jacobian(zz, to_params, sd))(z)
+        dense = jax.jit(jax.jacfwd(lambda zz: res(to_params(zz), sd)))(z)
+        plain = res(to_params(z), sd)
+    assert np.all(np.isfinite(r)) and np.all(np.isfinite(jac))
+    np.testing.assert_allclose(r, plain, rtol=0, atol=1e-9 * np.max(abs(r)))
     np.testing.assert_allclose(jac, dense, rtol=0, atol=1e-9 * np.max(np.abs(dense)))
     assert jac.shape == (r.size, 2 + 2 * 2)
