@@ -63,9 +63,11 @@ def linear_spectra():
     a = non_normal(eig[0], 1)
     mats = jnp.asarray(np.stack([a, 2 * a, non_normal(eig[2], 2)]))
     t1 = jnp.array([200.0, 100.0, 200.0])
+    # throw=False under the transform: a failure gives NaN (the comparison then fails) and
+    # the program holds no host callback, so the persistent cache keeps it across runs.
     run = jax.vmap(lambda a, t1: lyapunov_spectrum(
         linear_field, jnp.ones(3), (a,), t_transient=0.0, t1=t1, n_qr=100,
-        rtol=1e-8, atol=1e-12,
+        rtol=1e-8, atol=1e-12, throw=False,
     ))
     return eig, run(mats, t1)
 

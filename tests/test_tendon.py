@@ -160,7 +160,9 @@ def test_force_stiffness_forward_derivative(cat):
     # against central differences: step 1e-4 relative, solver noise ~1e-10/1e-4,
     # tolerance 1e-5 of the largest derivative.
     forces = np.linspace(0.0, 10.0, EPS.size)
-    fk = lambda r: force_stiffness(TendonParams.cat_soleus(r_f=r), forces, adjoint="forward")
+    # throw=False: a cacheable program under jax.jvp (a failure gives NaN, which fails).
+    fk = lambda r: force_stiffness(TendonParams.cat_soleus(r_f=r), forces, adjoint="forward",
+                                   throw=False)
     _, dk = jax.jvp(fk, (4e-6,), (1.0,))
     h = 4e-10
     fd = (np.asarray(fk(4e-6 + h)) - np.asarray(fk(4e-6 - h))) / (2 * h)
@@ -220,7 +222,9 @@ WEIGHTS = np.linspace(1.0, 2.0, EPS.size)
 
 def objective(p, **kwargs):
     """Weighted forces and stiffnesses on the shared grid: touches every field."""
-    ss = stress_strain(p, EPS, **kwargs)
+    # throw=False: under jax.grad/jvp a failure gives NaN (the comparisons then fail) and
+    # the program holds no host callback, so the persistent cache keeps it across runs.
+    ss = stress_strain(p, EPS, throw=False, **kwargs)
     return jnp.sum(WEIGHTS * (ss.sigma_t * p.A_t + 1e-3 * ss.E_t * p.A_t / p.x_o))
 
 
@@ -291,7 +295,8 @@ def test_batched_grid_equals_loop(cat_curve):
     np.testing.assert_allclose(out.sigma_t[1, 2], cat_curve.sigma_t, rtol=1e-12)
     # jax.jit(jax.vmap(...)) over a params pytree gives the same.
     vm = jax.jit(jax.vmap(lambda v, r: stress_strain(TendonParams.cat_soleus(V_f=v, r_f=r),
-                                                     EPS).sigma_t))(VV.ravel(), RR.ravel())
+                                                     EPS, throw=False).sigma_t))(
+        VV.ravel(), RR.ravel())  # throw=False: no host callback, so the program is cached
     np.testing.assert_allclose(vm.reshape(3, 3, -1), out.sigma_t, rtol=1e-12, atol=1e-6)
 
 

@@ -287,7 +287,10 @@ def test_rupture_force_gradients(tendon):
 
     def F(v):
         p = eqx.tree_at(lambda q: [getattr(q, k) for k in FIELDS], tendon, [v[k] for k in FIELDS])
-        return rupture_force(p, WeibullFailure(scale=v["scale"], shape=v["shape"]))
+        # throw=False: under jax.grad a failure gives NaN (the comparisons then fail) and
+        # the program holds no host callback, so the persistent cache keeps it.
+        return rupture_force(p, WeibullFailure(scale=v["scale"], shape=v["shape"]),
+                             throw=False)
 
     grad = jax.grad(F)(values)
     F0 = float(F(values))

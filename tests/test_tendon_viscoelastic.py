@@ -128,7 +128,9 @@ def test_hysteresis_gradient_wrt_eta(cat, table):
     # test_tendon.py) against a central difference. Step 1e-3 relative: truncation
     # ~1e-7; the adaptive step selection (not differentiated) leaves the gradient
     # O(rtol / step) ~ 1e-5 off the smooth derivative. Tolerance 5e-4 relative.
-    h_of = lambda e: hysteresis(with_eta(cat, e), table=table)
+    # throw=False: under jax.grad a failure gives NaN (the comparison then fails) and
+    # the program holds no host callback, so the persistent cache keeps it.
+    h_of = lambda e: hysteresis(with_eta(cat, e), table=table, throw=False)
     g = float(jax.grad(h_of)(4.0))
     fd = (float(h_of(4.0 + 4e-3)) - float(h_of(4.0 - 4e-3))) / 8e-3
     np.testing.assert_allclose(g, fd, rtol=5e-4)
