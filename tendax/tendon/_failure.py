@@ -28,7 +28,6 @@ from __future__ import annotations
 
 from typing import ClassVar
 
-import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -195,16 +194,15 @@ class GaussianFailure(AbstractFibrilFailure):
 
 
 def require_failure(failure) -> AbstractFibrilFailure:
-    """`failure.check()`; `TypeError` unless it is a fibril failure distribution."""
-    if not isinstance(failure, eqx.Module) or not all(
-        hasattr(failure, m) for m in ("broken", "surviving", "density", "quantile")
-    ):
+    """`failure.check()`; `TypeError` unless it is a fibril failure distribution (an
+    `AbstractFibrilFailure`, the interface the damage solves call)."""
+    if not isinstance(failure, AbstractFibrilFailure):
         raise TypeError(
-            f"failure must be a fibril failure distribution (WeibullFailure, "
-            f"GaussianFailure, or a Module with broken/surviving/density/quantile), got "
+            f"failure must be a fibril failure distribution (an AbstractFibrilFailure: "
+            f"WeibullFailure, GaussianFailure, YieldingFailure, or your own subclass), got "
             f"{type(failure).__name__}. Check the order of the arguments."
         )
-    return failure.check() if hasattr(failure, "check") else failure
+    return failure.check()
 
 
 #: Human patellar tendon fascicles (Haraldsson et al. 2005): the collagen modulus `E_hat`
