@@ -30,6 +30,7 @@ from .._internal._errors import (
     checked_jit,
     host_checked,
     raise_if_failed,
+    runtime_checks,
     warn_if_implausible,
 )
 from .._internal._root import bracketed_newton
@@ -391,24 +392,30 @@ def solve_contraction(unit: MuscleTendonUnit, path: LengthPath, ts, t1, *, excit
     - `throw`: raise inside jit (diffrax's runtime error) when the solve fails.
     - `adjoint`: a diffrax adjoint; None = `RecursiveCheckpointAdjoint` (reverse mode,
       `jax.grad`); `diffrax.ForwardMode()` for `jax.jvp`/`jacfwd`.
-    - `table_throw`: let a failed tendon-table solve raise (False: NaN table).
+    - `table_throw`: with `throw=True`, let a failed tendon-table solve raise (False: NaN
+      table); with `throw=False` a failed table is NaN.
     - `initial`: `"equilibrium"` or `"slack_tendon"` (`initial_state`).
     - `y0`, `t0`: start from the state `y0` (as `ContractionResult.state`) at time
       `t0` instead (a segment of a multiple-shooting fit).
 
     **Returns:** a `ContractionResult`.
+
+    With `throw=False` the checks of traced values (a tendon table's failure, diffrax's
+    checks of the save times) are traced as NaN outputs (`runtime_checks`), so the
+    program holds no host callback and JAX's persistent cache keeps it.
     """
     u_fn = _as_excitation(excitation)
-    table = unit.tendon.prepare(adjoint="reverse" if adjoint is None else adjoint,
-                                throw=table_throw)
-    if y0 is None:
-        y0 = initial_state(unit, table, path, initial, t0)
-    ys, num_steps, result = integrate(
-        contraction_vector_field, y0, t1, ts, (unit, table, path, u_fn),
-        solver=make_solver(solver, preset=SOLVER_PRESET), rtol=rtol, atol=atol,
-        max_steps=max_steps, dt0=1e-4, throw=throw, jump_ts=_jump_ts(u_fn, path),
-        adjoint=adjoint, t0=t0,
-    )
+    with runtime_checks(throw):
+        table = unit.tendon.prepare(adjoint="reverse" if adjoint is None else adjoint,
+                                    throw=table_throw)
+        if y0 is None:
+            y0 = initial_state(unit, table, path, initial, t0)
+        ys, num_steps, result = integrate(
+            contraction_vector_field, y0, t1, ts, (unit, table, path, u_fn),
+            solver=make_solver(solver, preset=SOLVER_PRESET), rtol=rtol, atol=atol,
+            max_steps=max_steps, dt0=1e-4, throw=throw, jump_ts=_jump_ts(u_fn, path),
+            adjoint=adjoint, t0=t0,
+        )
     v, cos, l_T, l_MT, F_T, a = jax.vmap(
         lambda t, y: _state_of(unit, table, path, t, y))(ts, ys)
     return ContractionResult(

@@ -24,6 +24,7 @@ from .._internal._errors import (  # noqa: F401  (re-exported names)
     checked_jit,
     host_checked,
     raise_if_failed,
+    runtime_checks,
     warn_if_below_atol,
 )
 from .._internal._progress import bar_options, shows_bar
@@ -148,11 +149,15 @@ def solve(
     """
     if y0 is None:
         y0 = default_y0(forcing)
-    ys, num_steps, result = integrate(
-        vector_field, y0, t1, ts, (params, freq, forcing), solver=_string_solver(solver),
-        rtol=rtol, atol=atol, max_steps=max_steps, dt0=1e-4 / freq, throw=throw,
-        progress=progress, adjoint=adjoint, stepsize_controller=stepsize_controller, t0=t0,
-    )
+    # throw=False: the checks of traced values (diffrax's of the save times) are NaN
+    # outputs, not host callbacks, so the persistent cache keeps the program.
+    with runtime_checks(throw):
+        ys, num_steps, result = integrate(
+            vector_field, y0, t1, ts, (params, freq, forcing), solver=_string_solver(solver),
+            rtol=rtol, atol=atol, max_steps=max_steps, dt0=1e-4 / freq, throw=throw,
+            progress=progress, adjoint=adjoint, stepsize_controller=stepsize_controller,
+            t0=t0,
+        )
     return StringSolution(ts=ts, ys=ys, num_steps=num_steps, result=result)
 
 
