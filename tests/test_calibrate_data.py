@@ -43,6 +43,22 @@ def test_other_non_numbers_are_rejected(tmp_path, field):
         cal.load_curve(path)
 
 
+@pytest.mark.parametrize("delimiter", [";", "\t"])
+def test_semicolon_and_tab_files_with_decimal_commas(tmp_path, delimiter):
+    # A European spreadsheet export: ';' (or tab) between fields, ',' as the decimal mark;
+    # both the NumPy path and the line-by-line path (a comment between rows) read it.
+    text = "strain [%]; stress [MPa]\n0,5; 1,25\n1,0; 2,5e0\n2; -.5\n"
+    for body in (text, text.replace("\n1,0", "\n# a note\n1,0")):
+        path = _write(tmp_path, body.replace(";", delimiter))
+        curve = cal.load_curve(path)
+        np.testing.assert_array_equal(curve["strain"], [0.005, 0.01, 0.02])
+        np.testing.assert_array_equal(curve["stress"], [1.25e6, 2.5e6, -0.5e6])
+    # a thousands separator is still refused, naming the line
+    path = _write(tmp_path, "t [s]; F [N]\n0,0; 1.234,5\n0,1; 2\n")
+    with pytest.raises(ValueError, match=r"line 2, column 'F': '1\.234,5' is not a number"):
+        cal.load_curve(path)
+
+
 @pytest.mark.parametrize("field", ["nan", "inf", "-Infinity"])
 def test_non_finite_values_are_rejected(tmp_path, field):
     path = _write(tmp_path, f"t [s], x [m]\n0, 1\n1, {field}\n")

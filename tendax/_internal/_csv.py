@@ -12,13 +12,17 @@ Every column needs a unit in brackets (`[-]` for a dimensionless one); values ar
 converted to SI on reading (`strain [%]`, `stress [MPa]`, `stiffness [N/mm]`, ...).
 A metadata line `key = number unit` with a finite number and a unit of `UNITS` becomes
 `meta[key]` in SI; any other value (`# subject = 12 years old`) stays a string.
-The file is UTF-8, with or without the byte-order mark that Excel writes; numbers are
-plain decimals (`1.5`, `-2e-3`; no `1_5`, no thousands separators).
+The file is UTF-8, with or without the byte-order mark that Excel writes. Fields are
+separated by commas, or by semicolons or tabs (the delimiter is read from the header:
+a semicolon or a tab there, else a comma); numbers are plain decimals (`1.5`, `-2e-3`;
+no `1_5`, no thousands separators), and in a semicolon- or tab-separated file the
+decimal comma that European spreadsheets write (`1,5`) is read as `1.5`.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import io
 import math
 import os
 import re
@@ -46,6 +50,7 @@ SI_UNIT = {
 
 _NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
 _NONFINITE = re.compile(r"[+-]?(nan|inf|infinity)", re.IGNORECASE)
+_DECIMAL_COMMA = re.compile(r"[+-]?(\d+,\d*|,\d+)([eE][+-]?\d+)?")
 _HEADER = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*[\[(]\s*([^\])]*?)\s*[\])]\s*$")
 
 
@@ -151,7 +156,15 @@ def _decode(path: str, raw: bytes, start: int = 0) -> str:
         raise _not_utf8(path, raw, start + e.start) from None
 
 
-def _number(field: str, where: str) -> float:
+def _delimiter(header: str) -> str:
+    """The field delimiter of a file with this header: `;` or a tab if the header has
+    one (a European spreadsheet export), else `,`."""
+    return ";" if ";" in header else "\t" if "\t" in header else ","
+
+
+def _number(field: str, where: str, decimal_comma: bool = False) -> float:
+    if decimal_comma and _DECIMAL_COMMA.fullmatch(field):
+        field = field.replace(",", ".")
     if _NUMBER.fullmatch(field):
         return float(field)
     if _NONFINITE.fullmatch(field):
@@ -161,18 +174,26 @@ def _number(field: str, where: str) -> float:
     raise ValueError(f"{where}: {field!r} is not a number{hint}.")
 
 
-def _parse_fast(path: str, skip: int, n_cols: int):
+def _parse_fast(path: str, skip: int, n_cols: int, delimiter: str = ",", raw=None,
+                start: int = 0):
     """The rows after the first `skip` lines as an `(n, n_cols)` array, parsed by NumPy
     in C straight from the file, or None when they need the careful reader.
 
     NumPy refuses what the careful reader refuses (`1_5`, `1,5`, `0x10`, a ragged row,
     a comment line: `comments=None`) except non-finite values, checked here; a file
-    that is not UTF-8 is refused too. The careful reader then names the line."""
+    that is not UTF-8 is refused too. The careful reader then names the line. With a
+    `;` or tab delimiter the decimal commas of the rows (`raw[start:]`) become points
+    first."""
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # an empty block: the careful reader says so
-            table = np.loadtxt(path, delimiter=",", skiprows=skip, comments=None,
-                               dtype=np.float64, ndmin=2, encoding="utf-8-sig")
+            if delimiter == ",":
+                table = np.loadtxt(path, delimiter=",", skiprows=skip, comments=None,
+                                   dtype=np.float64, ndmin=2, encoding="utf-8-sig")
+            else:
+                text = raw[start:].decode("utf-8").replace(",", ".")
+                table = np.loadtxt(io.StringIO(text), delimiter=delimiter, comments=None,
+                                   dtype=np.float64, ndmin=2)
     except (ValueError, UnicodeDecodeError):
         return None
     if table.shape[1] != n_cols or not np.all(np.isfinite(table)):
@@ -180,20 +201,21 @@ def _parse_fast(path: str, skip: int, n_cols: int):
     return table
 
 
-def _parse_rows(path: str, lines: list, first: int, names: list):
+def _parse_rows(path: str, lines: list, first: int, names: list, delimiter: str = ","):
     """`(table, row line numbers)` of the data lines `lines` (line numbers from
     `first`), one field at a time: every message names the line and column."""
     rows, row_lines = [], []
+    decimal_comma = delimiter != ","
     for no, line in enumerate(lines, start=first):
         text = line.strip()
         if not text or text.startswith("#"):
             continue
-        fields = [f.strip() for f in text.split(",")]
+        fields = [f.strip() for f in text.split(delimiter)]
         if len(fields) != len(names):
             raise ValueError(
                 f"{path}, line {no}: {len(fields)} fields, the header has {len(names)}."
             )
-        rows.append([_number(field, f"{path}, line {no}, column {name!r}")
+        rows.append([_number(field, f"{path}, line {no}, column {name!r}", decimal_comma)
                      for name, field in zip(names, fields, strict=True)])
         row_lines.append(no)
     return np.asarray(rows, dtype=float).reshape(-1, len(names)), np.asarray(row_lines)
@@ -262,7 +284,8 @@ def load_curve(path, *, required=(), monotone=None, dimensions=None) -> Curve:
         raise ValueError(f"{path}: no header line (e.g. 'strain [-], stress [MPa]').")
     where["header"] = header_no
     names, factors, units, written = [], [], {}, []
-    for entry in header.split(","):
+    delimiter = _delimiter(header)
+    for entry in header.split(delimiter):
         m = _HEADER.match(entry)
         if m is None:
             raise ValueError(
@@ -284,12 +307,12 @@ def load_curve(path, *, required=(), monotone=None, dimensions=None) -> Curve:
             f"{path}, line {header_no}: missing column(s) {missing}; the header has "
             f"{names}."
         )
-    table = _parse_fast(path, header_no, len(names))
+    table = _parse_fast(path, header_no, len(names), delimiter, raw, pos)
     if table is not None:
         row_lines = _row_lines(path, raw, pos, header_no + 1, table.shape[0])
     else:
         lines = _decode(path, raw).splitlines()[header_no:]
-        table, row_lines = _parse_rows(path, lines, header_no + 1, names)
+        table, row_lines = _parse_rows(path, lines, header_no + 1, names, delimiter)
     if table.shape[0] < 2:
         raise ValueError(f"{path}: needs at least two data rows, found {table.shape[0]}.")
     raw = table
