@@ -17,6 +17,16 @@ def central_difference(fn, x: float, rel_step: float = 1e-5, abs_step: float = 0
     return (fn(x + h) - fn(x - h)) / (2 * h)
 
 
+def assert_grad_matches_fd(fn, values: dict, grad: dict, *, rel_step: float = 1e-4,
+                           rtol: float = 1e-5):
+    """Each entry of `grad` (of the scalar `fn` of the dict `values`) against a central
+    difference with relative step `rel_step`, to `rtol`."""
+    for k, v in values.items():
+        h = rel_step * v
+        fd = (float(fn(values | {k: v + h})) - float(fn(values | {k: v - h}))) / (2 * h)
+        np.testing.assert_allclose(float(grad[k]), fd, rtol=rtol, err_msg=k)
+
+
 def assert_close_rel(actual, expected, rtol: float, what: str = ""):
     """Assert `|actual - expected| <= rtol * max(|expected|)` with a readable message."""
     actual = np.asarray(actual, dtype=float)

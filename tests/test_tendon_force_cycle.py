@@ -11,6 +11,7 @@ import equinox as eqx
 import jax
 import numpy as np
 import pytest
+from helpers import assert_grad_matches_fd
 from scipy.optimize import brentq
 
 from tendax.tendon import (
@@ -115,11 +116,7 @@ def test_gradient_against_central_differences(tendon):
         return eps[30] + eps[36]
 
     values = {"E_hat": float(tendon.E_hat), "scale": float(FAILURE.scale)}
-    grad = jax.grad(strains)(values)
-    for k, v in values.items():
-        h = 1e-4 * v
-        fd = (float(strains(values | {k: v + h})) - float(strains(values | {k: v - h}))) / (2 * h)
-        np.testing.assert_allclose(float(grad[k]), fd, rtol=1e-5, err_msg=k)
+    assert_grad_matches_fd(strains, values, jax.grad(strains)(values), rtol=1e-5)
 
 
 def test_bad_input(tendon):

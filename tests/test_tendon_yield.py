@@ -10,6 +10,7 @@ import equinox as eqx
 import jax
 import numpy as np
 import pytest
+from helpers import assert_grad_matches_fd
 from scipy import integrate, stats
 from test_tendon_damage import ATOL, scipy_pdf, strain_rhs
 
@@ -132,11 +133,7 @@ def test_rupture_force_with_yield(tendon):
         return rupture_force(p, eqx.tree_at(lambda g: g.hardening, f, v["h"]))
 
     values = {"E_hat": float(tendon.E_hat), "V_f": float(tendon.V_f), "h": 1 / 3}
-    grad = jax.grad(F)(values)
-    for k, v in values.items():
-        step = 1e-4 * v
-        fd = (float(F(values | {k: v + step})) - float(F(values | {k: v - step}))) / (2 * step)
-        np.testing.assert_allclose(float(grad[k]), fd, rtol=1e-5, err_msg=k)
+    assert_grad_matches_fd(F, values, jax.grad(F)(values), rtol=1e-5)
 
 
 def test_bad_input(tendon):
