@@ -23,6 +23,7 @@ from tendax.mtu import (
     MuscleTendonUnit,
     SampledLength,
     Sinusoid,
+    ThelenTendon,
     excitation_from_csv,
     fixed_end_contraction,
     simulate_contraction,
@@ -375,3 +376,21 @@ def test_passive_degroote_needs_fiber_damping_and_says_so():
     F = np.asarray(res.tendon_force)
     assert np.all(np.isfinite(F)) and float(np.asarray(res.activation)[-1]) < 1e-9
     assert np.all(np.diff(F[2:]) > 0)  # passive: the force follows the stretch
+
+
+def test_a_fiber_clamped_at_its_minimum_length_warns():
+    # Thelen's fiber shortened at 0.5 m/s reaches OpenSim's minimum fiber length (the
+    # clamp of MuscleFixedWidthPennationModel) at t = 0.2 s: the force there is the
+    # clamp's (0 N), so the result warns with the floor and the count of save times.
+    m = ThelenParams(alpha_opt=0.2, F_max=1000.0)
+    unit = MuscleTendonUnit(m, ThelenTendon(l_s=0.2))
+    path = Isokinetic(length=float(m.l_opt * np.cos(m.alpha_opt)) + 0.2, speed=-0.5,
+                      t_start=0.0, duration=0.3)
+    floor = float(m.minimum_fiber_length())
+    from tendax import PlausibilityWarning
+
+    with pytest.warns(PlausibilityWarning,
+                      match=rf"minimum length {floor:.4g} m at 3 of 7 save times"):
+        res = simulate_contraction(unit, path, t1=0.3, ts=np.linspace(0.0, 0.3, 7),
+                                   excitation=1.0)
+    np.testing.assert_array_equal(np.asarray(res.fiber_length)[4:], floor)

@@ -145,8 +145,8 @@ class PlausibilityWarning(UserWarning):
 
 
 def warn_if_implausible(what: str, *, force=None, F_max=None, tendon_length=None,
-                        tendon_elongation=None, rest_length=None, hint: str = "",
-                        stacklevel: int = 3) -> None:
+                        tendon_elongation=None, rest_length=None, fiber_length=None,
+                        fiber_floor=None, hint: str = "", stacklevel: int = 3) -> None:
     """Warn (`PlausibilityWarning`) when concrete results leave the physiological range.
 
     **Arguments:**
@@ -158,6 +158,9 @@ def warn_if_implausible(what: str, *, force=None, F_max=None, tendon_length=None
     - `tendon_length` or `tendon_elongation` (m, batch in front, time last) and the
       tendon's `rest_length` (m, scalar or of the batch shape): warns when the strain
       exceeds `PLAUSIBLE_TENDON_STRAIN`.
+    - `fiber_length` (m, batch in front, time last) and the muscle's `fiber_floor` (m,
+      its minimum fiber length, scalar or of the batch shape): warns when the fiber
+      reaches the floor, where the model clamps it (OpenSim's minimum fiber length).
     - `hint`: what to check, appended to the message.
 
     Traced values (inside the caller's transform) and NaN (a failed solve, reported
@@ -188,6 +191,19 @@ def warn_if_implausible(what: str, *, force=None, F_max=None, tendon_length=None
             checks.append(f"the tendon reaches a strain of {peak:.3g} "
                           f"({100 * peak:.3g} %), past the physiological range (tendons "
                           f"rupture near 10-20 %; warned above {PLAUSIBLE_TENDON_STRAIN:g})")
+    if (fiber_length is not None and fiber_floor is not None and is_concrete(fiber_length)
+            and is_concrete(fiber_floor)):
+        fl = np.asarray(fiber_length, dtype=float)
+        floor = np.broadcast_to(np.asarray(fiber_floor, dtype=float), fl.shape[:-1] or ())
+        at = fl <= floor[..., None]  # the clamp returns the floor itself
+        if np.any(at):
+            i = np.unravel_index(int(np.argmax(at.reshape(-1))), at.shape)
+            member = f" (batch member {tuple(int(j) for j in i[:-1])})" if at.ndim > 1 else ""
+            checks.append(
+                f"the fiber reaches its minimum length {float(floor[i[:-1]]):.4g} m{member} "
+                f"at {int(np.sum(at[i[:-1]]))} of {at.shape[-1]} save times, where the "
+                "model clamps it (it may not shorten further: the force there is the "
+                "clamp's, not the muscle's)")
     if checks:
         warnings.warn(f"{what}: " + "; ".join(checks) + (f". Check {hint}." if hint else "."),
                       PlausibilityWarning, stacklevel=stacklevel)

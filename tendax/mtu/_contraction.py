@@ -43,7 +43,7 @@ from .._internal._validate import (
 )
 from ..muscle._activation import Command, Pulse, Samples
 from ..muscle._degroote import DeGrooteParams
-from ..muscle._interface import AbstractMuscle
+from ..muscle._interface import AbstractFixedWidthMuscle, AbstractMuscle
 from ..muscle._millard import MillardParams
 from ..muscle._params import MuscleParams
 from ..muscle._thelen import ThelenParams
@@ -559,7 +559,8 @@ def simulate_contraction(unit: MuscleTendonUnit, path: LengthPath | None = None,
         initial=initial, names=names, what="tendax.mtu.simulate_contraction",
         hint="that the tendon's slack (rest) length suits the muscle and the path "
              "(a tendon shorter than the slack length of the muscle it replaces starts "
-             "stretched), and the units of the lengths")
+             "stretched), that the path does not shorten the fiber past its minimum, and "
+             "the units of the lengths")
 
 
 def run_contraction(unit, path, *, t1, ts, n_ts, excitation, solver, rtol, atol, max_steps,
@@ -603,7 +604,9 @@ def run_contraction(unit, path, *, t1, ts, n_ts, excitation, solver, rtol, atol,
             raise_if_failed(res.result, what=what, max_steps=max_steps, names=names)
         except SolverError as err:
             raise SolverError(str(err) + _passive_hint(unit, res)) from None
+    floor = (unit.muscle.minimum_fiber_length()
+             if isinstance(unit.muscle, AbstractFixedWidthMuscle) else None)
     warn_if_implausible(what, force=res.tendon_force, F_max=unit.muscle.F_max,
                         tendon_length=res.tendon_length, rest_length=unit.slack_length(),
-                        hint=hint)
+                        fiber_length=res.fiber_length, fiber_floor=floor, hint=hint)
     return res
