@@ -35,6 +35,7 @@ nav:
       - 05 Fitting an oscillatory record: notebooks/05_string_fit.md
       - 06 Gradients through the solvers: notebooks/06_gradients.md
       - 07 An OpenSim muscle: notebooks/07_opensim.md
+      - 08 Tendon damage and rupture: notebooks/08_tendon_damage.md
   - API reference:
       - Overview: api/index.md
       - tendax.string: api/string.md
