@@ -41,10 +41,9 @@ from ..solvers import integrate, make_solver
 from ._model import FORCINGS, StringParams, vector_field
 
 #: The method of the string model's solves when `solver=None`: Rodas5P (Steinebach
-#: 2023), linearly implicit, one Jacobian and one LU per step. Measured on workload W1
-#: of `benchmarks/levers.py` (12 frequencies, 5 s, rtol 1e-8): 14x less time than
-#: Kvaerno5, 3.6x fewer lock-step steps and 10x smaller error (6e-8 vs 6e-7 of the
-#: amplitude); see `docs/performance.md`.
+#: 2023), linearly implicit, one Jacobian and one LU per step: on the 12-frequency
+#: sweep it takes less time, fewer lock-step steps and reaches a smaller error than
+#: Kvaerno5 (the measurements: `docs/performance.md`, `benchmarks/levers.py`).
 STRING_SOLVER = "rodas5p"
 
 def _warn_if_below_atol(ys, atol: float, what: str) -> None:
