@@ -124,6 +124,30 @@ def test_commands():
     np.testing.assert_allclose([z(0.05), z(0.1), z(0.2), z(1.0)], [0.0, 1.0, 1.0, 0.5])
 
 
+def test_spline_samples_are_scipys_natural_spline():
+    # Independent: scipy's natural cubic spline of the same samples, to 1e-14; ends held,
+    # only the two ends are jump times; M records: record m is the spline of row m.
+    from scipy.interpolate import CubicSpline
+
+    t = np.array([0.0, 0.05, 0.12, 0.2, 0.31, 0.4])
+    v = np.array([[0.1, 0.5, 0.9, 0.4, 0.6, 0.2], [0.3, 0.2, 0.25, 0.8, 0.7, 0.9]])
+    tq = np.linspace(0.0, 0.4, 57)
+    for m in range(2):
+        u = Samples(t, v[m], hold="spline")
+        np.testing.assert_allclose(jax.vmap(u)(tq), CubicSpline(t, v[m], bc_type="natural")(tq),
+                                   rtol=0, atol=1e-14)
+        np.testing.assert_allclose([u(-1.0), u(0.5)], [v[m, 0], v[m, -1]], rtol=1e-15)
+    records = Samples(t, v, hold="spline")
+    assert records.n_records == 2 and records.coefficients.shape == (2, 3, 5)
+    np.testing.assert_array_equal(records.jump_ts(), [0.0, 0.4])
+    one = jax.tree.map(lambda x: x[1] if x.ndim >= 2 else x, records)
+    np.testing.assert_allclose(one(0.17), Samples(t, v[1], hold="spline")(0.17), rtol=1e-15)
+    with pytest.raises(ValueError, match="at least 3"):
+        Samples([0.0, 0.1], [0.0, 1.0], hold="spline")
+    with pytest.raises(ValueError, match="'spline'"):
+        Samples(t, v[0], hold="cubic")
+
+
 @pytest.mark.parametrize(
     "field,value,match",
     [("F_max", -1.0, "F_max"), ("F_max", 0.0, "F_max"), ("T_ne", 0.0, "T_ne"),

@@ -94,13 +94,17 @@ class Ramp(Command):
 
 
 class Samples(Command):
-    """A command given by samples `(times, values)`: piecewise linear or held.
+    """A command given by samples `(times, values)`: piecewise linear, held, or a spline.
 
     Outside `[times[0], times[-1]]` the end values are held. With `hold="zero"`
-    (zero-order hold) `u(t) = values[k]` on `[times[k], times[k+1])`. `values` of shape
-    `(M, N)` holds one record per member of a batch (each muscle of a model its own
-    excitation, at the shared `times`): `tendax.mtu.simulate_contraction` pairs record
-    `m` with member `m`.
+    (zero-order hold) `u(t) = values[k]` on `[times[k], times[k+1])`. With
+    `hold="spline"` `u` is the natural cubic spline of the samples (C², zero curvature
+    at both ends: OpenSim's degree-3 `GCVSpline` with zero error variance, as a
+    `PrescribedController` of a sampled excitation gives it), so only the two ends are
+    jump times, not every sample; it needs at least 3 samples and can overshoot the
+    samples between them where the record changes abruptly (a step: use `"linear"`). `values` of shape `(M, N)` holds one record per
+    member of a batch (each muscle of a model its own excitation, at the shared
+    `times`): `tendax.mtu.simulate_contraction` pairs record `m` with member `m`.
     """
 
     times: Array
@@ -108,11 +112,17 @@ class Samples(Command):
     values: Array
     """Command samples (-), shape `(N,)` as `times`, or `(M, N)` for `M` records."""
     hold: str = eqx.field(static=True, default="linear")
-    """`"linear"` (interpolate) or `"zero"` (zero-order hold)."""
+    """`"linear"` (interpolate), `"zero"` (zero-order hold) or `"spline"` (natural cubic
+    spline)."""
+    coefficients: Array | None = None
+    """With `hold="spline"`: per segment `[t_k, t_{k+1}]` the coefficients `(b, c, d)` of
+    `u = values[k] + b s + c s^2 + d s^3`, `s = t - t_k`, shape `(3, N - 1)` (or
+    `(M, 3, N - 1)`), in 1/s, 1/s^2, 1/s^3; else None."""
 
     def __init__(self, times, values, hold: str = "linear"):
-        if hold not in ("linear", "zero"):
-            raise ValueError(f"Samples.hold must be 'linear' or 'zero', got {hold!r}.")
+        if hold not in ("linear", "zero", "spline"):
+            raise ValueError(f"Samples.hold must be 'linear', 'zero' or 'spline', got "
+                             f"{hold!r}.")
         self.times = jnp.asarray(times, dtype=float)
         self.values = jnp.asarray(values, dtype=float)
         self.hold = hold
@@ -125,6 +135,9 @@ class Samples(Command):
             )
         if self.times.size < 2:
             raise ValueError("Samples needs at least two samples.")
+        if hold == "spline" and self.times.size < 3:
+            raise ValueError("Samples(hold='spline') needs at least 3 samples (a cubic "
+                             "spline); use hold='linear' for 2.")
         if is_concrete(self.times):
             check_finite("Samples.values", self.values)
             t = np.asarray(self.times)
@@ -132,6 +145,14 @@ class Samples(Command):
                 raise ValueError(
                     "Samples.times must be finite, >= 0 and strictly increasing."
                 )
+        if hold == "spline":
+            from ..mtu._paths import _natural_spline  # the same spline as SplineLength's
+
+            self.coefficients = (
+                _natural_spline(self.times, self.values) if self.values.ndim == 1 else
+                jax.vmap(_natural_spline, in_axes=(None, 0))(self.times, self.values))
+        else:
+            self.coefficients = None
 
     @property
     def n_records(self) -> int | None:
@@ -141,11 +162,20 @@ class Samples(Command):
     def __call__(self, t):
         if self.hold == "linear":
             return jnp.interp(t, self.times, self.values)
+        if self.hold == "spline":
+            tc = jnp.clip(t, self.times[0], self.times[-1])
+            k = jnp.clip(jnp.searchsorted(self.times, tc, side="right") - 1, 0,
+                         self.times.size - 2)
+            s = tc - self.times[k]
+            b, c, d = (self.coefficients[..., j, k] for j in range(3))
+            return self.values[..., k] + s * (b + s * (c + s * d))
         k = jnp.clip(jnp.searchsorted(self.times, t, side="right") - 1, 0,
                      self.times.size - 1)
         return self.values[k]
 
     def jump_ts(self) -> Array:
+        if self.hold == "spline":  # C² inside: only the held ends break the slope
+            return self.times[jnp.array([0, self.times.size - 1])]
         return self.times
 
 
