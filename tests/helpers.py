@@ -178,13 +178,13 @@ def run_python_blocks(blocks, label: str, tmp_path, timeout: int = 900):
     return proc.returncode, proc.stderr
 
 
-def opensim_prescribed_rig(osim, muscle, function, *, excitation: float = 1.0,
-                           default=None):
+def opensim_prescribed_rig(osim, muscle, function, *, excitation=1.0, default=None):
     """An OpenSim slider rig: ground -> slider -> one body, pulled by `muscle` (already
     configured, no path points yet) from the origin to the body, so the MTU length is
     the slider coordinate `x`, prescribed to follow `function` (an OpenSim `Function`
-    of time); a `PrescribedController` holds the excitation constant. `default`: the
-    coordinate's default value. Returns the model with connections finalized."""
+    of time); a `PrescribedController` gives the excitation: constant for a number,
+    else `excitation` (an OpenSim `Function` of time). `default`: the coordinate's
+    default value. Returns the model with connections finalized."""
     model = osim.Model()
     model.setName("one_muscle")
     body = osim.Body("b", 1.0, osim.Vec3(0), osim.Inertia(1))
@@ -204,7 +204,9 @@ def opensim_prescribed_rig(osim, muscle, function, *, excitation: float = 1.0,
     model.addForce(muscle)
     ctrl = osim.PrescribedController()
     ctrl.addActuator(muscle)
-    ctrl.prescribeControlForActuator(muscle.getName(), osim.Constant(float(excitation)))
+    if isinstance(excitation, int | float):
+        excitation = osim.Constant(float(excitation))
+    ctrl.prescribeControlForActuator(muscle.getName(), excitation)
     model.addController(ctrl)
     model.finalizeConnections()
     return model

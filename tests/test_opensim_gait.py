@@ -11,26 +11,30 @@ coordinates) and records every muscle's MTU length (`getLength` after
 to start at 0.
 
 tendax: `from_osim` reads the 18 muscles as one batch, `SplineLength` pairs each with
-its own record (natural cubic spline through the 31 samples) and `Samples` with its own
-constant excitation (0.2-1.0, one per muscle, in file order), and one
-`simulate_contraction` at rtol 1e-10 runs all 18 over the first 0.2 s of the window.
+its own length record (natural cubic spline through the 31 samples) and
+`Samples(hold="spline")` with its own excitation record (a phase-shifted
+0.15 + 0.7 sin^2 at the same times, one per muscle), and one `simulate_contraction` at
+rtol 1e-10 runs all 18 over the first 0.2 s of the window.
 
 OpenSim reference: every muscle alone on the slider rig of
 `tests/helpers.py::opensim_prescribed_rig`, a fresh `Millard2012EquilibriumMuscle` with
 every property copied from the model's muscle (path aside), the coordinate a degree-3
 `GCVSpline` through the same samples (the natural cubic spline, as `SplineLength`), the
-same constant excitation, `equilibrateMuscles`, `opensim.Manager` at accuracy 1e-9.
+excitation a `PrescribedController` of a `GCVSpline` through the same excitation
+samples, `equilibrateMuscles`, `opensim.Manager` at accuracy 1e-9.
 The MTUs move at t = 0 (walking), and OpenSim's equilibrium initialisation splits that
 speed between fiber and tendon by a heuristic, tendax's does not (see
 `test_opensim_millard.py`): the initial fiber lengths differ by 8e-5 to 4.4e-3 relative
 (measured; asserted < 1e-2), so OpenSim's fiber length is set to tendax's initial one
 and both integrate one initial state.
 
-Measured, all 18 muscles, all integration error: tendon force 3.2e-8 to 3.4e-7 of each
-muscle's peak force (peaks 176-5172 N), fiber length 1.5e-9 to 2.1e-8 relative,
-activation 1.6e-9 to 8.5e-9. Asserted < 1e-6, < 2e-7 and < 1e-7 (>= 2.9x margin). Cost:
-one compiled tendax solve of 18 muscles and 18 OpenSim runs of ~0.2 s each; ~60 s for
-the file on 2 cores at load 9 (5 agents), most of it tendax's trace and compile.
+Measured, all 18 muscles, all integration error: tendon force 3.0e-9 to 1.6e-7 of each
+muscle's peak force (peaks 461-4606 N), fiber length 7.9e-11 to 1.3e-8 relative,
+activation 1.0e-9 to 1.2e-8 (with constant excitations 0.2-1.0 instead: force up to
+3.4e-7, fiber length 2.1e-8). Asserted < 1e-6, < 2e-7 and < 1e-7 (>= 6x margin). Cost:
+one compiled tendax solve of 18 muscles and 18 OpenSim runs of ~0.2 s each; 60 s for the
+file on 2 cores at load 9 (shared by 5 agents) with the compiled program in tendax's
+persistent cache, 4-5 min without; nearly all of it tendax's trace and compile.
 """
 
 from pathlib import Path
@@ -47,7 +51,12 @@ MOTION = DATA / "gait10dof18musc_walk_q.sto"
 NAMES = ("hamstrings_r", "bifemsh_r", "glut_max_r", "iliopsoas_r", "rect_fem_r", "vasti_r",
          "gastroc_r", "soleus_r", "tib_ant_r", "hamstrings_l", "bifemsh_l", "glut_max_l",
          "iliopsoas_l", "rect_fem_l", "vasti_l", "gastroc_l", "soleus_l", "tib_ant_l")
-EXCITATION = np.linspace(0.2, 1.0, len(NAMES))
+
+
+def _excitations(times):
+    """One smooth excitation record per muscle, 0.15-0.85, phase-shifted (file order)."""
+    phase = np.arange(len(NAMES))[:, None] / len(NAMES)
+    return 0.15 + 0.7 * np.sin(np.pi * (times[None, :] / 0.3 + phase)) ** 2
 
 
 def test_from_osim_reads_the_whole_model():
@@ -95,18 +104,24 @@ def _walk_lengths():
     return model, np.asarray(table.time) - table.time[0], out
 
 
-def _rig(source, times, lengths, excitation):
+def _spline(times, values):
     spline = osim.GCVSpline()  # degree 3, no smoothing: the natural cubic spline
     spline.setDegree(3)
-    for t, length in zip(times, lengths, strict=True):
-        spline.addPoint(float(t), float(length))
+    for t, value in zip(times, values, strict=True):
+        spline.addPoint(float(t), float(value))
+    return spline
+
+
+def _rig(source, times, lengths, excitation):
+    spline = _spline(times, lengths)
     m = osim.Millard2012EquilibriumMuscle()
     for i in range(source.getNumProperties()):
         name = source.getPropertyByIndex(i).getName()
         if name not in ("components", "path", "GeometryPath"):
             m.updPropertyByName(name).assign(source.getPropertyByName(name))
     m.setName("m")
-    model = opensim_prescribed_rig(osim, m, spline, excitation=excitation, default=lengths[0])
+    model = opensim_prescribed_rig(osim, m, spline, excitation=_spline(times, excitation),
+                                   default=lengths[0])
     return model, m
 
 
@@ -135,12 +150,12 @@ def runs():
     muscles = from_osim(MODEL)
     ours = simulate_contraction(
         muscles.unit, SplineLength(times, lengths), t1=float(TS[-1]), ts=TS,
-        excitation=Samples([0.0, TS[-1]], np.repeat(EXCITATION[:, None], 2, axis=1)),
+        excitation=Samples(times, _excitations(times), hold="spline"),
         rtol=1e-10, atol=1e-12)
     theirs = []
     for i in range(len(NAMES)):
         source = osim.Millard2012EquilibriumMuscle.safeDownCast(model.getMuscles().get(i))
-        theirs.append(_simulate(source, times, lengths[i], EXCITATION[i],
+        theirs.append(_simulate(source, times, lengths[i], _excitations(times)[i],
                                 ours.fiber_length[i, 0]))
     return times, lengths, ours, theirs
 
