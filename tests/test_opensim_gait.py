@@ -1,8 +1,8 @@
 """tendax against OpenSim 4.6 on a whole gait model: gait10dof18musc's 18 Millard muscles.
 
-`tests/data/gait10dof18musc.osim` is opensim-core's `gait10dof18musc_subject01.osim`
-(Apache-2.0; source and commit in its header, notice in
-`tests/data/LICENSE-opensim-models.txt`): 18 `Millard2012EquilibriumMuscle`s, nine per
+`tendax.examples.path("gait10dof18musc.osim")` is opensim-core's
+`gait10dof18musc_subject01.osim` (Apache-2.0; source and commit in its header, notice in
+`tendax/examples/LICENSE-opensim-models.txt`): 18 `Millard2012EquilibriumMuscle`s, nine per
 leg. `tests/data/gait10dof18musc_walk_q.sto` is its walking motion over opensim-core's
 CMC window (t = 0.6-0.9 s, 31 rows, degrees; made by
 `tests/data/make_gait10dof18musc_walk.py`). OpenSim poses the model at each row (all ten
@@ -43,11 +43,11 @@ import numpy as np
 import pytest
 from helpers import opensim_prescribed_rig
 
+from tendax.examples import path as example_path
 from tendax.mtu import OsimMuscles, from_osim, read_sto
 
-DATA = Path(__file__).parent / "data"
-MODEL = DATA / "gait10dof18musc.osim"
-MOTION = DATA / "gait10dof18musc_walk_q.sto"
+MODEL = example_path("gait10dof18musc.osim")
+MOTION = Path(__file__).parent / "data" / "gait10dof18musc_walk_q.sto"
 NAMES = ("hamstrings_r", "bifemsh_r", "glut_max_r", "iliopsoas_r", "rect_fem_r", "vasti_r",
          "gastroc_r", "soleus_r", "tib_ant_r", "hamstrings_l", "bifemsh_l", "glut_max_l",
          "iliopsoas_l", "rect_fem_l", "vasti_l", "gastroc_l", "soleus_l", "tib_ant_l")

@@ -8,6 +8,13 @@ written from any directory:
   `soleus` (`F_max` 3549 N, `l_opt` 0.044 m, tendon slack length 0.248 m, pennation at
   optimal 0.4363 rad) and `tibialis_anterior` (905 N, 0.098 m, 0.223 m, 0.0873 rad),
   for `tendax.mtu.from_osim`.
+- `gait10dof18musc.osim`: opensim-core's planar gait model (Ajay Seth; after Delp et al.
+  1990) with 18 `Millard2012EquilibriumMuscle`s, nine per leg (`hamstrings_r`,
+  `bifemsh_r`, `glut_max_r`, `iliopsoas_r`, `rect_fem_r`, `vasti_r`, `gastroc_r`,
+  `soleus_r`, `tib_ant_r`, then the same `_l`), unmodified but for a header comment
+  (source path and commit); Apache-2.0 (and the model's own CC BY 3.0 credit), notice in
+  `LICENSE-opensim-models.txt` next to it. Its bone meshes are not shipped (OpenSim
+  warns and loads the model without them).
 """
 
 from __future__ import annotations
@@ -16,7 +23,7 @@ import pathlib
 
 _HERE = pathlib.Path(__file__).resolve().parent
 
-FILES = ("soleus.osim",)
+FILES = ("soleus.osim", "gait10dof18musc.osim")
 """The example files."""
 
 
