@@ -20,6 +20,7 @@ nav:
       - Multiscale tendon [M12]: tendon.md
       - Hill muscle [M12]: muscle.md
       - Muscle-tendon unit [M12]: mtu.md
+      - OpenSim models: opensim.md
   - Parameter grids: grid.md
   - Calibration: calibration.md
   - API reference:
