@@ -44,7 +44,16 @@ import pytest
 from helpers import opensim_prescribed_rig
 
 from tendax.examples import path as example_path
-from tendax.mtu import OsimMuscles, from_osim, read_sto
+from tendax.mtu import OsimMuscles, Samples, SplineLength, from_osim, read_sto, simulate_contraction
+
+try:
+    import opensim as osim
+except ImportError:  # the file's reading is tested without it
+    osim = None
+else:
+    osim.Logger.setLevelString("Error")  # not the missing-mesh warnings, one per bone
+    osim.Logger.removeFileSink()  # no opensim.log in the working directory
+needs_opensim = pytest.mark.skipif(osim is None, reason="needs OpenSim 4.6 (pip opensim)")
 
 MODEL = example_path("gait10dof18musc.osim")
 MOTION = Path(__file__).parent / "data" / "gait10dof18musc_walk_q.sto"
@@ -74,17 +83,12 @@ def test_from_osim_reads_the_whole_model():
     assert float(soleus.muscle.beta) == 0.1  # not in the file: OpenSim's default
 
 
-osim = pytest.importorskip("opensim")
-osim.Logger.setLevelString("Error")  # not the missing-mesh warnings, one per bone
-osim.Logger.removeFileSink()  # no opensim.log in the working directory
-
-from tendax.mtu import Samples, SplineLength, simulate_contraction  # noqa: E402
-
 TS = np.linspace(0.0, 0.2, 11)
 
 
 def _walk_lengths():
-    """Every muscle's MTU length along the walking rows, `(times, (18, 31))`."""
+    """`(OpenSim model, times (31,), lengths (18, 31))`: every muscle's MTU length along
+    the walking rows."""
     model = osim.Model(str(MODEL))
     state = model.initSystem()
     table = read_sto(MOTION)
@@ -160,6 +164,7 @@ def runs():
     return times, lengths, ours, theirs
 
 
+@needs_opensim
 def test_walking_moves_every_muscle(runs):
     _, lengths, ours, _ = runs
     swing = np.ptp(lengths, axis=1)
@@ -168,6 +173,7 @@ def test_walking_moves_every_muscle(runs):
     np.testing.assert_allclose(ours.mtu_length[:, 0], lengths[:, 0], rtol=1e-12)
 
 
+@needs_opensim
 def test_every_muscle_is_plausible(runs):
     # all 18 from one batched solve: finite, pulling, below the eccentric force limit
     _, _, ours, _ = runs
@@ -178,6 +184,7 @@ def test_every_muscle_is_plausible(runs):
     assert np.all(np.asarray(ours.num_steps) > 0)  # (a failed member would have raised)
 
 
+@needs_opensim
 @pytest.mark.parametrize("name", NAMES)
 def test_gait_muscle_against_opensim(runs, name):
     _, lengths, ours, theirs = runs
