@@ -25,8 +25,10 @@ Compared in one run, on each muscle's tendon force:
   the rig and `initSystem` (a user's loop pays them too). OpenSim starts from tendax's
   initial fiber length (its equilibrium initialisation splits the moving MTU's speed by
   a heuristic; `tests/test_opensim_millard.py`).
-- Reference: the OpenSim loop at accuracy `--ref-accuracy` (1e-11). Errors are the
-  largest |F - F_ref| over time and muscles, relative to each muscle's peak force.
+- Reference: the OpenSim loop at accuracy `--ref-accuracy` (1e-10). Errors are the
+  largest |F - F_ref| over time and muscles, relative to each muscle's peak force; a
+  muscle whose OpenSim run fails (an exception from its integrator) is named in the
+  results and left out of the errors.
 
 Writes `benchmarks/results/opensim_model.json` and `.md`. Run from the repository root:
 `python benchmarks/opensim_model.py [--quick] [--models gait10dof18musc gait2392]`.
@@ -109,19 +111,26 @@ def opensim_run(osim, source, times, lengths, excitation, fiber_length, accuracy
 
 
 def opensim_loop(osim, model, times, lengths, excitation, l_f0, accuracy):
-    """`(wall s, forces (M, len(TS)))` of the loop over every muscle."""
+    """`(wall s, forces (M, len(TS)), names of the muscles whose run failed)` of the loop
+    over every muscle (a failed run's row is NaN)."""
     muscles = model.getMuscles()
+    forces, failed = np.full((muscles.getSize(), TS.size), np.nan), []
     t0 = time.perf_counter()
-    forces = np.array([
-        opensim_run(osim, osim.Millard2012EquilibriumMuscle.safeDownCast(muscles.get(i)),
-                    times, lengths[i], excitation[i], l_f0[i], accuracy)
-        for i in range(muscles.getSize())])
-    return time.perf_counter() - t0, forces
+    for i in range(muscles.getSize()):
+        try:
+            forces[i] = opensim_run(
+                osim, osim.Millard2012EquilibriumMuscle.safeDownCast(muscles.get(i)), times,
+                lengths[i], excitation[i], l_f0[i], accuracy)
+        except RuntimeError:  # e.g. "Fiber velocity Newton method did not converge"
+            failed.append(muscles.get(i).getName())
+    return time.perf_counter() - t0, forces, failed
 
 
 def rel_error(forces, ref):
-    """Largest |F - F_ref| over time and muscles, relative to each muscle's peak."""
-    return float(np.max(np.max(np.abs(forces - ref), axis=1) / np.max(np.abs(ref), axis=1)))
+    """Largest |F - F_ref| over time and muscles, relative to each muscle's peak (muscles
+    without a reference or a result left out)."""
+    per = np.max(np.abs(forces - ref), axis=1) / np.max(np.abs(ref), axis=1)
+    return float(np.nanmax(per)) if np.any(np.isfinite(per)) else float("nan")
 
 
 def bench_model(osim, name, args):
@@ -154,22 +163,26 @@ def bench_model(osim, name, args):
         print(f"  tendax rtol {rtol:g}: warm {warm.best:.3g} s"
               + ("" if cold is None else f", cold {cold.best:.3g} s"), flush=True)
     l_f0 = tendax_rows[-1]["l_f0"]  # the tightest tolerance's initial state
-    ref_s, ref = opensim_loop(osim, model, times, lengths, excitation, l_f0,
-                              args.ref_accuracy)
-    print(f"  OpenSim reference (accuracy {args.ref_accuracy:g}): {ref_s:.3g} s", flush=True)
+    ref_s, ref, ref_failed = opensim_loop(osim, model, times, lengths, excitation, l_f0,
+                                          args.ref_accuracy)
+    print(f"  OpenSim reference (accuracy {args.ref_accuracy:g}): {ref_s:.3g} s, failed: "
+          f"{ref_failed}", flush=True)
     osim_rows = []
     for acc in args.osim_accuracy:
-        wall, forces = opensim_loop(osim, model, times, lengths, excitation, l_f0, acc)
-        osim_rows.append({"accuracy": acc, "wall_s": wall, "error": rel_error(forces, ref)})
-        print(f"  OpenSim accuracy {acc:g}: {wall:.3g} s, error {osim_rows[-1]['error']:.2e}",
-              flush=True)
+        wall, forces, failed = opensim_loop(osim, model, times, lengths, excitation, l_f0,
+                                            acc)
+        osim_rows.append({"accuracy": acc, "wall_s": wall, "error": rel_error(forces, ref),
+                          "failed": failed})
+        print(f"  OpenSim accuracy {acc:g}: {wall:.3g} s, error {osim_rows[-1]['error']:.2e}"
+              f", failed: {failed}", flush=True)
     for row in tendax_rows:
         row["error"] = rel_error(row.pop("forces"), ref)
         row.pop("l_f0")
     return {"model": name, "muscles": m, "names": list(muscles.names),
             "length_samples": int(times.size), "rate_hz": args.rate,
             "tendax": tendax_rows, "opensim_loop": osim_rows,
-            "reference": {"opensim_accuracy": args.ref_accuracy, "wall_s": ref_s}}
+            "reference": {"opensim_accuracy": args.ref_accuracy, "wall_s": ref_s,
+                          "failed": ref_failed}}
 
 
 def table_rows(r):
@@ -211,10 +224,10 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--models", nargs="+", choices=tuple(MODELS), default=list(MODELS))
     ap.add_argument("--rate", type=float, default=1000.0, help="length samples per s")
-    ap.add_argument("--rtol", type=float, nargs="+", default=[1e-6, 1e-8, 1e-10])
+    ap.add_argument("--rtol", type=float, nargs="+", default=[1e-6, 1e-8])
     ap.add_argument("--osim-accuracy", type=float, nargs="+", default=[1e-6, 1e-8])
-    ap.add_argument("--ref-accuracy", type=float, default=1e-11)
-    ap.add_argument("--repeat", type=int, default=2, help="warm calls (best is reported)")
+    ap.add_argument("--ref-accuracy", type=float, default=1e-10)
+    ap.add_argument("--repeat", type=int, default=1, help="warm calls (best is reported)")
     ap.add_argument("--cache", action="store_true",
                     help="keep tendax's persistent compilation cache (cold = cache read)")
     ap.add_argument("--quick", action="store_true",
@@ -231,8 +244,11 @@ def main(argv=None) -> int:
 
     osim.Logger.setLevelString("Error")  # not the missing-mesh warnings
     osim.Logger.removeFileSink()
-    results = {"t1_s": T1, "save_points": TS.size, "cache": args.cache,
-               "models": [bench_model(osim, name, args) for name in args.models]}
+    results = {"t1_s": T1, "save_points": TS.size, "cache": args.cache, "models": []}
+    for name in args.models:
+        results["models"].append(bench_model(osim, name, args))
+        if not args.quick:  # what is done survives a later model's failure
+            write_results("opensim_model", results)
     results["matched"] = {r["model"]: matched(r) for r in results["models"]}
     results["machine"] = machine_info()
     rows = []
