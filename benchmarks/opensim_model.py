@@ -79,7 +79,8 @@ def walk_lengths(osim, model_path, rate):
 
 
 def opensim_run(osim, source, times, lengths, excitation, fiber_length, accuracy):
-    """One muscle on the slider rig: tendon force at `TS`."""
+    """One muscle on the slider rig: tendon force at `TS` (from `fiber_length` at t = 0,
+    or OpenSim's own equilibrium for None)."""
     sys.path.insert(0, str(ROOT / "tests"))
     from helpers import opensim_prescribed_rig
 
@@ -97,7 +98,8 @@ def opensim_run(osim, source, times, lengths, excitation, fiber_length, accuracy
                                    default=lengths[0])
     state = model.initSystem()
     model.equilibrateMuscles(state)
-    m.setFiberLength(state, float(fiber_length))
+    if fiber_length is not None:
+        m.setFiberLength(state, float(fiber_length))
     manager = osim.Manager(model)
     manager.setIntegratorAccuracy(accuracy)
     manager.initialize(state)
@@ -162,7 +164,14 @@ def bench_model(osim, name, args):
                             "l_f0": np.asarray(res.fiber_length[:, 0])})
         print(f"  tendax rtol {rtol:g}: warm {warm.best:.3g} s"
               + ("" if cold is None else f", cold {cold.best:.3g} s"), flush=True)
-    l_f0 = tendax_rows[-1]["l_f0"]  # the tightest tolerance's initial state
+    l_f0 = tendax_rows[-1]["l_f0"]  # tendax's initial state (the same at every rtol)
+    # A tendax initial fiber length that is not a fiber's (tendax.mtu.initial_fiber_length
+    # can return one, docs/performance.md#a-whole-opensim-model): OpenSim starts that
+    # muscle from its own equilibrium, and the muscle is left out of tendax's errors.
+    bad = ~np.isfinite(l_f0) | (l_f0 > 3.0 * np.asarray(muscles.unit.muscle.l_opt))
+    bad_init = [muscles.names[i] for i in np.flatnonzero(bad)]
+    l_f0 = [None if b else x for b, x in zip(bad, l_f0, strict=True)]
+    print(f"  tendax initial fiber length not a fiber's: {bad_init}", flush=True)
     ref_s, ref, ref_failed = opensim_loop(osim, model, times, lengths, excitation, l_f0,
                                           args.ref_accuracy)
     print(f"  OpenSim reference (accuracy {args.ref_accuracy:g}): {ref_s:.3g} s, failed: "
@@ -176,10 +185,13 @@ def bench_model(osim, name, args):
         print(f"  OpenSim accuracy {acc:g}: {wall:.3g} s, error {osim_rows[-1]['error']:.2e}"
               f", failed: {failed}", flush=True)
     for row in tendax_rows:
-        row["error"] = rel_error(row.pop("forces"), ref)
+        forces = row.pop("forces")
+        forces[bad] = np.nan
+        row["error"] = rel_error(forces, ref)
         row.pop("l_f0")
     return {"model": name, "muscles": m, "names": list(muscles.names),
             "length_samples": int(times.size), "rate_hz": args.rate,
+            "tendax_bad_initial_fiber_length": bad_init,
             "tendax": tendax_rows, "opensim_loop": osim_rows,
             "reference": {"opensim_accuracy": args.ref_accuracy, "wall_s": ref_s,
                           "failed": ref_failed}}
