@@ -185,7 +185,7 @@ def bench_model(osim, name, args):
         print(f"  OpenSim accuracy {acc:g}: {wall:.3g} s, error {osim_rows[-1]['error']:.2e}"
               f", failed: {failed}", flush=True)
     for row in tendax_rows:
-        forces = row.pop("forces")
+        forces = np.array(row.pop("forces"))  # a writable copy
         forces[bad] = np.nan
         row["error"] = rel_error(forces, ref)
         row.pop("l_f0")
