@@ -102,9 +102,10 @@ class Samples(Command):
     at both ends: OpenSim's degree-3 `GCVSpline` with zero error variance, as a
     `PrescribedController` of a sampled excitation gives it), so only the two ends are
     jump times, not every sample; it needs at least 3 samples and can overshoot the
-    samples between them where the record changes abruptly (a step: use `"linear"`). `values` of shape `(M, N)` holds one record per
-    member of a batch (each muscle of a model its own excitation, at the shared
-    `times`): `tendax.mtu.simulate_contraction` pairs record `m` with member `m`.
+    samples between them where the record changes abruptly (a step: use `"linear"`).
+    `values` of shape `(M, N)` holds one record per member of a batch (each muscle of a
+    model its own excitation, at the shared `times`): `tendax.mtu.simulate_contraction`
+    pairs record `m` with member `m`.
     """
 
     times: Array
