@@ -25,6 +25,7 @@ nav:
       - Hill muscle [M12]: muscle.md
       - Muscle-tendon unit [M12]: mtu.md
       - Figures: gallery.md
+      - OpenSim models: opensim.md
   - Parameter grids: grid.md
   - Calibration: calibration.md
   - Examples (notebooks):
