@@ -394,3 +394,42 @@ def test_a_fiber_clamped_at_its_minimum_length_warns():
         res = simulate_contraction(unit, path, t1=0.3, ts=np.linspace(0.0, 0.3, 7),
                                    excitation=1.0)
     np.testing.assert_array_equal(np.asarray(res.fiber_length)[4:], floor)
+
+
+def test_equilibrium_start_in_the_tendon_slack_range():
+    # gait10dof18musc's bifemsh_l shortening at 0.59 m/s at activation 0.05: the damped
+    # fiber's force stays below the tendon's even with the tendon slack, so the
+    # equilibrium lies in the slack range. The bracket reaches it (it used to end at the
+    # slack length, and a Newton step from there gave a 128 % tendon strain): the
+    # residual of the equilibrium is zero to round-off there and the tendon is slack.
+    import tendax.examples
+    from tendax.mtu import from_osim, initial_fiber_length
+
+    unit = from_osim(tendax.examples.path("gait10dof18musc.osim"), "bifemsh_l")
+    table = unit.tendon.prepare()
+    l_MT, v_MT, a = 0.2713, -0.59, 0.05
+    path = Isokinetic(length=l_MT, speed=v_MT, t_start=0.0, duration=0.1)
+    l0 = float(initial_fiber_length(unit, table, path, a))
+    h = float(unit.fiber_width())
+    along = np.sqrt(l0**2 - h**2)
+    cos = along / l0
+    F_max = float(unit.muscle.F_max)
+    F_M = float(unit.muscle.fiber_force(a, l0, v_MT * cos))
+    F_T = float(table.elastic_force(l_MT - along, F_max))
+    assert abs(F_M * cos - F_T) < 1e-9 * F_max, (F_M * cos, F_T)
+    assert l_MT - along < float(unit.slack_length())
+
+
+def test_a_start_without_equilibrium_fails_and_says_why():
+    # Thelen's fiber at ~10 l_opt: even a tendon stretched to twice its slack length
+    # cannot balance its passive force, so no fiber length is an equilibrium; the solve
+    # fails at once (not after max_steps rejected steps) and says why.
+    from tendax import SolverError
+
+    m = ThelenParams(alpha_opt=0.2, F_max=1000.0)
+    unit = MuscleTendonUnit(m, ThelenTendon(l_s=0.2))
+    path = Isokinetic(length=10 * float(m.l_opt) + 0.2, speed=-0.5, t_start=0.0,
+                      duration=0.3)
+    with pytest.raises(SolverError, match=r"initial state is not finite.*'equilibrium'"):
+        simulate_contraction(unit, path, t1=0.3, ts=np.linspace(0.0, 0.3, 7),
+                             excitation=1.0)

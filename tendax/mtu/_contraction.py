@@ -281,8 +281,12 @@ def initial_fiber_length(unit, table, path, a, *, iterations=200):
     """Fiber length (m) in equilibrium at `t = 0` with a still tendon (`l_T' = 0`).
 
     As OpenSim's `computeInitialFiberEquilibrium`: the fiber takes the whole MTU
-    velocity. Bisection on the fiber length along the tendon, between the length
-    that leaves the tendon slack and one that stretches it by its slack length.
+    velocity. Bisection on the fiber length along the tendon, between the length that
+    stretches the tendon by its slack length and the one that leaves it slack; when the
+    fiber's force stays below the tendon's even with the tendon slack (a damped fiber
+    shortening fast at a low activation), the equilibrium lies in the slack range, and
+    the bracket extends to a vanishing tendon. NaN when no length in the bracket balances
+    the tendon (the solve then fails, and says why).
     """
     muscle = unit.muscle
     h = unit.fiber_width()
@@ -299,6 +303,8 @@ def initial_fiber_length(unit, table, path, a, *, iterations=200):
 
     hi0 = l_MT - l_s
     lo0 = jnp.maximum(l_MT - 2 * l_s, 1e-6 * hi0)
+    hi0 = jnp.where(residual(hi0) < 0, l_MT * (1.0 - 1e-9), hi0)
+    bracketed = (residual(lo0) <= 0) & (residual(hi0) >= 0)
 
     def body(_, bounds):
         lo, hi = bounds
@@ -308,13 +314,15 @@ def initial_fiber_length(unit, table, path, a, *, iterations=200):
 
     lo, hi = jax.lax.fori_loop(0, iterations, body, (lo0, hi0))
     # Bisection has no useful derivative (it would differentiate the bracket's ends):
-    # one Newton step from the converged, gradient-stopped length gives the value
-    # unchanged (the residual is ~0 there) and the implicit-function-theorem derivative
+    # the converged, gradient-stopped length plus a Newton step that contributes only
+    # its tangent (value 0, since the residual is ~0 there, where its ratio to a flat
+    # slope could be anything) gives the implicit-function-theorem derivative
     # `-(d residual/d p) / (d residual/d along)` with respect to every parameter p.
     along0 = jax.lax.stop_gradient(0.5 * (lo + hi))
     r, dr = jax.jvp(residual, (along0,), (jnp.ones_like(along0),))
-    along = along0 - r / jnp.where(dr != 0, dr, 1.0)
-    return jnp.sqrt(along**2 + h**2)
+    step = r / jnp.where(dr != 0, dr, 1.0)
+    along = along0 - (step - jax.lax.stop_gradient(step))
+    return jnp.where(bracketed, jnp.sqrt(along**2 + h**2), jnp.nan)
 
 
 def _as_excitation(u, name="excitation"):
@@ -410,12 +418,18 @@ def solve_contraction(unit: MuscleTendonUnit, path: LengthPath, ts, t1, *, excit
                                     throw=table_throw)
         if y0 is None:
             y0 = initial_state(unit, table, path, initial, t0)
+        # A start that is not finite (no equilibrium fiber length) would make diffrax
+        # reject every step up to max_steps: solve from a placeholder instead and
+        # report the start (`nonfinite_input`, NaN states).
+        start_ok = jnp.all(jnp.isfinite(y0))
         ys, num_steps, result = integrate(
-            contraction_vector_field, y0, t1, ts, (unit, table, path, u_fn),
-            solver=make_solver(solver, preset=SOLVER_PRESET), rtol=rtol, atol=atol,
-            max_steps=max_steps, dt0=1e-4, throw=throw, jump_ts=_jump_ts(u_fn, path),
-            adjoint=adjoint, t0=t0,
+            contraction_vector_field, jnp.where(start_ok, y0, jnp.ones_like(y0)), t1, ts,
+            (unit, table, path, u_fn), solver=make_solver(solver, preset=SOLVER_PRESET),
+            rtol=rtol, atol=atol, max_steps=max_steps, dt0=1e-4, throw=throw,
+            jump_ts=_jump_ts(u_fn, path), adjoint=adjoint, t0=t0,
         )
+        ys = jnp.where(start_ok, ys, jnp.nan)
+        result = diffrax.RESULTS.where(start_ok, result, diffrax.RESULTS.nonfinite_input)
     v, cos, l_T, l_MT, F_T, a = jax.vmap(
         lambda t, y: _state_of(unit, table, path, t, y))(ts, ys)
     return ContractionResult(
@@ -429,6 +443,16 @@ def solve_contraction(unit: MuscleTendonUnit, path: LengthPath, ts, t1, *, excit
 
 #: Activation below which an undamped fiber in an undamped tendon is called passive.
 PASSIVE_ACTIVATION = 1e-3
+
+
+def _start_hint(res, initial: str) -> str:
+    """Why a solve failed at its start: no equilibrium fiber length at `t = 0`."""
+    if not np.any(np.isnan(np.asarray(res.fiber_length)[..., 0])):
+        return ""
+    return (f" The initial state is not finite: no fiber length balances the tendon at "
+            f"t = 0 (initial={initial!r}). Check the path's first length against the "
+            "muscle's optimal fiber length and the tendon's slack length (and their "
+            "units), or start with initial='slack_tendon'.")
 
 
 def _passive_hint(unit, res) -> str:
@@ -603,7 +627,8 @@ def run_contraction(unit, path, *, t1, ts, n_ts, excitation, solver, rtol, atol,
         try:
             raise_if_failed(res.result, what=what, max_steps=max_steps, names=names)
         except SolverError as err:
-            raise SolverError(str(err) + _passive_hint(unit, res)) from None
+            raise SolverError(str(err) + _start_hint(res, initial)
+                              + _passive_hint(unit, res)) from None
     floor = (unit.muscle.minimum_fiber_length()
              if isinstance(unit.muscle, AbstractFixedWidthMuscle) else None)
     warn_if_implausible(what, force=res.tendon_force, F_max=unit.muscle.F_max,
