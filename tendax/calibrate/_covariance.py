@@ -143,17 +143,22 @@ class _QuietLog(logging.Filter):
 
 
 _QUIET = _QuietLog()
-logging.getLogger("jax._src.callback").addFilter(_QUIET)
 
 
 class _quiet_callback_log:
+    # The filter sits on jax's callback logger only while an evaluation runs: importing
+    # tendax.calibrate changes no process-wide logging.
     def __enter__(self):
         with _QUIET.lock:
+            if _QUIET.depth == 0:
+                logging.getLogger("jax._src.callback").addFilter(_QUIET)
             _QUIET.depth += 1
 
     def __exit__(self, *exc):
         with _QUIET.lock:
             _QUIET.depth -= 1
+            if _QUIET.depth == 0:
+                logging.getLogger("jax._src.callback").removeFilter(_QUIET)
 
 
 class Evaluator:
