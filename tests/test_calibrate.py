@@ -206,3 +206,16 @@ def test_model_failing_at_run_time():
     res = cal.multistart(fragile, Decay(A=1.0), data, free=("A",), n_starts=4, spread=1.5,
                          seed=1, progress=False)
     assert float(res.params.A) == pytest.approx(2.0, rel=1e-6)
+
+
+def test_importing_calibrate_changes_no_process_wide_logging():
+    # The quieting filter of failed-callback logs is installed only while a fit
+    # evaluates its model, not by the import (a fresh interpreter: nothing imported yet).
+    import subprocess
+    import sys
+
+    code = ("import logging, tendax.calibrate; "
+            "print(len(logging.getLogger('jax._src.callback').filters))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
+    assert out.stdout.strip() == "0", out.stdout + out.stderr
