@@ -314,14 +314,16 @@ def initial_fiber_length(unit, table, path, a, *, iterations=200):
 
     lo, hi = jax.lax.fori_loop(0, iterations, body, (lo0, hi0))
     # Bisection has no useful derivative (it would differentiate the bracket's ends):
-    # the converged, gradient-stopped length plus a Newton step that contributes only
-    # its tangent (value 0, since the residual is ~0 there, where its ratio to a flat
-    # slope could be anything) gives the implicit-function-theorem derivative
-    # `-(d residual/d p) / (d residual/d along)` with respect to every parameter p.
+    # one Newton step from the converged, gradient-stopped length gives the
+    # implicit-function-theorem derivative `-(d residual/d p) / (d residual/d along)`
+    # with respect to every parameter p, and polishes the value (the OpenSim
+    # cross-checks need it); a step longer than 1e-3 of the bracket is no polish (a
+    # flat slope), and then only its tangent is kept.
     along0 = jax.lax.stop_gradient(0.5 * (lo + hi))
     r, dr = jax.jvp(residual, (along0,), (jnp.ones_like(along0),))
     step = r / jnp.where(dr != 0, dr, 1.0)
-    along = along0 - (step - jax.lax.stop_gradient(step))
+    polish = jnp.abs(step) <= 1e-3 * (hi0 - lo0)
+    along = along0 - jnp.where(polish, step, step - jax.lax.stop_gradient(step))
     return jnp.where(bracketed, jnp.sqrt(along**2 + h**2), jnp.nan)
 
 
