@@ -222,6 +222,28 @@ def opensim_prescribed_rig(osim, muscle, function, *, excitation=1.0, default=No
     return model
 
 
+def opensim_record(osim, model, muscle, fiber_length, times, outputs):
+    """Integrate a rig of `opensim_prescribed_rig` with `opensim.Manager` (accuracy 1e-9)
+    from OpenSim's muscle equilibrium with the fiber set to `fiber_length` (tendax's
+    start, so both integrate from one state), recording `outputs(state)` (a tuple of
+    numbers) at `times`. Returns `(OpenSim's equilibrium fiber length, array
+    (n_outputs, len(times)))`."""
+    state = model.initSystem()
+    model.equilibrateMuscles(state)
+    l_f0 = muscle.getFiberLength(state)
+    muscle.setFiberLength(state, float(fiber_length))
+    manager = osim.Manager(model)
+    manager.setIntegratorAccuracy(1e-9)
+    manager.initialize(state)
+    out = []
+    for t in times:
+        if t > 0:
+            state = manager.integrate(float(t))
+        model.realizeDynamics(state)
+        out.append(outputs(state))
+    return l_f0, np.array(out).T
+
+
 def result_codes(codes):
     """A batched `diffrax.RESULTS` of the shape of `codes`: 0 successful, 1 max steps
     reached (for result types built by hand)."""

@@ -32,7 +32,7 @@ OpenSim runs: ~12 s for the file on 2 cores, most of it tendax's compile.
 
 import numpy as np
 import pytest
-from helpers import opensim_prescribed_rig
+from helpers import opensim_prescribed_rig, opensim_record
 
 osim = pytest.importorskip("opensim")
 osim.Logger.setLevelString("Warn")  # not one info block per integrate() call
@@ -85,20 +85,8 @@ def _rig(source, lengths):
 
 def _simulate(source, lengths, fiber_length):
     model, m = _rig(source, lengths)
-    state = model.initSystem()
-    model.equilibrateMuscles(state)
-    l_f0 = m.getFiberLength(state)
-    m.setFiberLength(state, float(fiber_length))
-    manager = osim.Manager(model)
-    manager.setIntegratorAccuracy(1e-9)
-    manager.initialize(state)
-    out = []
-    for t in TIMES:
-        if t > 0:
-            state = manager.integrate(float(t))
-        model.realizeDynamics(state)
-        out.append((m.getTendonForce(state), m.getFiberLength(state), m.getLength(state)))
-    return l_f0, np.array(out).T
+    return opensim_record(osim, model, m, fiber_length, TIMES, lambda s: (
+        m.getTendonForce(s), m.getFiberLength(s), m.getLength(s)))
 
 
 @pytest.fixture(scope="module")

@@ -41,7 +41,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import opensim_prescribed_rig
+from helpers import opensim_prescribed_rig, opensim_record
 
 from tendax.examples import path as example_path
 from tendax.mtu import OsimMuscles, Samples, SplineLength, from_osim, read_sto, simulate_contraction
@@ -131,21 +131,8 @@ def _rig(source, times, lengths, excitation):
 
 def _simulate(source, times, lengths, excitation, fiber_length):
     model, m = _rig(source, times, lengths, excitation)
-    state = model.initSystem()
-    model.equilibrateMuscles(state)
-    l_f0 = m.getFiberLength(state)
-    m.setFiberLength(state, float(fiber_length))
-    manager = osim.Manager(model)
-    manager.setIntegratorAccuracy(1e-9)
-    manager.initialize(state)
-    out = []
-    for t in TS:
-        if t > 0:
-            state = manager.integrate(float(t))
-        model.realizeDynamics(state)
-        out.append((m.getTendonForce(state), m.getFiberLength(state), m.getActivation(state),
-                    m.getLength(state)))
-    return l_f0, np.array(out).T
+    return opensim_record(osim, model, m, fiber_length, TS, lambda s: (
+        m.getTendonForce(s), m.getFiberLength(s), m.getActivation(s), m.getLength(s)))
 
 
 @pytest.fixture(scope="module")

@@ -19,7 +19,7 @@ the same initial state.
 
 import numpy as np
 import pytest
-from helpers import opensim_prescribed_rig
+from helpers import opensim_prescribed_rig, opensim_record
 
 osim = pytest.importorskip("opensim")
 osim.Logger.setLevelString("Warn")  # not one info block per integrate() call
@@ -50,27 +50,9 @@ def _model(speed, damping, excitation=1.0, setup=None):
 
 def _simulate(speed, damping, fiber_length, excitation=1.0):
     model, m = _model(speed, damping, excitation)
-    state = model.initSystem()
-    model.equilibrateMuscles(state)
-    m.setFiberLength(state, float(fiber_length))
-    manager = osim.Manager(model)
-    manager.setIntegratorAccuracy(1e-9)
-    manager.initialize(state)
-    out = []
-    for t in TS:
-        if t > 0:
-            state = manager.integrate(float(t))
-        model.realizeDynamics(state)
-        out.append(
-            (
-                m.getTendonForce(state),
-                m.getFiberLength(state),
-                m.getFiberVelocity(state),
-                m.getActivation(state),
-                m.getLength(state),
-            )
-        )
-    return np.array(out).T
+    return opensim_record(osim, model, m, fiber_length, TS, lambda s: (
+        m.getTendonForce(s), m.getFiberLength(s), m.getFiberVelocity(s),
+        m.getActivation(s), m.getLength(s)))[1]
 
 
 def _runs(tmp_path_factory, damping, excitation=1.0):

@@ -1,4 +1,4 @@
-"""The public core solves (`tendax.string.solve`, `tendax.mtu.solve`) are what the
+"""The public core solves (`tendax.string.solve`, `tendax.mtu.solve_contraction`) are what the
 checked entry points run: vmapped by hand they give the entry points' numbers."""
 
 from __future__ import annotations
