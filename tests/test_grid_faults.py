@@ -27,7 +27,7 @@ import pytest
 from tendax import grid
 from tendax.grid._spec import GridModel, Output, tendon_member
 
-MODEL = grid.tendon_model(law="linear", strains=(-0.01, 0.02, 0.05))
+MODEL = grid.tendon_model(tendon_model="linear", strains=(-0.01, 0.02, 0.05))
 # 8 x 5 x 5 = 200 members in chunks of 2: 100 chunks, ~5 zarr files each, so that
 # most of the run is spent writing chunks and the kills land in writes.
 AXES = {"E_hat": np.linspace(0.8e9, 1.2e9, 8), "V_f": np.linspace(0.3, 0.7, 5),
@@ -201,7 +201,7 @@ def test_corrupt_done_chunk_is_refused(store):
 
 def test_store_of_another_grid_or_settings_is_refused(store):
     before = _snapshot(store)
-    other = grid.tendon_model(law="linear", strains=(0.02,))
+    other = grid.tendon_model(tendon_model="linear", strains=(0.02,))
     for model, axes, cs in ((MODEL, {**AXES, "E_m": AXES["E_m"][:4]}, CHUNK),
                             (other, AXES, CHUNK), (MODEL, AXES, 4)):
         with pytest.raises(ValueError, match="different grid or other settings"):
@@ -353,9 +353,9 @@ def test_full_disk_is_refused_with_the_estimate_and_data_kept(reference, tmp_pat
 SPIN = 300_000
 
 
-def spin_member(p, args, *, strains, law, rtol, atol, max_steps, spin):
+def spin_member(p, args, *, strains, tendon_model, rtol, atol, max_steps, spin):
     """The linear tendon law plus `spin` dependent iterations (a chunk that lasts)."""
-    out = tendon_member(p, args, strains=strains, law=law, rtol=rtol, atol=atol,
+    out = tendon_member(p, args, strains=strains, tendon_model=tendon_model, rtol=rtol, atol=atol,
                         max_steps=max_steps)
     x = jax.lax.fori_loop(0, spin, lambda i, x: jnp.sin(x) + 1e-3, p.V_f)
     return {**out, "work": x}
@@ -444,10 +444,24 @@ def test_sigkill_of_a_worker_mid_run_completes_equal(client, spin_reference, tmp
 def test_definition_is_json_and_checked(store):
     meta = json.loads((store / "zarr.json").read_text())["attributes"]["tendax_grid"]
     assert meta["model"] == "tendon" and meta["chunk_size"] == CHUNK
-    assert meta["units"]["E_hat"] == "Pa" and meta["settings"]["law"] == "linear"
+    assert meta["units"]["E_hat"] == "Pa" and meta["settings"]["tendon_model"] == "linear"
     shutil.rmtree(store / "order")  # a store missing an array
     with pytest.raises(ValueError, match="not a readable tendax grid store"):
         grid.GridResult.load(store)
+
+
+def test_linear_tendon_is_the_tendon_packages_law():
+    """The grid's linear member is `tendax.tendon.linear_modulus` (one linear law), and
+    the old keyword `law=` is refused naming `tendon_model`."""
+    from tendax.tendon import linear_modulus, linear_stiffness
+
+    p = MODEL.params
+    out = MODEL.member(p, None, **dict(MODEL.settings))
+    np.testing.assert_allclose(out["stiffness"][1:], linear_stiffness(p), rtol=1e-15)
+    np.testing.assert_allclose(out["stress"][1:], linear_modulus(p) * np.array([0.02, 0.05]),
+                               rtol=1e-15)
+    with pytest.raises(TypeError, match="'law' is now 'tendon_model'"):
+        grid.tendon_model(law="linear")
 
 
 def test_tendon_grid_cli_runs_and_resumes(tmp_path, capsys):
@@ -455,7 +469,7 @@ def test_tendon_grid_cli_runs_and_resumes(tmp_path, capsys):
 
     out = tmp_path / "cli.zarr"
     argv = ["tendon", "grid", "--axis", "E_hat=0.8e9,1.2e9", "--axis", "V_f=0.3:0.7:0.2",
-            "--strains=-0.01,0.02,0.05", "--law", "linear", "--chunk", "2",
+            "--strains=-0.01,0.02,0.05", "--tendon-model", "linear", "--chunk", "2",
             "--out", str(out), "--no-progress"]
     assert main(argv + ["--max-chunks", "1"]) == 0
     assert "2/6 done" in capsys.readouterr().out

@@ -10,7 +10,7 @@ from tendax.cli import main
 def test_fec_command_writes_outputs(tmp_path, capsys):
     out = tmp_path / "fec"
     # The tests' solver settings (rtol 1e-10) so the compiled solve is shared.
-    rc = main(["mtu", "fec", "--tendon", "both", "--rtol", "1e-10", "--atol", "1e-12",
+    rc = main(["mtu", "fec", "--tendon-model", "both", "--rtol", "1e-10", "--atol", "1e-12",
                "--out", str(out)])
     assert rc == 0
     data = np.load(out / "fec.npz")
@@ -40,3 +40,16 @@ def test_fec_command_writes_outputs(tmp_path, capsys):
 def test_fec_command_bad_time_is_an_error(tmp_path, capsys):
     assert main(["mtu", "fec", "--t1", "0", "--out", str(tmp_path)]) == 2
     assert "t1" in capsys.readouterr().err
+
+
+def test_renamed_options_name_their_replacement(capsys):
+    """The multiscale | linear choice is `--tendon-model` in every command; the old
+    spellings fail at parse time (before any solve) naming it."""
+    import pytest
+
+    for argv, old in ((["mtu", "fec", "--tendon", "linear"], "--tendon"),
+                      (["tendon", "grid", "--axis", "V_f=0.5", "--law", "linear"], "--law")):
+        with pytest.raises(SystemExit) as exc:
+            main(argv)
+        assert exc.value.code == 2
+        assert f"{old} is now --tendon-model" in capsys.readouterr().err

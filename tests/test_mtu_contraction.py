@@ -181,8 +181,11 @@ def test_bad_inputs():
         Isokinetic(length=0.3, speed=0.1, duration=0.0)
     with pytest.raises(ValueError, match="t1"):
         simulate_contraction(unit, t1=-1.0)
-    with pytest.raises(ValueError, match="CollagenTendon.law"):
+    with pytest.raises(ValueError, match="CollagenTendon.tendon_model"):
         CollagenTendon(TendonParams(), "rubber")
+    # The old keyword of the multiscale | linear choice is named with its replacement.
+    with pytest.raises(TypeError, match="'law' is now 'tendon_model'"):
+        CollagenTendon(TendonParams(), law="linear")
     with pytest.raises(ValueError, match="eta_m"):
         simulate_contraction(MuscleTendonUnit(MuscleParams(eta_m=0.0),
                                               CollagenTendon(TendonParams(eta_t=0.0))))

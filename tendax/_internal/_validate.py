@@ -74,6 +74,20 @@ def check_choice(name: str, value: str, choices: tuple[str, ...]) -> None:
         raise ValueError(f"{name} must be one of {choices}, got {value!r}.")
 
 
+def reject_renamed(where: str, given: dict, **renames: str) -> None:
+    """Raise `TypeError` for keywords in `given` (a `**kwargs` dict), naming the new
+    keyword where `renames` maps an old one to it.
+
+    The one place a renamed keyword is reported, so that old code fails with the
+    replacement named instead of Python's bare "unexpected keyword argument".
+    """
+    for key in given:
+        if key in renames:
+            raise TypeError(f"{where}: the keyword {key!r} is now {renames[key]!r}; "
+                            f"pass {renames[key]}={given[key]!r}.")
+        raise TypeError(f"{where} got an unexpected keyword argument {key!r}.")
+
+
 def check_tolerances(rtol, atol) -> None:
     """Raise `ValueError` unless the solver tolerances are finite and > 0.
 

@@ -16,3 +16,14 @@ def input_file(text: str) -> str:
     if not os.access(text, os.R_OK):
         raise argparse.ArgumentTypeError(f"{text!r} is not readable")
     return text
+
+
+def renamed_option(parser: argparse.ArgumentParser, old: str, new: str) -> None:
+    """Make the old spelling `old` of option `new` an error that names `new` (hidden from
+    `--help`), instead of argparse's bare "unrecognized arguments"."""
+
+    class _Renamed(argparse.Action):
+        def __call__(self, parser, namespace, values, option_string=None):
+            parser.error(f"{old} is now {new}: use {new} {values}")
+
+    parser.add_argument(old, action=_Renamed, help=argparse.SUPPRESS)

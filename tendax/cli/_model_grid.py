@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 
+from ._args import renamed_option
 from ._grid import add_run_options, add_solve_options, parse_axis_items, run_and_report
 
 
@@ -22,8 +23,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     t.add_argument("--axis", action="append", default=[], metavar="NAME=VALUES",
                    required=True, help="a TendonParams field and its values")
     t.add_argument("--strains", default="0.01,0.02,0.04", help="tissue strains (-)")
-    t.add_argument("--law", default="multiscale", choices=("multiscale", "linear"),
+    t.add_argument("--tendon-model", default="multiscale", choices=("multiscale", "linear"),
                    help="the [M12] multiscale law or its linear bound")
+    renamed_option(t, "--law", "--tendon-model")
     add_run_options(t, chunk=256, out="tendax-out/tendon-grid.zarr")
     t.set_defaults(func=run_tendon_grid)
 
@@ -59,7 +61,8 @@ def run_tendon_grid(args: argparse.Namespace) -> int:
     from ..grid import tendon_model
     from ._string import parse_range
 
-    return _run(tendon_model(strains=parse_range(args.strains), law=args.law), args)
+    return _run(tendon_model(strains=parse_range(args.strains), tendon_model=args.tendon_model),
+                args)
 
 
 def run_mtu_grid(args: argparse.Namespace) -> int:

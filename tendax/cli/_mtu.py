@@ -7,7 +7,7 @@ import argparse
 import json
 import pathlib
 
-from ._args import input_file
+from ._args import input_file, renamed_option
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -23,8 +23,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                     "[M12 §4]: linear against multiscale tendon, untrained against trained "
                     "tendon; writes fec.npz, fec_summary.json and the figures.",
     )
-    fec.add_argument("--tendon", default="both", choices=("multiscale", "linear", "both"),
-                     help="tendon law(s) to compare; the trained tendon uses the last")
+    fec.add_argument("--tendon-model", default="both", choices=("multiscale", "linear", "both"),
+                     help="tendon model(s) to compare; the trained tendon uses the last")
+    renamed_option(fec, "--tendon", "--tendon-model")
     fec.add_argument("--t1", type=float, default=1.0,
                      help="final time (s); the tetanus lasts 0.5 s")
     fec.add_argument("--samples", type=int, default=1001,
@@ -239,7 +240,8 @@ def run_fec(args: argparse.Namespace) -> int:
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     muscle, tendon = MuscleParams.cat_soleus(), TendonParams.cat_soleus()
-    models = ("linear", "multiscale") if args.tendon == "both" else (args.tendon,)
+    models = (("linear", "multiscale") if args.tendon_model == "both"
+              else (args.tendon_model,))
     ts = jnp.linspace(0.0, args.t1, args.samples)
     kw = dict(t1=args.t1, ts=ts, rtol=args.rtol, atol=args.atol)
     runs = {m: fixed_end_contraction(muscle, tendon, tendon_model=m, **kw) for m in models}

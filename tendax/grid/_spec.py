@@ -21,7 +21,13 @@ import numpy as np
 from .._internal._batching import floats_as_arrays
 from .._internal._errors import CODE_SUCCESS, result_code
 from .._internal._params import field_spec, get_field, set_fields
-from .._internal._validate import check_choice, check_count, check_finite, check_positive
+from .._internal._validate import (
+    check_choice,
+    check_count,
+    check_finite,
+    check_positive,
+    reject_renamed,
+)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -253,14 +259,15 @@ def _check_scalar(params):
 # -- the tendon law [M12 §2] -----------------------------------------------------
 
 
-def tendon_member(p, args, *, strains, law, rtol, atol, max_steps):
+def tendon_member(p, args, *, strains, tendon_model, rtol, atol, max_steps):
     """Stress and stiffness `k_t = E_t A_t / x_o` [M12, eq. 1] at the given strains:
     of the multiscale law (`tendax.tendon.stress_strain`) or its linear bound
     `E_t = V_f Ê + (1 - V_f) E_m` [M12, eq. 11] (the matrix alone in compression)."""
+    from ..tendon._stress_strain import linear_modulus
+
     eps = jnp.asarray(strains)
-    if law == "linear":
-        matrix = (1 - p.V_f) * p.E_m
-        E_t = jnp.where(eps >= 0, p.V_f * p.E_hat + matrix, matrix)
+    if tendon_model == "linear":
+        E_t = jnp.where(eps >= 0, linear_modulus(p), (1 - p.V_f) * p.E_m)
         sigma, steps, ok = E_t * eps, jnp.asarray(0), jnp.asarray(True)
     else:
         from ..tendon._stress_strain import stress_strain
@@ -274,24 +281,23 @@ def tendon_member(p, args, *, strains, law, rtol, atol, max_steps):
     }
 
 
-TENDON_LAWS = ("multiscale", "linear")
-
-
-def tendon_model(params=None, *, strains=(0.01, 0.02, 0.04), law: str = "multiscale",
+def tendon_model(params=None, *, strains=(0.01, 0.02, 0.04), tendon_model: str = "multiscale",
                  rtol: float = 1e-10, atol: float = 1e-12,
-                 max_steps: int = 16_384) -> GridModel:
+                 max_steps: int = 16_384, **renamed) -> GridModel:
     """The tendon law [M12 §2] as a `GridModel` (axes: any `TendonParams` float field);
     per member the stiffness `k_t = E_t A_t / x_o` [M12, eq. 1] (N/m) and the tissue
-    stress (Pa) at `strains`, of the multiscale law (`law="multiscale"`,
+    stress (Pa) at `strains`, of the multiscale law (`tendon_model="multiscale"`,
     `tendax.tendon.stress_strain`) or of its linear bound (`"linear"`, [M12, eq. 11]).
 
-    **Raises:** `ValueError` for non-scalar `params`, an unknown law, bad strains or
-    tolerances.
+    **Raises:** `ValueError` for non-scalar `params`, an unknown `tendon_model`, bad
+    strains or tolerances; `TypeError` for the old keyword `law`.
     """
+    from ..mtu import TENDON_MODELS
     from ..tendon._params import TendonParams
     from ..tendon._stress_strain import check_strain
 
-    check_choice("law", law, TENDON_LAWS)
+    reject_renamed("grid.tendon_model", renamed, law="tendon_model")
+    check_choice("tendon_model", tendon_model, TENDON_MODELS)
     params = TendonParams.cat_soleus() if params is None else params
     _check_scalar(params)
     s = np.asarray(strains, dtype=np.float64).reshape(-1)
@@ -301,7 +307,8 @@ def tendon_model(params=None, *, strains=(0.01, 0.02, 0.04), law: str = "multisc
     check_strain(s, "strains")
     check_positive("rtol", rtol)
     check_positive("atol", atol)
-    settings = dict(strains=tuple(float(v) for v in s), law=law, rtol=float(rtol),
+    settings = dict(strains=tuple(float(v) for v in s), tendon_model=tendon_model,
+                    rtol=float(rtol),
                     atol=float(atol), max_steps=check_count("max_steps", max_steps, 1))
     coords = (("strain", tuple(float(v) for v in s)),)
     units = (("strain", "-"),)

@@ -49,10 +49,7 @@ from ..muscle._params import MuscleParams
 from ..muscle._thelen import ThelenParams
 from ..solvers import integrate, make_solver
 from ._paths import FixedLength, LengthPath, SampledLength, SplineLength
-from ._tendons import (
-    TENDON_LAWS,
-    AbstractTendonLaw,
-)
+from ._tendons import TENDON_LAW_CLASSES, AbstractTendonLaw
 
 MUSCLE_MODELS = (MuscleParams, DeGrooteParams, ThelenParams, MillardParams)
 """The muscle models tendax has (each an `AbstractMuscle`)."""
@@ -88,7 +85,7 @@ class MuscleTendonUnit(eqx.Module):
                             + f"); got {type(self.muscle).__name__}.")
         if not isinstance(self.tendon, AbstractTendonLaw):
             raise TypeError("tendon must be a tendax.mtu.AbstractTendonLaw ("
-                            + ", ".join(c.__name__ for c in TENDON_LAWS)
+                            + ", ".join(c.__name__ for c in TENDON_LAW_CLASSES)
                             + f"); got {type(self.tendon).__name__}.")
 
     def check(self) -> MuscleTendonUnit:

@@ -18,7 +18,7 @@ from jaxtyping import ArrayLike
 from .._internal._batching import floats_as_arrays
 from .._internal._errors import checked_jit
 from .._internal._params import Params, param
-from .._internal._validate import check_choice, is_concrete
+from .._internal._validate import check_choice, is_concrete, reject_renamed
 from ..muscle._bezier import millard_tendon_force_length_curve
 from ..muscle._degroote import degroote_tendon_force_length, degroote_tendon_force_length_slope
 from ..muscle._millard import _curve_eval
@@ -27,7 +27,9 @@ from ..tendon._force import TendonTable, force_table, linear_force_table
 from ..tendon._params import TendonParams
 
 TENDON_MODELS = ("multiscale", "linear")
-"""The laws of the [M12] tendon (`CollagenTendon.law`, `tendon_table`)."""
+"""The two models of the [M12] tendon, `tendon_model` wherever the choice is made
+(`CollagenTendon`, `fixed_end_contraction`, `tendon_table`, `fit_mtu`, `grid.mtu_model`,
+`grid.tendon_model`, the CLI's `--tendon-model`)."""
 
 N_TABLE = 961
 """Nodes of the tendon force table (uniform in strain, step 2.5e-4): the Hermite
@@ -165,14 +167,19 @@ class CollagenTendon(AbstractTendonLaw):
 
     params: TendonParams
     """The tendon (`x_o`, `A_t`, `eta_t` and the law's fields)."""
-    law: str = eqx.field(static=True, default="multiscale")
+    tendon_model: str = eqx.field(static=True, default="multiscale")
     """`"multiscale"` (the tabulated law of [M12 §2]) or `"linear"` ([M12, eq. 11])."""
 
+    def __init__(self, params: TendonParams, tendon_model: str = "multiscale", **renamed):
+        reject_renamed("CollagenTendon", renamed, law="tendon_model")
+        self.params = params
+        self.tendon_model = tendon_model
+
     def __check_init__(self):
-        check_choice("CollagenTendon.law", self.law, TENDON_MODELS)
+        check_choice("CollagenTendon.tendon_model", self.tendon_model, TENDON_MODELS)
 
     def check(self):
-        return CollagenTendon(self.params.check(), self.law)
+        return CollagenTendon(self.params.check(), self.tendon_model)
 
     def slack_length(self):
         return self.params.x_o
@@ -182,7 +189,8 @@ class CollagenTendon(AbstractTendonLaw):
 
     def prepare(self, *, adjoint="reverse", throw=True):
         """The `TabulatedTendon` of this law (one `tendax.tendon.force_table` solve)."""
-        table = tendon_table(self.params, self.law, n=N_TABLE, adjoint=adjoint, throw=throw)
+        table = tendon_table(self.params, self.tendon_model, n=N_TABLE, adjoint=adjoint,
+                             throw=throw)
         return TabulatedTendon(table, self.params.eta_t)
 
     def elastic_force(self, l_T, F_max):
@@ -216,7 +224,7 @@ class TabulatedTendon(AbstractTendonLaw):
         return self.table.A_t / self.table.x_o * self.table.modulus(l_T / self.table.x_o - 1.0)
 
 
-TENDON_LAWS = (DeGrooteTendon, ThelenTendon, CollagenTendon)
+TENDON_LAW_CLASSES = (DeGrooteTendon, ThelenTendon, CollagenTendon)
 
 
 class MillardTendon(_OpenSimTendon):
@@ -277,4 +285,4 @@ class MillardTendon(_OpenSimTendon):
         return F_max * self._eval(l_T)[1] / self.l_s
 
 
-TENDON_LAWS = TENDON_LAWS + (MillardTendon,)
+TENDON_LAW_CLASSES = TENDON_LAW_CLASSES + (MillardTendon,)

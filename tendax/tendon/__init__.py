@@ -50,6 +50,7 @@ from ._pathology import pathological_tendon as pathological_tendon
 from ._pathology import tendon_conditions as tendon_conditions
 from ._stress_strain import StressStrain as StressStrain
 from ._stress_strain import force as force
+from ._stress_strain import linear_modulus as linear_modulus
 from ._stress_strain import linear_stiffness as linear_stiffness
 from ._stress_strain import stiffness as stiffness
 from ._stress_strain import stress_strain as stress_strain

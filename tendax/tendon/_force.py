@@ -25,6 +25,7 @@ from ._stress_strain import (
     as_arrays,
     batch_shape,
     initial_state,
+    linear_modulus,
     map_over_batch,
     strain_rates,
     stress_strain,
@@ -276,7 +277,7 @@ def linear_force_table(
     **Raises:** `ValueError` for bad parameters, `eps_max <= 0` or `n < 2`.
     """
     def law(q, grid):
-        E_lin = q.V_f * q.E_hat + (1 - q.V_f) * q.E_m
+        E_lin = linear_modulus(q)
         return E_lin * grid, jnp.full(n, E_lin), E_lin * grid**2 / 2
 
     return _tabulate(params, eps_max, n, law)

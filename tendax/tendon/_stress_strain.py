@@ -82,6 +82,18 @@ class StressStrain(eqx.Module):
         return _xarray.stress_strain_to_xarray(self)
 
 
+def linear_modulus(params: TendonParams):
+    """Linear (upper-bound, straight-fiber) tendon modulus [M12, eq. 11] (Pa).
+
+        E_lin = V_f Ê + (1 - V_f) E_m
+
+    The one place the linear law is written: `linear_stiffness`, `linear_force_table`
+    and the grid's linear tendon use it.
+    """
+    p = params
+    return p.V_f * p.E_hat + (1 - p.V_f) * p.E_m
+
+
 def linear_stiffness(params: TendonParams):
     """Linear (upper-bound) tendon stiffness [M12, eq. 11] (N/m).
 
@@ -89,8 +101,7 @@ def linear_stiffness(params: TendonParams):
 
     21.84 N/mm for the cat soleus of [M12, Table 1].
     """
-    p = params
-    return p.A_t / p.x_o * (p.V_f * p.E_hat + (1 - p.V_f) * p.E_m)
+    return params.A_t / params.x_o * linear_modulus(params)
 
 
 def fiber_state(eps, y, p: TendonParams):
