@@ -161,3 +161,19 @@ def test_incompatible_batch_shapes_name_the_fields():
     assert batch_shape(StringParams(E=[1e7, 2e7, 3e7])) == (3,)
     with pytest.raises(ValueError, match=r"E: \(2,\), eta: \(3,\)"):
         batch_shape(StringParams(E=jnp.array([1e7, 2e7]), eta=jnp.ones(3) * 1e8))
+
+
+@pytest.mark.parametrize("model", ["tendon", "string", "mtu"])
+def test_preset_names_are_the_classes_presets(model):
+    """The command line's preset choices (one jax-free list) are exactly classmethods of
+    each model's parameters (or `"default"`, the class's defaults) that build a valid
+    instance."""
+    from tendax._internal._presets import PRESETS
+    from tendax.mtu import MTUParams
+    from tendax.string import StringParams
+    from tendax.tendon import TendonParams
+
+    cls = {"tendon": TendonParams, "string": StringParams, "mtu": MTUParams}[model]
+    for name in PRESETS[model]:
+        made = cls() if name == "default" else getattr(cls, name)()
+        assert isinstance(made.check(), cls)

@@ -217,6 +217,23 @@ def test_worm_like_chain_law():
     np.testing.assert_allclose(ss.sigma_t[~pos], ref.sigma_t[~pos], rtol=1e-15)
 
 
+def test_collagen_law_must_implement_the_interface():
+    """A collagen law is an `AbstractCollagen` (no duck typing): anything else is refused
+    naming the interface; a subclass without `modulus` cannot be built."""
+    import equinox as eqx
+
+    from tendax.tendon import AbstractCollagen
+
+    class Rubber(eqx.Module):
+        def modulus(self, strain, E_hat):
+            return E_hat
+
+    with pytest.raises(ValueError, match="AbstractCollagen"):
+        TendonParams.cat_soleus(collagen=Rubber()).check()
+    with pytest.raises(TypeError, match="abstract"):
+        type("Incomplete", (AbstractCollagen,), {})()
+
+
 WEIGHTS = np.linspace(1.0, 2.0, EPS.size)
 
 

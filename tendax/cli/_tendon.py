@@ -6,6 +6,8 @@ from __future__ import annotations
 import argparse
 import functools
 
+from .._internal._presets import PRESETS as _PRESETS
+
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register `tendax tendon curves` and `tendax tendon failure`."""
@@ -70,7 +72,7 @@ def run_curves(args: argparse.Namespace) -> int:
     return 0
 
 
-PRESETS = ("cat_soleus", "human_patellar", "slides_tendon")
+PRESETS = _PRESETS["tendon"]
 FAILURES = ("weibull", "gaussian", "patellar-anterior", "patellar-posterior")
 GRADIENT_FIELDS = {"V_f": "N", "r_a": "N", "L_o": "N/m", "r_f": "N/m", "E_hat": "N/Pa"}
 """The fields of the rupture force's gradient in `failure_summary.json`, with the unit of

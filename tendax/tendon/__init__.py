@@ -1,7 +1,7 @@
 """The multiscale collagen-fiber tendon law and its viscoelastic response [M12 §2].
 
 Public namespace (see `docs/tendon.md`): `TendonParams` and its
-presets, the collagen laws, the crimped-fiber averages and apparent modulus
+presets, the collagen laws (`AbstractCollagen`), the crimped-fiber averages and apparent modulus
 [M12, eq. 3], the stress--strain law, stiffness [M12, eq. 1], force [M12, eq. 10],
 the linear bound [M12, eq. 11], force--stiffness curves [M12, Fig. 2], force
 tables for use inside other ODEs, the Kelvin--Voigt load cycle and hysteresis
@@ -19,6 +19,7 @@ pathology presets next to the trained tendon: `PATHOLOGY_CHANGES`, `pathological
 """
 
 from .._internal import _x64 as _x64  # float64 before any array is made
+from ._collagen import AbstractCollagen as AbstractCollagen
 from ._collagen import ConstantCollagen as ConstantCollagen
 from ._collagen import WormLikeChainCollagen as WormLikeChainCollagen
 from ._damage import DamageCurve as DamageCurve

@@ -1,14 +1,16 @@
 """Collagen material laws: the modulus `E_c` of the fiber material [M12 §2.1].
 
-A law is an `equinox.Module` with a method `modulus(strain, E_hat)` returning the
+A law is an `AbstractCollagen`: its method `modulus(strain, E_hat)` returns the
 tangent modulus `E_c` (Pa) at the collagen *material* strain `strain` (the mean
 axial stretch of the fiber material, not the chord strain: while the fiber is
 crimped it barely stretches). `E_hat` is the collagen modulus of [M12, Table 1].
-Any Module with that method plugs into `TendonParams(collagen=...)`; its float
-fields are differentiable parameters like the others.
+Any subclass plugs into `TendonParams(collagen=...)`; its float fields are
+differentiable parameters like the others.
 """
 
 from __future__ import annotations
+
+import abc
 
 import jax
 import jax.numpy as jnp
@@ -21,7 +23,16 @@ BOLTZMANN = 1.380649e-23
 """Boltzmann constant (J/K), exact in SI 2019."""
 
 
-class ConstantCollagen(Params):
+class AbstractCollagen(Params):
+    """A collagen material law (abstract: implement `modulus`)."""
+
+    @abc.abstractmethod
+    def modulus(self, strain: ArrayLike, E_hat: ArrayLike):
+        """Tangent modulus `E_c` (Pa) at collagen material strain `strain` (-), given
+        the [M12] collagen modulus `E_hat` (Pa)."""
+
+
+class ConstantCollagen(AbstractCollagen):
     """`E_c = E_hat`: the default law of [M12] (Table 1 gives one modulus).
 
     With it the straight-fiber response is the linear upper bound of [M12, eq. 11].
@@ -32,7 +43,7 @@ class ConstantCollagen(Params):
         return jnp.asarray(E_hat) * jnp.ones_like(jnp.asarray(strain, dtype=float))
 
 
-class WormLikeChainCollagen(Params):
+class WormLikeChainCollagen(AbstractCollagen):
     """Entropic kink straightening in series with backbone stretching (reconstruction).
 
         1/E_c = 1/E_s(eps) + 1/E_hat

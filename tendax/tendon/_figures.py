@@ -31,13 +31,14 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .._internal._presets import PRESETS as _PRESETS
 from ._force import force_stiffness, force_table
 from ._params import TendonParams
 from ._stress_strain import linear_stiffness, stress_strain
 from ._training import trained_tendon
 from ._viscoelastic import load_cycle, running_force
 
-PRESETS = ("cat_soleus", "human_patellar", "slides_tendon")
+PRESETS = _PRESETS["tendon"]
 """The `TendonParams` presets `figure_curves` accepts as its reference."""
 SLIDES_EC = (0.2e9, 0.5e9, 1e9)
 """Collagen moduli `E_c` (Pa) of the slides' comparison."""

@@ -9,7 +9,7 @@ import jax.numpy as jnp
 from jaxtyping import ArrayLike
 
 from .._internal._params import Params, param
-from ._collagen import ConstantCollagen
+from ._collagen import AbstractCollagen, ConstantCollagen
 
 
 class TendonParams(Params):
@@ -40,7 +40,7 @@ class TendonParams(Params):
     eta_t: ArrayLike = param(4.0, unit="N s/m", domain="nonnegative", typical=(1e-4, 1e5))
     """Kelvin--Voigt dashpot (N s/m): the middle of the 2--6 N s/m that gives the
     physiological 10--30 % hysteresis in [M12, Fig. 3b] (Table 1 has no value)."""
-    collagen: eqx.Module = eqx.field(default_factory=ConstantCollagen)
+    collagen: AbstractCollagen = eqx.field(default_factory=ConstantCollagen)
     """Collagen material law (`ConstantCollagen()`: `E_c = Ê`, the [M12] default)."""
 
     @classmethod
@@ -78,9 +78,12 @@ class TendonParams(Params):
     def check(self) -> TendonParams:
         """Check every field and the collagen law; return the (guarded) Module.
 
-        **Raises:** `ValueError` naming a bad field, or a collagen law without a
-        `modulus(strain, E_hat)` method.
+        **Raises:** `ValueError` naming a bad field, or a collagen law that is not a
+        `tendax.tendon.AbstractCollagen`.
         """
-        if not hasattr(self.collagen, "modulus"):
-            raise ValueError("TendonParams.collagen needs a method modulus(strain, E_hat).")
+        if not isinstance(self.collagen, AbstractCollagen):
+            raise ValueError("TendonParams.collagen must be a tendax.tendon.AbstractCollagen "
+                             "(ConstantCollagen, WormLikeChainCollagen, or your subclass "
+                             f"implementing modulus(strain, E_hat)); got "
+                             f"{type(self.collagen).__name__}.")
         return super().check()
