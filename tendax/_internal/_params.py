@@ -257,7 +257,7 @@ def check_fields(module, *, warn: bool = True, stacklevel: int = 5):
         if "domain" in f.metadata:
             new = check_value(cls, f.name, f.metadata, value, warn=warn,
                               stacklevel=stacklevel)
-        elif isinstance(value, eqx.Module) and hasattr(value, "check"):
+        elif isinstance(value, Params):
             new = value.check()
         else:
             continue
@@ -366,7 +366,7 @@ class Params(eqx.Module):
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)
             if isinstance(v, eqx.Module):
-                sub = v.summary() if hasattr(v, "summary") else repr(v)
+                sub = v.summary() if isinstance(v, Params) else repr(v)
                 rows.append(f"  {f.name:<{width}} " + sub.replace("\n", "\n  "))
                 continue
             md = f.metadata

@@ -328,8 +328,7 @@ def run_failure(args: argparse.Namespace) -> int:
     summary = {
         "preset": preset,
         "failure": {"distribution": type(failure).__name__, "option": args.failure,
-                    **{n: float(getattr(failure, n)) for n in
-                       ("scale", "shape", "mean", "std") if hasattr(failure, n)}},
+                    **_scalar_fields(failure)},
         "fraction": args.fraction,
         "rupture_strain": r_eps,
         "rupture_force_N": r_force,
@@ -361,3 +360,16 @@ def run_failure(args: argparse.Namespace) -> int:
     for path in written:
         print(path)
     return 0
+
+
+def _scalar_fields(module) -> dict:
+    """The scalar numeric fields of a parameter Module (its distribution's parameters)."""
+    import dataclasses
+
+    import jax
+    import numpy as np
+
+    values = {f.name: getattr(module, f.name) for f in dataclasses.fields(module)}
+    return {n: float(v) for n, v in values.items()
+            if isinstance(v, (int, float, np.ndarray, np.generic, jax.Array))
+            and not isinstance(v, bool) and np.ndim(v) == 0}

@@ -10,6 +10,7 @@ functions, so `import tendax` stays light, and the backend is left to the caller
 from __future__ import annotations
 
 import pathlib
+from collections.abc import Mapping
 
 from ._layout import caption, save, subplots
 
@@ -171,8 +172,8 @@ def _field(data, name, default=None):
     """`data[name]` of a mapping (a loaded `.npz`) or `data.name` of a result Module."""
     if data is None:
         return default
-    if hasattr(data, "keys"):
-        return data[name] if name in data.keys() else default
+    if isinstance(data, Mapping):  # a loaded .npz is a Mapping
+        return data.get(name, default)
     return getattr(data, name, default)
 
 
