@@ -67,7 +67,7 @@ def _is_diagonally_implicit(solver) -> bool:
     tableau = getattr(solver, "tableau", None)
     return (isinstance(solver, diffrax.AbstractImplicitSolver)
             and not isinstance(solver, StiffErrorFilter)
-            and tableau is not None and hasattr(tableau, "a_diagonal")
+            and isinstance(tableau, diffrax.ButcherTableau)
             and tableau.a_diagonal is not None and float(np.max(tableau.a_diagonal)) > 0)
 
 
