@@ -224,3 +224,26 @@ def test_cli_lyapunov_table_and_files(tmp_path):
     # header, rule, two rows; a blank line and the legend of the columns
     assert (tmp_path / "lyapunov.md").read_text().count("\n") == 5 + len(LEGEND)
     assert (tmp_path / "lyapunov.png").stat().st_size > 10_000
+
+
+def test_undecided_sign_warns_naming_the_window():
+    """`lyapunov_sweep` warns where its window cannot judge the sign of lambda1 (a
+    20 s window: bias 2/T = 0.1 1/s > 5 % of f), and is silent where it can."""
+    import warnings
+
+    from tendax import PlausibilityWarning
+    from tendax._internal._verdict import warn_if_undecided
+
+    def rows(window, spread, lam1):
+        return dict(freqs=np.array([1.0, 1.5, 2.0]),
+                    exponents=np.array([[lam1, -0.1, -0.2, -3.0]] * 3),
+                    spread=np.full((3, 4), spread), window=np.full(3, window))
+
+    with pytest.warns(PlausibilityWarning, match=r"The window \(20 s, 20-40 forcing periods\) "
+                      r"is too short to judge the sign of λ1 at every frequency.*longer "
+                      r"`window`: more than 40 forcing periods"):
+        warn_if_undecided(rows(20.0, 0.02, 0.08))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        warn_if_undecided(rows(400.0, 1e-4, 0.001))  # decided: no warning
+        warn_if_undecided(rows(20.0, 0.001, 0.5))  # clearly chaotic: no warning

@@ -204,9 +204,12 @@ def _solve_in_batches(params, freqs, args, work) -> dict:
     after the first, times the periods left; after the first batch alone, that batch's
     rate (an overestimate by the compile time, which only the first batch pays).
     """
+    import warnings
+
     import numpy as np
     from tqdm import tqdm
 
+    from .._internal._errors import PlausibilityWarning
     from .._internal._progress import bar_options
     from ..string import lyapunov_sweep
 
@@ -222,12 +225,15 @@ def _solve_in_batches(params, freqs, args, work) -> dict:
             # Padded with its last frequency to the batch size: the same compiled solve.
             padded = np.concatenate([chunk, np.full(batch - len(chunk), chunk[-1])])
             start = time.perf_counter()
-            rows = lyapunov_sweep(
-                params, padded, window=args.window, transient=args.transient,
-                n_qr=args.intervals, saves=args.saves, forcing=args.forcing,
-                solver=args.solver, rtol=args.rtol, atol=args.atol,
-                max_steps=args.max_steps,
-            )
+            with warnings.catch_warnings():
+                # The table's verdict column and the figure carry the caveat.
+                warnings.simplefilter("ignore", PlausibilityWarning)
+                rows = lyapunov_sweep(
+                    params, padded, window=args.window, transient=args.transient,
+                    n_qr=args.intervals, saves=args.saves, forcing=args.forcing,
+                    solver=args.solver, rtol=args.rtol, atol=args.atol,
+                    max_steps=args.max_steps,
+                )
             parts.append({k: np.asarray(v)[: len(chunk)] for k, v in rows.items()})
             took = time.perf_counter() - start
             done = float(np.sum(work[i : i + len(chunk)]))

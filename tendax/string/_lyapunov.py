@@ -21,6 +21,7 @@ from .._internal._errors import raise_if_failed
 from .._internal._validate import check_choice, check_count, check_nonnegative, check_positive
 from .._internal._verdict import RESOLUTION as RESOLUTION
 from .._internal._verdict import lyapunov_verdict as lyapunov_verdict
+from .._internal._verdict import warn_if_undecided
 from ..dynamics import (
     frequency_ratio,
     locked_period,
@@ -144,6 +145,9 @@ def lyapunov_sweep(params: StringParams, freqs, *, window: float = 400.0,
 
     **Raises:** `ValueError` for bad frequencies, times or counts, an unknown forcing
     or bad parameters; `SolverError` when a member runs out of steps.
+
+    **Warns:** `tendax.PlausibilityWarning` naming the frequencies where the window is
+    too short to judge the sign of `lambda1` (`lyapunov_verdict` "undecided").
     """
     freqs = np.asarray(freqs, dtype=float)
     _check_sweep_args(freqs, window, transient, n_qr, saves, forcing)
@@ -202,4 +206,5 @@ def lyapunov_sweep(params: StringParams, freqs, *, window: float = 400.0,
                 locked_period=np.array(locked, dtype=int),
                 dominant_ratio=np.array(dominant), free_ratio=np.array(ratio),
                 free_peak_ratio=np.array(free))
+    warn_if_undecided(rows)
     return rows
