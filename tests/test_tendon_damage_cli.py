@@ -219,6 +219,32 @@ def test_rupture_grid_equals_rupture_force_member_by_member(lib):
     assert force[2, 0] > force[1, 0] > force[0, 0]  # more collagen, more force
 
 
+def test_rupture_grid_of_yielding_fibrils_equals_rupture_force(lib):
+    """A `YieldingFailure` grids over its own fields and its parts' (dotted), member by
+    member the same solve as `rupture_force`; its fields keep their own domains."""
+    import equinox as eqx
+
+    from tendax.grid import run_grid, rupture_model
+    from tendax.tendon import YieldingFailure
+
+    fail = YieldingFailure(rupture=lib.failure, hardening=0.2)
+    model = rupture_model(lib.params, fail)
+    assert model.args["failure.hardening"] == ("-", 0.2)
+    assert model.args["failure.rupture.shape"] == ("-", float(lib.failure.shape))
+    axes = {"failure.hardening": [0.0, 0.5], "failure.rupture.scale": [0.04, 0.06]}
+    res = run_grid(model, axes, chunk_size=4, progress=False)
+    force = res.reshape(res.rupture_force)
+    assert np.all(res.result == 0)
+    for i, h in enumerate(axes["failure.hardening"]):
+        for j, c in enumerate(axes["failure.rupture.scale"]):
+            f = eqx.tree_at(lambda q: (q.hardening, q.rupture.scale), fail, (h, c))
+            np.testing.assert_allclose(force[i, j], float(rupture_force(lib.params, f)),
+                                       rtol=1e-10)
+    assert force[1, 0] > force[0, 0]  # hardening fibrils carry more past their yield
+    with pytest.raises(ValueError, match="hardening"):
+        run_grid(model, {"failure.hardening": [1.5]}, progress=False)
+
+
 def test_rupture_grid_axes_include_the_failure_fields():
     from tendax.grid import rupture_model
 

@@ -72,7 +72,9 @@ class GridModel:
     member: unbatched, jittable, returns one array per `Output`); `outputs`;
     `settings` (JSON-able keyword arguments of `member`, part of the definition);
     `required` (axes that must be given); `cost(values, n) -> (n,)` (optional
-    expected cost of members with axis values `values`, to group similar members).
+    expected cost of members with axis values `values`, to group similar members);
+    `check_arg(name, values)` (optional: raises `ValueError` for bad values of model
+    argument `name`; default: finite and > 0, as frequencies and times are).
     """
 
     name: str
@@ -83,6 +85,7 @@ class GridModel:
     args: dict = dataclasses.field(default_factory=dict)
     required: tuple = ()
     cost: Callable | None = None
+    check_arg: Callable | None = None
 
     def unit(self, axis: str) -> str:
         """The unit of axis `axis` (a model argument or a parameter field)."""
@@ -132,7 +135,9 @@ def check_axes(model: GridModel, axes) -> dict:
         if v.ndim != 1 or v.size == 0:
             raise ValueError(f"axis {name!r} must be a non-empty 1-D array, got {v.shape}.")
         check_finite(f"axes[{name!r}]", v)
-        if name in model.args:  # model arguments (frequencies, times) are > 0
+        if name in model.args and model.check_arg is not None:
+            model.check_arg(name, v)
+        elif name in model.args:  # model arguments (frequencies, times) are > 0
             check_positive(f"axes[{name!r}]", v, unit=model.args[name][0])
         out[name] = v
     # Each field axis through the Module's own checks (domain, unit warning).
@@ -449,19 +454,55 @@ def string_cost_lyapunov(params, values, n, settings):
 
 def _failure_classes():
     from ..tendon._failure import GaussianFailure, WeibullFailure
+    from ..tendon._yield import YieldingFailure
 
-    return {"WeibullFailure": WeibullFailure, "GaussianFailure": GaussianFailure}
+    return {"WeibullFailure": WeibullFailure, "GaussianFailure": GaussianFailure,
+            "YieldingFailure": YieldingFailure}
+
+
+def _failure_structure(failure) -> str:
+    """The classes of a failure distribution as the settings record them (a string:
+    hashable and JSON-able): its class name, or for a `YieldingFailure`
+    `"YieldingFailure(<rupture class>,<yielding class>)"`; the float fields are the
+    grid's `args`."""
+    name = type(failure).__name__
+    if name == "YieldingFailure":
+        return f"{name}({type(failure.rupture).__name__},{type(failure.yielding).__name__})"
+    return name
+
+
+def _failure_template(structure: str):
+    """A failure distribution of `structure` with default fields (filled from `args`)."""
+    classes = _failure_classes()
+    name, _, parts = structure.partition("(")
+    if not parts:
+        return classes[name]()
+    rupture, yielding = parts.rstrip(")").split(",")
+    return classes[name](rupture=classes[rupture](), yielding=classes[yielding]())
+
+
+def _failure_args(failure, prefix: str = "failure") -> dict:
+    """`{"failure.<dotted field>": ("-", value)}` of every float field, nested ones too."""
+    args = {}
+    for f in dataclasses.fields(failure):
+        value = getattr(failure, f.name)
+        if isinstance(value, eqx.Module):
+            args.update(_failure_args(value, f"{prefix}.{f.name}"))
+        else:
+            args[f"{prefix}.{f.name}"] = (f.metadata.get("unit", "-"), float(value))
+    return args
 
 
 def rupture_member(p, args, *, failure, fraction, rtol, atol, max_steps):
     """Strain and elastic force at which the damage `D` reaches `fraction`: the solve of
     `tendax.tendon.rupture_strain` / `rupture_force` (the strain ODE with the collagen
     strain `eps_c` as the independent variable, from 0 to `D^-1(fraction)`), with its
-    step count. `args` holds the failure distribution's fields (`"failure.<field>"`)."""
+    step count. `args` holds the failure distribution's fields (`"failure.<field>"`,
+    dotted for a `YieldingFailure`'s parts: `"failure.rupture.scale"`)."""
     from ..tendon._damage import rupture_solve
 
-    fail = _failure_classes()[failure](
-        **{k.removeprefix("failure."): v for k, v in args.items()})
+    fail = set_fields(_failure_template(failure),
+                      {k.removeprefix("failure."): v for k, v in args.items()})
     eps, force, steps, result = rupture_solve(p, fail, fraction, rtol=rtol, atol=atol,
                                               max_steps=max_steps)
     code = result_code(result)
@@ -477,7 +518,9 @@ def rupture_model(params=None, failure=None, *, fraction: float = 0.5, rtol: flo
     rupture") as a `GridModel`: axes any `TendonParams` float field (`"V_f"`, `"r_a"`,
     `"L_o"`, `"r_f"`, `"E_hat"`) and the failure distribution's fields as
     `"failure.<field>"` (`"failure.scale"`, `"failure.shape"` of a `WeibullFailure`;
-    `"failure.mean"`, `"failure.std"` of a `GaussianFailure`); per member the elastic
+    `"failure.mean"`, `"failure.std"` of a `GaussianFailure`; for a `YieldingFailure`
+    `"failure.hardening"` and its parts' fields, `"failure.rupture.scale"`,
+    `"failure.yielding.mean"`, ...); per member the elastic
     force (N) and the tissue strain (-) at which the fraction `fraction` of the fibrils
     has broken, as `tendax.tendon.rupture_force` and `rupture_strain`.
 
@@ -485,28 +528,32 @@ def rupture_model(params=None, failure=None, *, fraction: float = 0.5, rtol: flo
     `WeibullFailure()`), `fraction` in (0, 1), the solver's `rtol`, `atol`, `max_steps`.
 
     **Raises:** `ValueError` for non-scalar `params` or `failure`, a `fraction` outside
-    (0, 1), bad tolerances; `TypeError` for a failure other than `WeibullFailure` or
-    `GaussianFailure`.
+    (0, 1), bad tolerances; `TypeError` for a failure other than `WeibullFailure`,
+    `GaussianFailure` or a `YieldingFailure` of those.
     """
     from ..tendon._params import TendonParams
 
     classes = _failure_classes()
     params = TendonParams.human_patellar() if params is None else params
     failure = classes["WeibullFailure"]() if failure is None else failure
-    if type(failure).__name__ not in classes:
-        raise TypeError(f"failure must be one of {tuple(classes)} for a grid, got "
-                        f"{type(failure).__name__}.")
+    parts = [failure] + ([failure.rupture, failure.yielding]
+                         if type(failure).__name__ == "YieldingFailure" else [])
+    for part in parts:
+        if type(part).__name__ not in classes or (
+                part is not failure and type(part).__name__ == "YieldingFailure"):
+            raise TypeError(f"failure must be one of {tuple(classes)} for a grid (a "
+                            "YieldingFailure of WeibullFailure/GaussianFailure parts), got "
+                            f"{type(part).__name__}.")
     _check_scalar(params)
     _check_scalar(failure.check())
     fraction = float(check_finite("fraction", fraction))
     if not 0 < fraction < 1:
         raise ValueError(f"fraction (of fibrils broken) must lie in (0, 1), got {fraction!r}.")
-    settings = dict(failure=type(failure).__name__, fraction=fraction,
+    settings = dict(failure=_failure_structure(failure), fraction=fraction,
                     rtol=float(check_positive("rtol", rtol)),
                     atol=float(check_positive("atol", atol)),
                     max_steps=check_count("max_steps", max_steps, 1))
-    fields = [f.name for f in dataclasses.fields(failure)]
-    args = {f"failure.{n}": ("-", float(getattr(failure, n))) for n in fields}
+    args = _failure_args(failure)
     outputs = (
         Output("rupture_force", unit="N",
                description=f"elastic force A_t sigma_t where the damage D reaches {fraction:g}"),
@@ -514,5 +561,12 @@ def rupture_model(params=None, failure=None, *, fraction: float = 0.5, rtol: flo
                description=f"tissue strain where the damage D reaches {fraction:g}"),
         *_status_outputs(),
     )
+    structure = settings["failure"]
+
+    def check_arg(name, values):
+        # Through the distribution's own field domains (a hardening in [0, 1], ...).
+        set_fields(_failure_template(structure),
+                   {name.removeprefix("failure."): values}).check()
+
     return GridModel("rupture", floats_as_arrays(params), rupture_member, outputs, settings,
-                     args=args)
+                     args=args, check_arg=check_arg)
