@@ -8,6 +8,7 @@ points, a quasi-periodic torus a closed curve, chaos a fractal cloud.
 
 from __future__ import annotations
 
+import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -26,6 +27,9 @@ class PoincareSection(eqx.Module):
     """Section times `t_k` (s), shape `(K,)`."""
     points: Array
     """State at `t_k`, shape `(K, n)`."""
+    result: diffrax.RESULTS
+    """diffrax result code of the solve (success: `poincare_section` raises
+    `SolverError` on a failure, or diffrax's runtime error under the caller's jit)."""
 
 
 class PhasePortrait(eqx.Module):
@@ -35,6 +39,8 @@ class PhasePortrait(eqx.Module):
     """Save times (s), shape `(N,)`."""
     ys: Array
     """State at `ts`, shape `(N, n)`."""
+    result: diffrax.RESULTS
+    """diffrax result code of the solve (as `PoincareSection.result`)."""
 
 
 def section_times(freq, n_periods: int, n_transient: int = 0):
@@ -96,8 +102,8 @@ def poincare_section(
         dt0=period * 1e-4, adjoint=adjoint, throw=traced,
     )
     raise_if_failed(result, what="poincare_section", max_steps=max_steps)
-    section = PoincareSection(ts=ts[:-1:spp], points=ys[:-1:spp])
-    return section, PhasePortrait(ts=ts, ys=ys)
+    section = PoincareSection(ts=ts[:-1:spp], points=ys[:-1:spp], result=result)
+    return section, PhasePortrait(ts=ts, ys=ys, result=result)
 
 
 def section_spread(points, axis: int = -2):
