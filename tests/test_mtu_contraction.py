@@ -358,17 +358,22 @@ def test_the_unit_takes_declared_interfaces_only():
 
 def test_passive_degroote_needs_fiber_damping_and_says_so():
     # An undamped DeGroote fiber in an undamped tendon at zero excitation: its velocity
-    # f_V^-1((F_T/cos - P)/(a f_L)) diverges as a -> 0 (OpenSim fails too, at 0.14 s).
-    # tendax's error says so and what to change; with the fiber damped the same passive
-    # stretch runs, and the tendon force rises with the stretch.
+    # f_V^-1((F_T/cos - P)/(a f_L)) diverges as a -> 0 (OpenSim slows to a halt too, at
+    # 0.14 s). A constant excitation is refused up front
+    # (test_muscle_degroote_passive.py); a command is not, and the solve's error says
+    # what to change; with the fiber damped the same passive stretch runs, and the
+    # tendon force rises with the stretch.
     from tendax import SolverError
     from tendax.mtu import Isokinetic
+    from tendax.muscle import Pulse
 
     stretch = Isokinetic(length=0.3, speed=0.1, t_start=0.0, duration=0.3)
     ts = np.linspace(0.0, 0.3, 7)
     undamped = MuscleTendonUnit(DeGrooteParams(alpha_opt=0.2, a_0=0.02), DeGrooteTendon())
-    with pytest.raises(SolverError, match=r"activation fell to .*\(DeGrooteParams\.beta"):
-        simulate_contraction(undamped, stretch, t1=0.3, ts=ts, excitation=0.0,
+    off = Pulse(t_on=0.0, duration=1e9, amplitude=0.0)  # what excitation=0.0 becomes
+    with pytest.raises(SolverError, match=r"activation fell to .*\(DeGrooteParams\.beta"
+                                          r".*DeGrooteParams\.a_min"):
+        simulate_contraction(undamped, stretch, t1=0.3, ts=ts, excitation=off,
                              max_steps=5000)
     damped = MuscleTendonUnit(DeGrooteParams(alpha_opt=0.2, a_0=0.02, beta=0.01),
                               DeGrooteTendon())

@@ -475,8 +475,9 @@ def _passive_hint(unit, res) -> str:
     return (f" The activation fell to {float(np.min(a[low])):.2g}: an undamped fiber in an "
             "undamped tendon has no finite velocity as the activation goes to 0 (a passive "
             "muscle; OpenSim's DeGroote-Fregly muscle fails likewise). Give the fiber "
-            "damping (DeGrooteParams.beta, OpenSim's fiber_damping, e.g. 0.01), a damped "
-            "tendon, or an excitation that keeps the activation above ~0.01.")
+            "damping (DeGrooteParams.beta, OpenSim's fiber_damping, e.g. 0.01), a minimum "
+            "activation (DeGrooteParams.a_min, e.g. 0.01), a damped tendon, or an "
+            "excitation that keeps the activation above ~0.01.")
 
 
 def check_dampers(eta_m, eta_t):
@@ -484,6 +485,34 @@ def check_dampers(eta_m, eta_t):
     dampers make the [M12] velocity equation strictly increasing even at zero activation."""
     if is_concrete(eta_m) and is_concrete(eta_t):
         check_positive("eta_m + eta_t", np.asarray(eta_m) + np.asarray(eta_t), unit="N s/m")
+
+
+def check_passive_degroote(unit, excitation, t1):
+    """`ValueError` for a constant excitation below 0.01 (OpenSim's minimum activation)
+    driving a DeGroote fiber that is undamped, with `a_min = 0`, in an undamped tendon,
+    whose activation would decay below `PASSIVE_ACTIVATION**2` (1e-6) by `t1`, when all
+    are concrete: its velocity has no limit as the activation decays (`DeGrooteParams`,
+    "Passive and low activation"), so the solve would run out of steps (OpenSim's
+    explicit formulation slows to a halt the same way, past activation 1e-6).
+
+    The decay estimate is DeGroote's rate as `a -> 0` at zero excitation,
+    `a_0 exp(-(1/tau_a + 1/(4 tau_d)) t1)`."""
+    m = unit.muscle
+    eta_t = unit.tendon.damping()
+    if not (isinstance(excitation, int | float) and not isinstance(excitation, bool)
+            and excitation < 0.01 and all_concrete(m, eta_t, t1)):
+        return
+    rate = 1.0 / np.asarray(m.tau_a) + 0.25 / np.asarray(m.tau_d)
+    low = np.asarray(m.a_0) * np.exp(-rate * float(t1)) < PASSIVE_ACTIVATION**2
+    undamped = (np.asarray(m.beta) == 0) & (np.asarray(m.a_min) == 0) & (np.asarray(eta_t) == 0)
+    if np.any(undamped & low):
+        raise ValueError(
+            f"excitation={excitation!r}: an undamped DeGroote fiber (beta = 0) in an "
+            "undamped tendon has no finite fiber velocity as its activation decays toward "
+            "0 (a passive muscle; OpenSim's DeGrooteFregly2016Muscle cannot integrate it "
+            "either). Give the muscle a minimum activation (DeGrooteParams(a_min=0.01), "
+            "OpenSim's minimum_activation of its other muscles) or fiber damping "
+            "(DeGrooteParams(beta=0.01), OpenSim's fiber_damping).")
 
 
 def check_save_times(t1, ts, n: int):
@@ -600,6 +629,8 @@ def run_contraction(unit, path, *, t1, ts, n_ts, excitation, solver, rtol, atol,
         check_dampers(unit.muscle.eta_m, unit.tendon.damping())
     check_choice("initial", initial, INITIAL_STATES)
     t1, ts = check_save_times(t1, ts, n_ts)
+    if isinstance(unit.muscle, DeGrooteParams):
+        check_passive_degroote(unit, excitation, t1)
     u_fn = floats_as_arrays(_as_excitation(excitation, excitation_name))
     solver = make_solver(solver, preset=SOLVER_PRESET)
     # Sampled paths are shared by the batch (their sample axis is not a batch axis); a

@@ -13,9 +13,11 @@ from __future__ import annotations
 import math
 
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import ArrayLike
 
 from .._internal._params import param
+from .._internal._validate import is_concrete
 from ._interface import AbstractMuscle
 
 # Active force-length: three Gaussian-like terms `b1 exp(-(x - b2)^2 / (2 (b3 + b4 x)^2))`
@@ -161,6 +163,34 @@ class DeGrooteParams(AbstractMuscle):
     Defaults are OpenSim 4.6's. The tendon (slack length, `tendon_strain_at_one_norm_force`)
     is a separate law (`tendax.mtu.DeGrooteTendon`), so any tendon can be put in series.
     Fields may be arrays with a leading batch axis.
+
+    **Passive and low activation.** An undamped fiber in an undamped tendon moves at
+    `v = f_V^{-1}((F_T / cos - F_max f_PE) / (F_max a f_L))`, which has no limit as
+    `a f_L -> 0`: the vector field's stiffness grows like `1 / a`, and below
+    `a ~ 1e-12` float64 cannot resolve the numerator at all. OpenSim 4.6's explicit
+    formulation (the tendon force as state) divides by the same `a f_L`: measured on a
+    passive stretch at zero excitation, its integrator takes 5 s to reach 0.1 s
+    (activation 1.8e-5) and 297 s to reach 0.15 s (5e-7); its `fiber_damping` does not
+    help there, since that formulation leaves the damping out of the velocity
+    (measured: the tendon force at 0.1 s is the same to 5e-9 with `fiber_damping` 0 and
+    0.1). tendax keeps OpenSim's model by default and offers the two formulations that
+    OpenSim's other muscles use where `a -> 0` (`Millard2012EquilibriumMuscle`: "Minimum
+    activation cannot be less than 0.01 when using the classic Hill model with an
+    elastic tendon due to a singularity in the state derivative for an activation of
+    0", unless the fiber is damped):
+
+    - `a_min > 0` (OpenSim's minimum activation, 0.01 in Thelen and Millard): the curves
+      and the reported activation see `max(a, a_min)`, so the velocity stays finite; the
+      activation state itself follows DeGroote's dynamics unclamped (it never leaves
+      `[0, 1]` for an excitation in `[0, 1]`, and is OpenSim's state);
+    - `beta > 0` (fiber damping, as OpenSim's implicit formulation and De Groote et al.
+      recommend for optimal control): the velocity solves `A f_V(v) + P + c v = F_T /
+      cos` (`tendax.mtu.fiber_velocity_root`), bounded by `|F_T / cos - P - A| / c` even
+      at `a = 0`, where the fiber is a spring-damper.
+
+    `tendax.mtu.simulate_contraction` refuses (`ValueError`) a constant excitation
+    below 0.01 for an undamped fiber with `a_min = 0` in an undamped tendon, and a
+    solve that fails as the activation falls says to set one of the two.
     """
 
     F_max: ArrayLike = param(1000.0, unit="N", domain="positive", typical=(1e-3, 1e5))
@@ -180,7 +210,7 @@ class DeGrooteParams(AbstractMuscle):
     """Smoothing of the tanh switch (-), `activation_dynamics_smoothing`."""
     a_0: ArrayLike = param(0.5, unit="-", domain="positive", typical=(1e-4, 1.0))
     """Initial activation (-), `default_activation` (> 0: the velocity solve needs
-    `a f_L > 0` when neither the fiber nor the tendon is damped)."""
+    `a f_L > 0` when neither the fiber nor the tendon is damped and `a_min = 0`)."""
     e0: ArrayLike = param(0.6, unit="-", domain="positive", typical=(1e-2, 10.0))
     """Passive fiber strain at one normalised force (-),
     `passive_fiber_strain_at_one_norm_force`."""
@@ -188,6 +218,18 @@ class DeGrooteParams(AbstractMuscle):
     """Active force-length width scale (-), `active_force_width_scale`, >= 1."""
     beta: ArrayLike = param(0.0, unit="-", domain="nonnegative", typical=(1e-4, 10.0))
     """Fiber damping (-), `fiber_damping`: force `F_max beta v_norm`."""
+    a_min: ArrayLike = param(0.0, unit="-", domain="nonnegative", typical=(1e-3, 0.1))
+    """Minimum activation (-) the curves see, `max(a, a_min)`: 0, as OpenSim's
+    `DeGrooteFregly2016Muscle` (which has none); give 0.01 (or `beta > 0`) for a
+    passive or low-activation contraction (see the class docstring)."""
+
+    def check(self) -> DeGrooteParams:
+        """`Params.check`, plus `a_min < 1` (a minimum activation, -)."""
+        out = super().check()
+        if is_concrete(out.a_min) and np.any(np.asarray(out.a_min) >= 1.0):
+            raise ValueError(f"DeGrooteParams.a_min (a minimum activation) must be < 1; got "
+                             f"{np.asarray(out.a_min)}.")
+        return out
 
     def active_force_length(self, l_norm):
         """`f_L(l/l_opt)` with this muscle's `width_scale` (see `degroote_active_force_length`)."""
@@ -214,11 +256,17 @@ class DeGrooteParams(AbstractMuscle):
     def _velocity_scale(self):
         return self.v_max * self.l_opt
 
+    def clamp_activation(self, a):
+        """`max(a, a_min)` (-), the activation the curves see (`a` itself for the
+        default `a_min = 0`, as OpenSim)."""
+        return jnp.maximum(a, self.a_min)
+
     def fiber_force_parts(self, a, l):
-        """`(F_max a f_L, F_max f_PE, F_max beta / (v_max l_opt))` [DeGroote 2016,
-        Supplementary]: the fiber force is `F_max (a f_L f_V + f_PE + beta v_norm)`."""
+        """`(F_max a_c f_L, F_max f_PE, F_max beta / (v_max l_opt))` [DeGroote 2016,
+        Supplementary] at `a_c = max(a, a_min)`: the fiber force is
+        `F_max (a_c f_L f_V + f_PE + beta v_norm)`."""
         ln = l / self.l_opt
-        return (self.F_max * a * self.active_force_length(ln),
+        return (self.F_max * self.clamp_activation(a) * self.active_force_length(ln),
                 self.F_max * self.passive_force_length(ln),
                 self.F_max * self.beta / self._velocity_scale())
 
@@ -244,3 +292,8 @@ class DeGrooteParams(AbstractMuscle):
     def activation_state_rate(self, u, z):
         """`(da/dt,)` (1/s), see `degroote_activation_rate`."""
         return jnp.reshape(self.activation_rate(u, z[0]), (1,))
+
+    def activation(self, z):
+        """`max(a, a_min)` of the state's activation `a`, as the curves see it (OpenSim's
+        state and reported value for the default `a_min = 0`)."""
+        return self.clamp_activation(z[..., -1])
