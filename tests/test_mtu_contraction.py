@@ -360,7 +360,7 @@ def test_passive_degroote_needs_fiber_damping_and_says_so():
     # An undamped DeGroote fiber in an undamped tendon at zero excitation: its velocity
     # f_V^-1((F_T/cos - P)/(a f_L)) diverges as a -> 0 (OpenSim slows to a halt too, at
     # 0.14 s). A constant excitation is refused up front
-    # (test_muscle_degroote_passive.py); a command is not, and the solve's error says
+    # (test_muscle_passive.py); a command is not, and the solve's error says
     # what to change; with the fiber damped the same passive stretch runs, and the
     # tendon force rises with the stretch.
     from tendax import SolverError

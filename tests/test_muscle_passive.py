@@ -1,4 +1,6 @@
-"""A DeGroote–Fregly muscle at zero excitation: a passive stretch (issue 25).
+"""Muscles at zero excitation: a passive stretch (issue 25).
+
+DeGroote–Fregly:
 
 OpenSim 4.6's `DeGrooteFregly2016Muscle` has no formulation that holds as `a f_L -> 0`
 (its explicit one divides by `a f_L` and slows to a halt: `DeGrooteParams`, "Passive and
@@ -7,6 +9,15 @@ integrate is `tests/test_opensim_crosscheck.py::test_degroote_passive_stretch_ag
 Here the two formulations tendax offers past that point, OpenSim's minimum activation of
 its other muscles (`a_min`) and fiber damping (`beta`), are checked against
 `scipy.integrate.solve_ivp` (Radau, rtol 1e-12) of the same equations written in numpy.
+Thelen and Millard at zero excitation are checked against OpenSim itself
+(`test_opensim_crosscheck.py`, `test_opensim_millard.py`).
+
+The [M12] Hill muscle: the paper defines no passive experiment, but its equations hold
+at zero excitation: the neural excitation and activation stay exactly 0 [M12, eqs.
+13-14], the contractile force `F_max n_a f_l f_v` vanishes, and the fiber is its
+parallel spring and damper [M12, eqs. 15-16] in series with the tendon; the damper
+(`eta_m + eta_t > 0`, required) keeps the fiber velocity finite. Checked against
+solve_ivp of that spring-damper.
 """
 
 import numpy as np
@@ -14,7 +25,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from tendax.mtu import DeGrooteTendon, Isokinetic, MuscleTendonUnit, simulate_contraction
-from tendax.muscle import DeGrooteParams
+from tendax.muscle import DeGrooteParams, MuscleParams, passive_force
 
 T1, SPEED, L_MT0 = 0.3, 0.1, 0.3
 TS = np.linspace(0.0, T1, 7)
@@ -129,3 +140,34 @@ def test_undamped_passive_degroote_is_refused_at_once():
     with pytest.raises(ValueError, match=r"a_min=0\.01.*beta=0\.01"):
         simulate_contraction(unit, STRETCH, t1=T1, ts=TS, excitation=0.0)
 
+
+
+def test_hill_passive_stretch_is_its_spring_and_damper():
+    # [M12] muscle (l_o = l_opt = 40.8 mm, F_max 36 N, eta_m 8 N s/m, no pennation) with
+    # an undamped DeGroote tendon, stretched at 0.08 m/s from slack for 0.3 s at zero
+    # excitation. Reference: l' = (F_T(l_MT - l) - F_km(l)) / eta_m. Measured: force
+    # <= 1e-9 of the peak; asserted 1e-6.
+    m, tendon = MuscleParams(), DeGrooteTendon(l_s=0.055, eps0=0.04)
+    l_mt0, speed = float(m.l_o) + 0.055, 0.08
+    path = Isokinetic(length=l_mt0, speed=speed, t_start=0.0, duration=T1)
+    res = simulate_contraction(MuscleTendonUnit(m, tendon), path, t1=T1, ts=TS,
+                               excitation=0.0, rtol=1e-10, atol=1e-12)
+    assert np.all(np.asarray(res.activation) == 0.0)
+    assert np.all(np.asarray(res.state[:, 1:]) == 0.0)  # (n_e, n_a)
+    f_t = _curves()[4]
+    F_max, eta_m = float(m.F_max), float(m.eta_m)
+
+    def tendon_force(t, l):
+        return F_max * f_t((l_mt0 + speed * t - l) / 0.055, 0.04)
+
+    def rhs(t, y):
+        return [(tendon_force(t, y[0]) - float(passive_force(m, y[0]))) / eta_m]
+
+    sol = solve_ivp(rhs, (0.0, T1), [float(res.fiber_length[0])], method="Radau",
+                    t_eval=TS, rtol=1e-12, atol=1e-15)
+    assert sol.success, sol.message
+    F = tendon_force(TS, sol.y[0])
+    assert np.max(F) > 0.1 * F_max  # the passive spring is well engaged
+    err = np.max(np.abs(np.asarray(res.tendon_force) - F)) / np.max(F)
+    assert err < 1e-6, f"tendon force off by {err:.2e} of the peak"
+    np.testing.assert_allclose(res.fiber_length, sol.y[0], rtol=1e-8)
