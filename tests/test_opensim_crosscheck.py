@@ -62,7 +62,8 @@ def _simulate(speed, cls="DeGrooteFregly2016Muscle", fiber_length=None, excitati
             state = manager.integrate(float(t))
         model.realizeDynamics(state)
         out.append((m.getTendonForce(state), m.getFiberLength(state),
-                    m.getFiberVelocity(state), m.getActivation(state), m.getLength(state)))
+                    m.getFiberVelocity(state), m.getActivation(state), m.getLength(state),
+                    m.getStateVariableValue(state, "activation")))
     return np.array(out).T
 
 
@@ -94,7 +95,7 @@ def thelen_runs(tmp_path_factory):
 
 
 def _compare(ours, theirs, i, label, tol_force, tol_length, tol_velocity):
-    force, l_f, v_f, a, l_mt = theirs[i]
+    force, l_f, v_f, a, l_mt = theirs[i][:5]
     np.testing.assert_allclose(ours.mtu_length[i], l_mt, rtol=1e-12, err_msg=label)
     peak = np.max(force)
     err_f = np.max(np.abs(ours.tendon_force[i] - force)) / peak
@@ -127,10 +128,13 @@ def test_thelen_against_opensim(thelen_runs, i, label):
 
 
 def test_thelen_passive_stretch_against_opensim(tmp_path):
-    # Zero excitation, stretched at 0.1 m/s: OpenSim clamps the activation at its
-    # minimum_activation (0.01) and reports it clamped; tendax's state dips below it
-    # (the rate is OpenSim's, unclamped excitation) but the curves and the reported
-    # activation see the clamped value. Same tolerances as the active runs.
+    # Zero excitation, stretched at 0.1 m/s: OpenSim reports the activation clamped at
+    # its minimum_activation (0.01; Thelen2003Muscle's getActivation is
+    # clampActivation(state)), while its state keeps falling below it, through 0 (its
+    # calcDerivative clamps the activation, not the excitation: the rate stays
+    # -a_min (0.5 + 1.5 a_min) / tau_d). tendax follows both: the reported activation
+    # and the curves see the clamped value, the state is OpenSim's (asserted to 1e-7,
+    # against a state that falls to about -0.02). Same tolerances as the active runs.
     path = tmp_path / "thelen.osim"
     _model(0.0, "Thelen2003Muscle")[0].printToXML(str(path))
     unit = from_osim(path, "m")
@@ -139,6 +143,9 @@ def test_thelen_passive_stretch_against_opensim(tmp_path):
         t1=T1, ts=TS, excitation=0.0, rtol=1e-10, atol=1e-12)
     theirs = [_simulate(0.1, "Thelen2003Muscle", ours.fiber_length[0, 0], excitation=0.0)]
     assert np.min(ours.activation) >= float(unit.muscle.a_min)
+    state = theirs[0][5]
+    assert float(np.min(state)) < 0.0  # OpenSim's own state dips below 0
+    np.testing.assert_allclose(ours.state[0, :, 1], state, rtol=0, atol=1e-7)
     _compare(ours, theirs, 0, "passive stretch", tol_force=1e-5, tol_length=1e-6,
              tol_velocity=5e-5)
 
