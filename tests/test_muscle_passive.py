@@ -115,9 +115,10 @@ def _reference(m, tendon, l0):
 
 @pytest.mark.parametrize("k,label", [(0, "a_min = 0.01"), (1, "beta = 0.01")])
 def test_passive_stretch_against_solve_ivp(passive, k, label):
-    # The activation state decays from 0.02 to 4e-10 by 0.3 s; tendax's Kvaerno5 at
-    # rtol 1e-10 against Radau at 1e-12 of the same equations: measured force error
-    # <= 1e-9 of the peak, fiber length 1e-11 relative; asserted at 1e-6 / 1e-8.
+    # The activation state decays from 0.02 to 1.2e-11 by 0.3 s; tendax's Kvaerno5 at
+    # rtol 1e-10 against Radau at 1e-12 of the same equations (232 and 193 steps):
+    # measured force error 3.1e-8 / 3.5e-8 of the peak (130 N / 125 N), fiber length
+    # 5e-10 / 6e-10 relative, activation state 3e-11 / 2e-11; asserted at 1e-6 / 1e-8.
     m = _muscle(float(A_MIN[k]), float(BETA[k]))
     F, l, a = _reference(m, DeGrooteTendon(), float(passive.fiber_length[k, 0]))
     assert float(np.min(a)) < 1e-8  # deep in the passive regime
@@ -146,7 +147,7 @@ def test_hill_passive_stretch_is_its_spring_and_damper():
     # [M12] muscle (l_o = l_opt = 40.8 mm, F_max 36 N, eta_m 8 N s/m, no pennation) with
     # an undamped DeGroote tendon, stretched at 0.08 m/s from slack for 0.3 s at zero
     # excitation. Reference: l' = (F_T(l_MT - l) - F_km(l)) / eta_m. Measured: force
-    # <= 1e-9 of the peak; asserted 1e-6.
+    # 2.7e-8 of the peak (29.9 N), fiber length 4.2e-10 relative; asserted 1e-6, 1e-8.
     m, tendon = MuscleParams(), DeGrooteTendon(l_s=0.055, eps0=0.04)
     l_mt0, speed = float(m.l_o) + 0.055, 0.08
     path = Isokinetic(length=l_mt0, speed=speed, t_start=0.0, duration=T1)
