@@ -153,8 +153,8 @@ def test_thelen_passive_stretch_against_opensim(tmp_path):
 def test_degroote_passive_stretch_against_opensim(tmp_path):
     # Zero excitation, stretched at 0.1 m/s, while the activation decays from 0.02 to
     # 2e-5 (0.1 s). Both solve the explicit, undamped fiber; past ~0.14 s (activation
-    # 1e-6) OpenSim's integrator stops ("unable to advance time") and tendax runs out of
-    # steps with a message that says to damp the fiber (test_mtu_contraction.py).
+    # 1e-6) OpenSim's integrator slows to a halt (297 s to reach 0.15 s, measured) and
+    # tendax needs a_min or fiber damping (test_muscle_passive.py).
     # Measured: force 1.4e-9 of the peak; fiber length and activation agree to 9 digits.
     path = tmp_path / "one.osim"
     _model(0.0)[0].printToXML(str(path))
@@ -163,7 +163,7 @@ def test_degroote_passive_stretch_against_opensim(tmp_path):
     ours = simulate_contraction(
         unit, Isokinetic(length=L_MT0, speed=np.array([0.1]), t_start=0.0, duration=T1),
         t1=0.1, ts=ts, excitation=0.0, rtol=1e-10, atol=1e-12)
-    force, l_f, _, a, _ = _simulate(0.1, excitation=0.0, ts=ts)
+    force, l_f, _, a = _simulate(0.1, excitation=0.0, ts=ts)[:4]
     assert float(np.min(a)) < 1e-4  # well into the passive regime
     assert np.max(np.abs(ours.tendon_force[0] - force)) / np.max(force) < 1e-6
     np.testing.assert_allclose(ours.fiber_length[0], l_f, rtol=1e-7)
