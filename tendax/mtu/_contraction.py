@@ -484,34 +484,6 @@ def check_dampers(eta_m, eta_t):
         check_positive("eta_m + eta_t", np.asarray(eta_m) + np.asarray(eta_t), unit="N s/m")
 
 
-def check_passive_degroote(unit, excitation, t1):
-    """`ValueError` for a constant excitation below 0.01 (OpenSim's minimum activation)
-    driving a DeGroote fiber that is undamped, with `a_min = 0`, in an undamped tendon,
-    whose activation would decay below `PASSIVE_ACTIVATION**2` (1e-6) by `t1`, when all
-    are concrete: its velocity has no limit as the activation decays (`DeGrooteParams`,
-    "Passive and low activation"), so the solve would run out of steps (OpenSim's
-    explicit formulation slows to a halt the same way, past activation 1e-6).
-
-    The decay estimate is DeGroote's rate as `a -> 0` at zero excitation,
-    `a_0 exp(-(1/tau_a + 1/(4 tau_d)) t1)`."""
-    m = unit.muscle
-    eta_t = unit.tendon.damping()
-    if not (isinstance(excitation, int | float) and not isinstance(excitation, bool)
-            and excitation < 0.01 and all_concrete(m, eta_t, t1)):
-        return
-    rate = 1.0 / np.asarray(m.tau_a) + 0.25 / np.asarray(m.tau_d)
-    low = np.asarray(m.a_0) * np.exp(-rate * float(t1)) < PASSIVE_ACTIVATION**2
-    undamped = (np.asarray(m.beta) == 0) & (np.asarray(m.a_min) == 0) & (np.asarray(eta_t) == 0)
-    if np.any(undamped & low):
-        raise ValueError(
-            f"excitation={excitation!r}: an undamped DeGroote fiber (beta = 0) in an "
-            "undamped tendon has no finite fiber velocity as its activation decays toward "
-            "0 (a passive muscle; OpenSim's DeGrooteFregly2016Muscle cannot integrate it "
-            "either). Give the muscle a minimum activation (DeGrooteParams(a_min=0.01), "
-            "OpenSim's minimum_activation of its other muscles) or fiber damping "
-            "(DeGrooteParams(beta=0.01), OpenSim's fiber_damping).")
-
-
 def check_save_times(t1, ts, n: int):
     """`(t1, ts)`: `t1 > 0` (s) and the save times `ts` in `[0, t1]` (default `n`
     equispaced points) as a float array; `ValueError` otherwise.
@@ -626,8 +598,8 @@ def run_contraction(unit, path, *, t1, ts, n_ts, excitation, solver, rtol, atol,
         check_dampers(unit.muscle.eta_m, unit.tendon.damping())
     check_choice("initial", initial, INITIAL_STATES)
     t1, ts = check_save_times(t1, ts, n_ts)
-    if isinstance(unit.muscle, DeGrooteParams):
-        check_passive_degroote(unit, excitation, t1)
+    if isinstance(excitation, int | float) and not isinstance(excitation, bool):
+        unit.muscle.check_constant_excitation(excitation, t1, unit.tendon.damping())
     u_fn = floats_as_arrays(_as_excitation(excitation, excitation_name))
     solver = make_solver(solver, preset=SOLVER_PRESET)
     # Sampled paths are shared by the batch (their sample axis is not a batch axis); a

@@ -256,6 +256,33 @@ class DeGrooteParams(AbstractMuscle):
     def _velocity_scale(self):
         return self.v_max * self.l_opt
 
+    def check_constant_excitation(self, excitation: float, t1, tendon_damping) -> None:
+        """`ValueError` for a constant excitation below 0.01 (OpenSim's minimum activation)
+        driving a fiber that is undamped, with `a_min = 0`, in an undamped tendon, whose
+        activation would decay below 1e-6 by `t1`, when all are concrete: its velocity
+        has no limit as the activation decays ("Passive and low activation" above), so
+        the solve would run out of steps (OpenSim's explicit formulation slows to a halt
+        the same way, past activation 1e-6).
+
+        The decay estimate is DeGroote's rate as `a -> 0` at zero excitation,
+        `a_0 exp(-(1/tau_a + 1/(4 tau_d)) t1)`."""
+        fields = (self.tau_a, self.tau_d, self.a_0, self.beta, self.a_min, tendon_damping, t1)
+        if excitation >= 0.01 or not all(is_concrete(x) for x in fields):
+            return
+        rate = 1.0 / np.asarray(self.tau_a) + 0.25 / np.asarray(self.tau_d)
+        low = np.asarray(self.a_0) * np.exp(-rate * float(t1)) < 1e-6
+        undamped = ((np.asarray(self.beta) == 0) & (np.asarray(self.a_min) == 0)
+                    & (np.asarray(tendon_damping) == 0))
+        if np.any(undamped & low):
+            raise ValueError(
+                f"excitation={excitation!r}: an undamped DeGroote fiber (beta = 0) in an "
+                "undamped tendon has no finite fiber velocity as its activation decays "
+                "toward 0 (a passive muscle; OpenSim's DeGrooteFregly2016Muscle cannot "
+                "integrate it either). Give the muscle a minimum activation "
+                "(DeGrooteParams(a_min=0.01), OpenSim's minimum_activation of its other "
+                "muscles) or fiber damping (DeGrooteParams(beta=0.01), OpenSim's "
+                "fiber_damping).")
+
     def clamp_activation(self, a):
         """`max(a, a_min)` (-), the activation the curves see (`a` itself for the
         default `a_min = 0`, as OpenSim)."""

@@ -79,6 +79,12 @@ class AbstractMuscle(Params):
         """The activation (-) the curves see in the state `z` (its last entry)."""
         return z[..., -1]
 
+    def check_constant_excitation(self, excitation: float, t1, tendon_damping) -> None:
+        """Raise `ValueError` where this muscle cannot be simulated under the constant
+        excitation `excitation` (-) up to `t1` (s) in series with a tendon of damping
+        `tendon_damping` (N s/m), before any solve (default: every excitation can)."""
+        del excitation, t1, tendon_damping
+
     def fiber_force(self, a, l, v):
         """Fiber force `A f_v(v, a) + P + c v` (N) along the fiber at activation `a` (-),
         length `l` (m) and velocity `v` (m/s), from `fiber_force_parts`."""
