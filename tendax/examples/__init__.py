@@ -15,6 +15,11 @@ written from any directory:
   (source path and commit); Apache-2.0 (and the model's own CC BY 3.0 credit), notice in
   `LICENSE-opensim-models.txt` next to it. Its bone meshes are not shipped (OpenSim
   warns and loads the model without them).
+- `gait10dof18musc_walk_Length.sto`: the MTU length of each of its 18 muscles (m, one
+  column per muscle, as a MuscleAnalysis `*_Length.sto`) along walking, 0.60-0.90 s of
+  the motion at 100 Hz (times from 0): OpenSim 4.6's geometry posed along opensim-core's
+  CMC walking window (made by `tests/data/make_gait10dof18musc_walk_lengths.py`), for
+  `tendax.mtu.SplineLength.from_sto`.
 """
 
 from __future__ import annotations
@@ -23,7 +28,7 @@ import pathlib
 
 _HERE = pathlib.Path(__file__).resolve().parent
 
-FILES = ("soleus.osim", "gait10dof18musc.osim")
+FILES = ("soleus.osim", "gait10dof18musc.osim", "gait10dof18musc_walk_Length.sto")
 """The example files."""
 
 

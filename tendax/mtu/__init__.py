@@ -23,6 +23,9 @@ from ..muscle._activation import tetanus as tetanus
 from ..muscle._activation import twitch as twitch
 from ..tendon._training import TRAINED_CHANGES as TRAINED_CHANGES
 from ..tendon._training import trained_tendon as trained_tendon
+from ._collagen_swap import MICROSTRUCTURE as MICROSTRUCTURE
+from ._collagen_swap import peak_force_gradients as peak_force_gradients
+from ._collagen_swap import with_collagen_tendons as with_collagen_tendons
 from ._contraction import DEFAULT_SOLVER as DEFAULT_SOLVER
 from ._contraction import INITIAL_STATES as INITIAL_STATES
 from ._contraction import MUSCLE_MODELS as MUSCLE_MODELS
