@@ -37,6 +37,7 @@ nav:
       - 06 Gradients through the solvers: notebooks/06_gradients.md
       - 07 An OpenSim muscle: notebooks/07_opensim.md
       - 08 Tendon damage and rupture: notebooks/08_tendon_damage.md
+      - 09 Collagen microstructure in an OpenSim model: notebooks/09_opensim_microstructure.md
   - API reference:
       - Overview: api/index.md
       - tendax.string: api/string.md

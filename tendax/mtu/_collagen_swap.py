@@ -22,6 +22,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .._internal._errors import raise_if_failed
 from .._internal._validate import check_choice, is_concrete
 from ..tendon._params import TendonParams
 from ._contraction import MuscleTendonUnit, simulate_contraction
@@ -137,7 +138,8 @@ def peak_force_gradients(unit, path, fields=("V_f", "r_a"), *, t1, ts=None,
     muscle's peak force (N per unit of the field), one per muscle.
 
     **Raises:** `ValueError` for a tendon that is not a `CollagenTendon`, an unknown
-    field or one that is not a shared scalar; as `simulate_contraction`.
+    field or one that is not a shared scalar; as `simulate_contraction`; `SolverError`
+    naming the muscle whose solve failed.
     """
     if isinstance(unit, OsimMuscles):
         unit, names = unit.unit, unit.names if names is None else names
@@ -158,10 +160,15 @@ def peak_force_gradients(unit, path, fields=("V_f", "r_a"), *, t1, ts=None,
     def peaks(v):
         u = eqx.tree_at(lambda q: [getattr(q.tendon.params, f) for f in fields], unit,
                         [v[f] for f in fields])
+        # throw=False: failures come back as result codes (raised below, by muscle
+        # name), so the program holds no host callback and JAX's persistent
+        # compilation cache keeps it.
         res = simulate_contraction(u, path, t1=t1, ts=ts, excitation=excitation,
                                    rtol=rtol, atol=atol, adjoint=diffrax.ForwardMode(),
-                                   names=names)
+                                   names=names, throw=False)
         return res.peak_force(), res
 
     grads, res = jax.jacfwd(peaks, has_aux=True)(values)
+    raise_if_failed(res.result, what="tendax.mtu.peak_force_gradients", max_steps=100_000,
+                    names=names)
     return res, grads

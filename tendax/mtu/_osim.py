@@ -174,7 +174,9 @@ class OsimMuscles(eqx.Module):
     def member(self, name: str) -> MuscleTendonUnit:
         """The unbatched unit of muscle `name`."""
         k = self.index(name)
-        return jax.tree.map(lambda x: x[k], self.unit)
+        # a field shared by every muscle (a scalar, e.g. a swapped-in tendon's
+        # microstructure) is kept as it is
+        return jax.tree.map(lambda x: x[k] if jnp.ndim(x) else x, self.unit)
 
 
 def _parse(path):
