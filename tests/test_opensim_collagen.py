@@ -22,10 +22,14 @@ over 0.1 s. Checks:
   swapped model reproduce the Millard-tendon forces of the same muscles: everywhere within
   the two curves' largest difference over the strains the tendons reach (a series
   spring's force moves by at most its curve's change at a fixed length; the fiber takes
-  up part of it). Measured: see the test.
+  up part of it). Measured: force gaps 9.3e-4 (vasti_r), 7.2e-3 (gastroc_r) and 7.3e-3
+  (soleus_r) of `F_max`, curve gaps 1.04e-2.
 
 Cost: two compiled programs (the Millard solve; the collagen solve with its two
-tangents, reused for the forces, the limit and the 8 finite-difference solves).
+tangents, reused for the forces, the limit and the 8 finite-difference solves). Measured
+at load 9-12 on the shared 2 cores: 7 min for the file, 5.3 min of it the compile of the
+forward-mode program (cold: its first run without host callbacks; JAX's persistent cache
+can keep it), 20 s for the 4 finite-difference solves.
 """
 
 import equinox as eqx
