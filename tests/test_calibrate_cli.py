@@ -1,6 +1,7 @@
 """`tendax calibrate` on a curve file."""
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -106,21 +107,43 @@ def test_cli_bad_file_names_the_line(tmp_path, capsys):
     assert "line 3, column 'stress': 'oops' is not a number" in capsys.readouterr().err
 
 
-def test_cli_noise_takes_one_value_per_channel(tmp_path, capsys):
-    # The string record's two channels differ in noise (7x in the adversarial record):
-    # `--noise X1,X2`; one value still means both; a wrong count is refused up front.
+def test_cli_noise_takes_one_value_per_channel(tmp_path, capsys, monkeypatch):
+    # Issue 25: the string record's two channels differ in noise (7x in the adversarial
+    # record). `--noise X1,X2` in record order or by name; one value still means all
+    # channels; a wrong count, a wrong name or a missing channel is refused with the
+    # accepted forms, before any fit.
     from tendax.cli._calibrate import _noise
 
-    assert _noise("1e-5,7e-5", 2) == (1e-5, 7e-5)
-    assert _noise("2e-5", 2) == (2e-5, 2e-5)
-    assert _noise("3.5", 1) == 3.5 and _noise(None, 2) is None
+    assert _noise("1e-5,7e-5", ("X1", "X2")) == (1e-5, 7e-5)
+    assert _noise("X2=7e-5, X1=1e-5", ("X1", "X2")) == (1e-5, 7e-5)
+    assert _noise("2e-5", ("X1", "X2")) == (2e-5, 2e-5)
+    assert _noise("3.5", ("force",)) == 3.5 and _noise("force=2", ("force",)) == 2.0
+    assert _noise(None, ("X1", "X2")) is None
+    for bad, why in [("1e-5,2e-5,3e-5", "3 values for 2 channel(s) (X1,X2)"),
+                     ("X1=1e-5", "no value for X2"),
+                     ("X1=1e-5,V=2e-5", "'V' is not a channel of this record (X1,X2)"),
+                     ("X1=1e-5,2e-5", "name every channel or none"),
+                     ("X1=1e-5,X1=2e-5", "'X1' given twice"),
+                     ("1e-5,-2e-5", "'-2e-5' is not a noise sd > 0")]:
+        with pytest.raises(ValueError, match=re.escape(why)):
+            _noise(bad, ("X1", "X2"))
     path = tmp_path / "s.csv"
     save_curve(path, {"t": [0.0, 0.5, 1.0], "X1": [0.0, 1e-3, 2e-3], "X2": [0.0, 1e-3, 0.0]},
                units={"t": "s", "X1": "m", "X2": "m"}, meta={"freq": "1.25 Hz"})
-    rc = main(["calibrate", "string", "--data", str(path), "--noise", "1e-5,2e-5,3e-5",
-               "--out", str(tmp_path / "out"), "--no-progress", "--no-figures"])
-    assert rc == 2
-    assert "--noise takes one value or 2 (X1,X2), each > 0" in capsys.readouterr().err
+    args = ["calibrate", "string", "--data", str(path), "--out", str(tmp_path / "out"),
+            "--no-progress", "--no-figures"]
+    assert main(args + ["--noise", "1e-5,2e-5,3e-5"]) == 2
+    err = capsys.readouterr().err
+    assert "3 values for 2 channel(s) (X1,X2); takes one value (all channels), 2 values " \
+           "in the order X1,X2, or X1=1e-5,X2=7e-5" in err
+
+    # The named form reaches fit_string as (sigma_X1, sigma_X2) (no fit run here).
+    def capture(curve, params0=None, *, noise=None, **kw):
+        raise ValueError(f"captured noise={noise}")
+
+    monkeypatch.setattr(tendax.calibrate, "fit_string", capture)
+    assert main(args + ["--noise", "X2=7e-05,X1=1e-05"]) == 2
+    assert "captured noise=(1e-05, 7e-05)" in capsys.readouterr().err
 
 
 def test_fit_figure_title_has_values_with_units():

@@ -49,8 +49,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                      help="multi-start: threads evaluating the starts (default: the "
                           "cores this process may use)")
     cal.add_argument("--noise", default=None,
-                     help="noise sd of the data (SI), one value per channel, comma-separated "
-                          "(string: X1,X2, e.g. 1e-5,7e-5; one value: both); default "
+                     help="noise sd of the data (SI), per channel: one value (all "
+                          "channels), one per channel in record order (string: X1,X2, "
+                          "e.g. 1e-5,7e-5) or by name (X1=1e-5,X2=7e-5); default "
                           "estimated (string: per channel, from the shooting stage's misfit)")
     cal.add_argument("--freq", type=float, default=None,
                      help="string: forcing frequency (Hz), default '# freq = ...' in the file")
@@ -130,7 +131,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
 
     curve = load_curve(args.data)
     params0 = _start(args)
-    noise = _noise(args.noise, 2 if args.model == "string" else 1)
+    noise = _noise(args.noise, _channels(args.model, curve))
     # True, not None (auto): a log file gets a bar line every 10 s too, so a long fit
     # is never silent; --no-progress hides it.
     kw = dict(steps=args.steps, n_starts=args.starts, progress=not args.no_progress)
@@ -184,6 +185,15 @@ def run_calibrate(args: argparse.Namespace) -> int:
         print(_bad_fit_message(args.model, res), file=sys.stderr)
         return 1
     return 0
+
+
+def _channels(model, curve):
+    """The channel columns of the record that `--noise` names."""
+    if model == "string":
+        return ("X1", "X2")
+    if model == "mtu":
+        return ("force",)
+    return ("stress",) if "stress" in curve.names else ("stiffness",)
 
 
 def _bad_fit_message(model, res) -> str:
@@ -254,18 +264,54 @@ def _figures(model, curve, pred, res, out):
     plt.close(fig)
 
 
-def _noise(text, channels: int):
-    """`--noise`: None, one float (a one-channel fit), or a tuple of `channels` floats
-    (one value repeated for every channel)."""
+def _noise(text, names):
+    """`--noise`: None, one float (a one-channel fit), or a tuple with one float per
+    channel of `names` (the record's channel columns, e.g. `("X1", "X2")`).
+
+    Accepts one value (every channel), one value per channel in the order of `names`
+    (`1e-5,7e-5`), or every channel by name (`X1=1e-5,X2=7e-5`).
+
+    **Raises:** `ValueError` for a wrong count, an unknown, repeated or missing name,
+    a mix of named and plain values, or a value that is not a number > 0.
+    """
     if text is None:
         return None
-    try:
-        values = [float(v) for v in str(text).split(",") if v.strip()]
-    except ValueError:
-        values = []
-    if not values or len(values) not in (1, channels) or not all(v > 0 for v in values):
-        want = "one value" if channels == 1 else f"one value or {channels} (X1,X2)"
-        raise ValueError(f"--noise takes {want}, each > 0 in SI units; got {text!r}.")
-    if channels == 1:
-        return values[0]
-    return tuple(values * channels) if len(values) == 1 else tuple(values)
+    names = tuple(names)
+    items = [v.strip() for v in str(text).split(",") if v.strip()]
+    order = ",".join(names)
+    example = ",".join(f"{n}={v}" for n, v in zip(names, ("1e-5", "7e-5", "2e-5"),
+                                                    strict=False))
+    form = (f"one value (all channels), {len(names)} values in the order {order}, or "
+            f"{example}" if len(names) > 1 else f"one value for {names[0]}")
+    named = [i for i in items if "=" in i]
+    if named and len(named) != len(items):
+        raise ValueError(f"--noise {text!r}: name every channel or none; takes {form}.")
+    values = {}
+    for item in items:
+        name, _, value = item.rpartition("=") if named else ("", "", item)
+        name = name.strip()
+        if named and name not in names:
+            raise ValueError(f"--noise {text!r}: {name!r} is not a channel of this record "
+                             f"({order}); takes {form}.")
+        if named and name in values:
+            raise ValueError(f"--noise {text!r}: {name!r} given twice; takes {form}.")
+        try:
+            number = float(value)
+        except ValueError:
+            number = float("nan")
+        if not number > 0 or number == float("inf"):
+            raise ValueError(f"--noise {text!r}: {value.strip()!r} is not a noise sd > 0 "
+                             f"in SI units; takes {form}.")
+        values[name if named else len(values)] = number
+    if named:
+        missing = [n for n in names if n not in values]
+        if missing:
+            raise ValueError(f"--noise {text!r}: no value for {', '.join(missing)}; takes "
+                             f"{form}.")
+        out = [values[n] for n in names]
+    elif len(values) in (1, len(names)):
+        out = [values[k] for k in range(len(values))] * (len(names) // len(values))
+    else:
+        raise ValueError(f"--noise {text!r}: {len(values)} values for {len(names)} "
+                         f"channel(s) ({order}); takes {form}.")
+    return out[0] if len(names) == 1 else tuple(out)
