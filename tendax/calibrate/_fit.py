@@ -273,6 +273,26 @@ def fit(
     kind's domain, bad `steps`/tolerances, an optimizer with its own line search, or a
     non-finite loss at the start.
     """
+    return fit_weighted(residuals, params0, data, free=free, kinds=kinds,
+                        optimizer=optimizer, line_search=line_search, steps=steps,
+                        gtol=gtol, ftol=ftol, se_tol=se_tol, xtol=xtol,
+                        uncertainty=uncertainty, jac_mode=jac_mode,
+                        noise_known=noise_known, progress=progress)
+
+
+def fit_weighted(residuals, params0, data, *, free, verdict_scale=None, kinds=None,
+                 optimizer=None, line_search=None, steps=200, gtol=1e-6, ftol=1e-10,
+                 se_tol=1e-3, xtol=1e-6, uncertainty=True, jac_mode=None,
+                 noise_known=False, progress=None) -> FitResult:
+    """`fit`, whose verdict judges the residuals multiplied by `verdict_scale` `(C,)`
+    per channel (None: as they are).
+
+    A record fitted with each channel weighted by its estimated noise
+    (`fit_shooting` without a noise level) is judged in the units of the channel's
+    RMS, as every fit without a stated noise level is: its relative RMS is then the
+    relative RMS, and an exact fit of noise-free data reads exact, not a misfit of the
+    solver's round-off.
+    """
     tic = time.perf_counter()
     _check_steps(steps, gtol, ftol)
     spec, params0, scales, opt, search = _prepare(residuals, params0, free, kinds,
@@ -289,8 +309,15 @@ def fit(
                      se_tol=se_tol, xtol=xtol, on_iteration=on_iteration)
         data_h, ctx_h = host_arrays(data), host_arrays(ctx)
         (out,) = drive([gen], thread_evaluator(lambda i, z: ev.point(z, ctx_h, data_h), 1))
+    verdict = None
+    if verdict_scale is not None and out.point.r is not None:
+        c = np.size(verdict_scale)
+        r = np.asarray(out.point.r).reshape(-1, c) * np.asarray(verdict_scale)[None, :]
+        verdict = verdict_of(ev.residuals, unpack(out.point.z, params0, spec, scales),
+                             data, r.reshape(-1), out.point.z.size, noise_known,
+                             observed_scale=verdict_scale)
     return _result(ev, spec, params0, scales, data, out, float(ctx[2]), uncertainty,
-                   noise_known, tic)
+                   noise_known, tic, verdict=verdict)
 
 
 def _normalised(ev, z0, params0, scales, data):
@@ -311,12 +338,16 @@ def _normalised(ev, z0, params0, scales, data):
     return ctx, dataclasses.replace(start, value=start.value / norm, grad=start.grad / norm)
 
 
-def verdict_of(residuals, params, data, r, p, noise_known) -> Verdict:
+def verdict_of(residuals, params, data, r, p, noise_known, observed_scale=None) -> Verdict:
     """`fit_verdict` of residuals `r` at `params`, with the residuals' `observed(data)`
-    and `n_channels` (`AbstractResiduals`)."""
+    (multiplied by `observed_scale` per channel, as `r` was) and `n_channels`
+    (`AbstractResiduals`)."""
     residuals = as_residuals(residuals)
     observed = residuals.observed(data)
     observed = None if observed is None else np.asarray(observed)
+    if observed is not None and observed_scale is not None:
+        c = np.size(observed_scale)
+        observed = (observed.reshape(-1, c) * np.asarray(observed_scale)[None, :]).reshape(-1)
     return fit_verdict(r, p, noise_known=noise_known, observed=observed,
                        n_channels=int(residuals.n_channels))
 

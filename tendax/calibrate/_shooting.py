@@ -40,7 +40,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array
 
-from ._fit import FitResult, fit
+from ._fit import FitResult, fit, fit_weighted
 from ._multistart import multistart
 from ._residuals import (
     AbstractRecordResiduals,
@@ -277,7 +277,7 @@ def fit_shooting(residuals, params0, data, *, free, method: str = "shooting",
                                                  if method == "shooting" else "")
                          + "; see tendax.calibrate.fit_shooting).")
     free = tuple(f.strip() for f in free.split(",")) if isinstance(free, str) else tuple(free)
-    stages = []
+    stages, verdict_scale = [], None
     if method == "shooting":
         sd = shooting_data(residuals, params0, data, n_segments)
         noise_known = kwargs.get("noise_known", True)
@@ -307,9 +307,15 @@ def fit_shooting(residuals, params0, data, *, free, method: str = "shooting",
         if not noise_known and isinstance(data, dict) and "scale" in data:
             # The final fit weighs each channel by its noise, estimated from the
             # shooting stage's misfit (its segments follow the data; what is left is
-            # noise), instead of by the channel's size.
-            data = {**data, "scale": jnp.asarray(
-                channel_noise(sres, first.params, sd, n_free=int(np.size(first.values))))}
+            # noise), instead of by the channel's size; its verdict judges the
+            # residuals in the channel's size, as any fit without a noise level (else
+            # noise-free data, whose estimated "noise" is the stage's misfit, would
+            # read a misfit of the polish's round-off: measured fit_ok False at the
+            # exact truth, "relative RMS" 0.0131 of that estimate).
+            size = np.asarray(data["scale"])
+            sigma = channel_noise(sres, first.params, sd, n_free=int(np.size(first.values)))
+            data = {**data, "scale": jnp.asarray(sigma)}
+            verdict_scale = sigma / size
         user_kinds = {k[len("model."):]: v for k, v in kinds.items() if k != "delta"}
         if user_kinds:
             kwargs["kinds"] = user_kinds
@@ -327,7 +333,8 @@ def fit_shooting(residuals, params0, data, *, free, method: str = "shooting",
                 stage = fit(residuals, start, sub, free=free, **_stage_kwargs(kwargs))
             stages.append(stage)
             start, frac = stage.params, 2 * frac
-    final = fit(residuals, start, data, free=free, **kwargs)
+    final = fit_weighted(residuals, start, data, free=free, verdict_scale=verdict_scale,
+                         **kwargs)
     name = "multiple shooting" if method == "shooting" else "continuation"
     return dataclasses.replace(final, method=name, stages=tuple(stages),
                                wall_time=time.perf_counter() - tic)
