@@ -182,7 +182,8 @@ def run_calibrate(args: argparse.Namespace) -> int:
     print(res.summary())
     print(f"wrote {out}")
     if not res.fit_ok:
-        print(_bad_fit_message(args.model, res), file=sys.stderr)
+        print(_bad_fit_message(args.model, res, _channels(args.model, curve)),
+              file=sys.stderr)
         return 1
     return 0
 
@@ -196,8 +197,9 @@ def _channels(model, curve):
     return ("stress",) if "stress" in curve.names else ("stiffness",)
 
 
-def _bad_fit_message(model, res) -> str:
-    """What a user can do about a fit whose residuals do not look like the noise."""
+def _bad_fit_message(model, res, channels=()) -> str:
+    """What a user can do about a fit whose residuals do not look like the noise
+    (`channels`: the record's channel names, for the `--noise` hint)."""
     hints = []
     if model == "string" and res.method == "single shooting":
         hints.append("fit by multiple shooting (--method shooting), which removes the "
@@ -205,7 +207,9 @@ def _bad_fit_message(model, res) -> str:
     if res.start_losses is None:
         hints.append("try more starts (--starts 8)")
     if res.verdict is not None and not res.verdict.noise_known:
-        hints.append("pass the noise level of the data (--noise) for a chi^2 test")
+        named = ",".join(f"{n}=SD" for n in channels) if channels else "SD"
+        hints.append(f"pass the noise level of the data for a chi^2 test (--noise {named}, "
+                     "SI units)")
     if not res.converged:
         hints.append(f"allow more iterations (--steps; stopped: {res.stop_reason})")
     return ("error: the fit is bad: " + (res.verdict.reason if res.verdict else "no verdict")
