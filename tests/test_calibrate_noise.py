@@ -111,6 +111,10 @@ def test_no_noise_level_finds_the_truth_from_a_2x_bad_start(noisy, k0):
     rel = np.sqrt(np.mean(np.square(NOISE)))
     assert abs(res.verdict.rel_rms / rel - 1) < 0.15, res.summary()
     assert not res.verdict.noise_known and res.verdict.chi2 is None
+    # The noise each channel was weighed by, estimated from the shooting misfit: within
+    # 15 % of the truth (200 samples per channel: the sd of an sd estimate is 5 %).
+    np.testing.assert_allclose(res.noise, sig, rtol=0.15)
+    assert "noise sd estimated per channel" in res.summary()
 
 
 def test_no_noise_level_on_noise_free_data_reads_exact():

@@ -120,6 +120,12 @@ class FitResult:
     stages: tuple = ()
     """Multiple shooting / continuation: the `FitResult` of every stage before the
     final one."""
+    residuals: np.ndarray | None = None
+    """The scaled residuals at the fit `(n,)` (None for a scalar loss)."""
+    noise: np.ndarray | None = None
+    """Multiple shooting without a stated noise level: the noise sd of every channel
+    `(C,)` (the channel's units), estimated from the shooting stage's misfit, by which
+    the final fit weighed the channels; None otherwise."""
 
     @property
     def loss(self) -> float:
@@ -143,6 +149,9 @@ class FitResult:
         lines.append(f"{self.method}: converged: {self.converged} after {self.n_steps} "
                      f"iterations ({STOP_REASONS.get(self.stop_reason, self.stop_reason)}), "
                      f"loss {self.loss:.6g} (start {float(self.loss_history[0]):.6g})")
+        if self.noise is not None:
+            lines.append("noise sd estimated per channel: "
+                         + ", ".join(f"{v:.3g}" for v in np.ravel(self.noise)))
         if self.verdict is not None:
             lines.append(self.verdict.summary())
         return "\n".join(lines)
@@ -371,5 +380,6 @@ def _result(ev, spec, params0, scales, data, out, norm, want_unc, noise_known, t
         params=params, loss_history=np.asarray(out.history) * norm,
         converged=out.converged, n_steps=out.n_steps, free=spec.names,
         values=np.asarray(natural_values(z, spec, scales)), uncertainty=unc,
-        verdict=verdict, wall_time=time.perf_counter() - tic, **extra,
+        verdict=verdict, wall_time=time.perf_counter() - tic,
+        residuals=None if out.point.r is None else np.asarray(out.point.r), **extra,
     )

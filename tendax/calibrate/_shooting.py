@@ -219,6 +219,19 @@ def channel_noise(sres, sp, sd, *, n_free: int) -> np.ndarray:
     return np.where(sigma > 0, sigma, np.asarray(sd["scale"]))
 
 
+NOISE_RTOL = 0.1
+"""`fit_shooting` without a noise level refits once when the noise estimated from the
+final residuals differs from the stage's estimate by more than this (relative)."""
+
+
+def _channel_rms(res, c: int) -> np.ndarray:
+    """RMS of each channel's scaled residuals of `res` `(c,)`, with the degrees of
+    freedom of its free values taken from the sample count."""
+    r = np.asarray(res.residuals).reshape(-1, c)
+    dof = max(r.size - int(np.size(res.values)), 1) / c
+    return np.sqrt(np.sum(np.square(r), axis=0) / dof)
+
+
 def _stage_kwargs(kwargs):
     """Settings of an inner stage: no covariance, and looser convergence tests, since a
     stage only has to reach the basin of the optimum; the final plain fit polishes it
@@ -277,7 +290,7 @@ def fit_shooting(residuals, params0, data, *, free, method: str = "shooting",
                                                  if method == "shooting" else "")
                          + "; see tendax.calibrate.fit_shooting).")
     free = tuple(f.strip() for f in free.split(",")) if isinstance(free, str) else tuple(free)
-    stages, verdict_scale = [], None
+    stages, verdict_scale, sigma = [], None, None
     if method == "shooting":
         sd = shooting_data(residuals, params0, data, n_segments)
         noise_known = kwargs.get("noise_known", True)
@@ -335,8 +348,20 @@ def fit_shooting(residuals, params0, data, *, free, method: str = "shooting",
             start, frac = stage.params, 2 * frac
     final = fit_weighted(residuals, start, data, free=free, verdict_scale=verdict_scale,
                          **kwargs)
+    if sigma is not None:
+        # The stage stops loosely (STAGE_XTOL), so its misfit overstates the noise of a
+        # channel the parameters move fast (measured +29 % on a 1 % channel): estimate
+        # it again from the final residuals, and refit once, from the optimum, with those
+        # weights when they moved more than NOISE_RTOL (feasible weighted least squares).
+        new = sigma * _channel_rms(final, sigma.size)
+        if np.max(np.abs(new / sigma - 1)) > NOISE_RTOL:
+            sigma = new
+            data = {**data, "scale": jnp.asarray(sigma)}
+            final = fit_weighted(residuals, final.params, data, free=free,
+                                 verdict_scale=sigma / size, **kwargs)
+            sigma = sigma * _channel_rms(final, sigma.size)
     name = "multiple shooting" if method == "shooting" else "continuation"
-    return dataclasses.replace(final, method=name, stages=tuple(stages),
+    return dataclasses.replace(final, method=name, stages=tuple(stages), noise=sigma,
                                wall_time=time.perf_counter() - tic)
 
 

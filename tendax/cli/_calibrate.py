@@ -171,6 +171,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
         "start_losses": None if res.start_losses is None else [
             None if not np.isfinite(v) else float(v) for v in res.start_losses],
         "start_reasons": None if res.start_reasons is None else list(res.start_reasons),
+        "noise_estimate": None if res.noise is None else np.ravel(res.noise).tolist(),
         "loss": res.loss, "loss_history": res.loss_history.tolist(),
         "uncertainty": None if res.uncertainty is None else res.uncertainty.to_dict(),
         "params": _to_json(res.params),
