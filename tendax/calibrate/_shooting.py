@@ -40,7 +40,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array
 
-from ._fit import FitResult, fit
+from ._fit import FitResult, fit, fit_weighted
 from ._multistart import multistart
 from ._residuals import (
     AbstractRecordResiduals,
@@ -219,6 +219,19 @@ def channel_noise(sres, sp, sd, *, n_free: int) -> np.ndarray:
     return np.where(sigma > 0, sigma, np.asarray(sd["scale"]))
 
 
+NOISE_RTOL = 0.1
+"""`fit_shooting` without a noise level refits once when the noise estimated from the
+final residuals differs from the stage's estimate by more than this (relative)."""
+
+
+def _channel_rms(res, c: int) -> np.ndarray:
+    """RMS of each channel's scaled residuals of `res` `(c,)`, with the degrees of
+    freedom of its free values taken from the sample count."""
+    r = np.asarray(res.residuals).reshape(-1, c)
+    dof = max(r.size - int(np.size(res.values)), 1) / c
+    return np.sqrt(np.sum(np.square(r), axis=0) / dof)
+
+
 def _stage_kwargs(kwargs):
     """Settings of an inner stage: no covariance, and looser convergence tests, since a
     stage only has to reach the basin of the optimum; the final plain fit polishes it
@@ -277,7 +290,7 @@ def fit_shooting(residuals, params0, data, *, free, method: str = "shooting",
                                                  if method == "shooting" else "")
                          + "; see tendax.calibrate.fit_shooting).")
     free = tuple(f.strip() for f in free.split(",")) if isinstance(free, str) else tuple(free)
-    stages = []
+    stages, verdict_scale, sigma = [], None, None
     if method == "shooting":
         sd = shooting_data(residuals, params0, data, n_segments)
         noise_known = kwargs.get("noise_known", True)
@@ -307,9 +320,15 @@ def fit_shooting(residuals, params0, data, *, free, method: str = "shooting",
         if not noise_known and isinstance(data, dict) and "scale" in data:
             # The final fit weighs each channel by its noise, estimated from the
             # shooting stage's misfit (its segments follow the data; what is left is
-            # noise), instead of by the channel's size.
-            data = {**data, "scale": jnp.asarray(
-                channel_noise(sres, first.params, sd, n_free=int(np.size(first.values))))}
+            # noise), instead of by the channel's size; its verdict judges the
+            # residuals in the channel's size, as any fit without a noise level (else
+            # noise-free data, whose estimated "noise" is the stage's misfit, would
+            # read a misfit of the polish's round-off: measured fit_ok False at the
+            # exact truth, "relative RMS" 0.0131 of that estimate).
+            size = np.asarray(data["scale"])
+            sigma = channel_noise(sres, first.params, sd, n_free=int(np.size(first.values)))
+            data = {**data, "scale": jnp.asarray(sigma)}
+            verdict_scale = sigma / size
         user_kinds = {k[len("model."):]: v for k, v in kinds.items() if k != "delta"}
         if user_kinds:
             kwargs["kinds"] = user_kinds
@@ -327,9 +346,22 @@ def fit_shooting(residuals, params0, data, *, free, method: str = "shooting",
                 stage = fit(residuals, start, sub, free=free, **_stage_kwargs(kwargs))
             stages.append(stage)
             start, frac = stage.params, 2 * frac
-    final = fit(residuals, start, data, free=free, **kwargs)
+    final = fit_weighted(residuals, start, data, free=free, verdict_scale=verdict_scale,
+                         **kwargs)
+    if sigma is not None:
+        # The stage stops loosely (STAGE_XTOL), so its misfit overstates the noise of a
+        # channel the parameters move fast (measured +29 % on a 1 % channel): estimate
+        # it again from the final residuals, and refit once, from the optimum, with those
+        # weights when they moved more than NOISE_RTOL (feasible weighted least squares).
+        new = sigma * _channel_rms(final, sigma.size)
+        if np.max(np.abs(new / sigma - 1)) > NOISE_RTOL:
+            sigma = new
+            data = {**data, "scale": jnp.asarray(sigma)}
+            final = fit_weighted(residuals, final.params, data, free=free,
+                                 verdict_scale=sigma / size, **kwargs)
+            sigma = sigma * _channel_rms(final, sigma.size)
     name = "multiple shooting" if method == "shooting" else "continuation"
-    return dataclasses.replace(final, method=name, stages=tuple(stages),
+    return dataclasses.replace(final, method=name, stages=tuple(stages), noise=sigma,
                                wall_time=time.perf_counter() - tic)
 
 
