@@ -11,14 +11,11 @@ import json
 import os
 import sys
 
+from .._internal._presets import PRESETS
 from ._args import input_file
 
 MODELS = ("tendon", "string", "mtu")
 
-#: The parameter presets each model's fit can start from (classmethods of its params).
-PRESETS = {"tendon": ("cat_soleus", "human_patellar", "slides_tendon"),
-           "string": ("default", "human_tendon"),
-           "mtu": ("cat_soleus",)}
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
