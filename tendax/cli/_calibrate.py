@@ -17,7 +17,6 @@ from ._args import input_file
 MODELS = ("tendon", "string", "mtu")
 
 
-
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register `tendax calibrate <model>`."""
     cal = sub.add_parser("calibrate", help="fit model parameters to a measured curve")
