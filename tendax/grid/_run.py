@@ -396,12 +396,35 @@ def _run_dask(client, target, model, axes, cs, todo, bar, stop, path) -> int:
 
 def local_client(n_workers: int):
     """A `dask.distributed.Client` on a `LocalCluster` of `n_workers` single-threaded
-    worker processes (one compiled solve each)."""
+    worker processes (one compiled solve each), which exit with this process, also when
+    it is SIGKILLed while they start (`_reaper.py`).
+
+    **Arguments:**
+
+    - `n_workers`: worker processes.
+
+    **Returns:** the `Client`; close it and its `.cluster` when done.
+
+    **Raises:** `ValueError` for a bad count.
+    """
+    import weakref
+
     from distributed import Client, LocalCluster
 
+    from ._reaper import disarm, start_reaper
+
     n_workers = check_count("workers", n_workers, 1)
-    cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                           dashboard_address=None)
+    # Started first, so that it watches the workers from their first instant: killed
+    # with the driver during their start-up, they exit within ~0.1 s instead of after
+    # their import of distributed (3-8 s), when distributed's own watch would see it.
+    reaper = start_reaper()
+    try:
+        cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None)
+    except BaseException:
+        disarm(reaper)
+        raise
+    weakref.finalize(cluster, disarm, reaper)
     return Client(cluster)
 
 
