@@ -393,25 +393,43 @@ def test_dask_workers_write_the_same_store(client, spin_reference, tmp_path, cap
 
 
 def test_dask_driver_holds_a_bounded_window_of_futures(client, tmp_path, monkeypatch):
-    # The driver once submitted every chunk at once and polled them all: its memory grew
-    # with chunks x time. Now at most IN_FLIGHT_PER_THREAD chunks per worker thread are
-    # in flight; 100 chunks of 2 members on 2 threads: never more than 4 futures.
+    # The driver once submitted every chunk at once and polled them all with
+    # distributed.wait: its memory grew with chunks x time. Now at most
+    # IN_FLIGHT_PER_THREAD chunks per worker thread are in flight and each finished
+    # future is released: 100 chunks of 2 members on 2 threads, never more than 4 chunk
+    # futures held (the client's reference counts; +1: a release reaches them through
+    # the client's event loop), none after the run, and no call of distributed.wait.
+    import distributed
+
     from tendax.grid import _run
 
-    submitted, peak = [], [0]
-    real_submit = client.submit
+    def held():
+        return sum(str(k).startswith("tendax-grid-chunk-") for k in list(client.refcount))
+
+    submitted, peak, waits = [0], [0], [0]
+    real_submit, real_wait = client.submit, distributed.wait
 
     def counting_submit(*args, **kwargs):
-        future = real_submit(*args, **kwargs)
-        submitted.append(future)
-        peak[0] = max(peak[0], sum(not f.done() for f in submitted))
+        future = real_submit(*args, **kwargs)  # not kept: the count is the driver's
+        submitted[0] += 1
+        peak[0] = max(peak[0], held())
         return future
 
+    def counting_wait(*args, **kwargs):
+        waits[0] += 1
+        return real_wait(*args, **kwargs)
+
     monkeypatch.setattr(client, "submit", counting_submit)
+    monkeypatch.setattr(distributed, "wait", counting_wait)
     res = grid.run_grid(MODEL, AXES, chunk_size=CHUNK, out=tmp_path / "window.zarr",
                         executor=client, progress=False)
     window = _run.IN_FLIGHT_PER_THREAD * sum(client.nthreads().values())
-    assert len(submitted) == 100 and 2 <= peak[0] <= window
+    assert submitted[0] == 100 and 2 <= peak[0] <= window + 1, (submitted, peak, window)
+    assert waits[0] == 0
+    t0 = time.monotonic()
+    while held() and time.monotonic() - t0 < 5:
+        time.sleep(0.01)
+    assert held() == 0
     _same(res, grid.run_grid(MODEL, AXES, chunk_size=CHUNK, progress=False))
 
 
