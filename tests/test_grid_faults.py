@@ -280,6 +280,49 @@ def test_store_estimate_bounds_the_store_on_disk(tmp_path, chunk):
     assert on_disk <= est <= 2.5 * on_disk, (chunk, on_disk, est)
 
 
+def _du(path):
+    path = pathlib.Path(path)
+    return sum(f.stat().st_blocks * 512 for f in path.rglob("*")) + path.stat().st_blocks * 512
+
+
+def noise_member(p, args, **settings):
+    """The linear tendon law's outputs replaced by numbers zstd cannot compress."""
+    out = tendon_member(p, args, **settings)
+    noise = jnp.sin(p.E_hat * 7.3e-3 + jnp.arange(3.0))  # E_hat steps of 1e5: 730 rad
+    return {**out, "stiffness": noise, "stress": noise[::-1]}
+
+
+NOISE_MODEL = GridModel("tendon-noise", MODEL.params, noise_member, MODEL.outputs,
+                        MODEL.settings)
+
+
+def test_store_estimate_counts_the_definition_and_incompressible_chunks(tmp_path):
+    # The group's zarr.json holds every axis value (one a line, ~30 bytes each) and
+    # numbers that do not compress grow a little in zstd: 4,000 values of one axis in 2
+    # chunks of such numbers made 434 KB on disk against an estimate of 401 KB that
+    # counted the metadata as one 4 KiB block and a chunk as its raw bytes + 64.
+    axes = {"E_hat": np.linspace(0.8e9, 1.2e9, 4000), "V_f": [0.5], "E_m": [1e6]}
+    out = tmp_path / "long.zarr"
+    res = grid.run_grid(NOISE_MODEL, axes, chunk_size=2000, out=out, progress=False)
+    est = grid._store.estimate(NOISE_MODEL, 4000, 2000, res.meta)["store_bytes"]
+    on_disk = _du(out)
+    assert on_disk <= est <= 3 * on_disk + 64 * 1024, (on_disk, est)
+    # zstd's worst case: random bytes grow by 9 bytes + 3 per 128 KiB block (measured),
+    # within the bound at any size; 3 MiB + 4 KiB - 64 bytes is a size whose file
+    # crosses the 4 KiB block that its raw bytes + 64 fit in.
+    import zarr
+
+    rng = np.random.default_rng(0)
+    for nbytes in (3 << 20, (3 << 20) + 4096 - 64):
+        a = zarr.create_array(store=str(tmp_path / f"r{nbytes}"), shape=(nbytes,),
+                              chunks=(nbytes,), dtype="uint8")
+        a[:] = rng.integers(0, 256, nbytes, dtype=np.uint8)
+        f = (tmp_path / f"r{nbytes}" / "c" / "0").stat()
+        bound = grid._store._chunk_file_bytes(nbytes)
+        assert nbytes < f.st_size <= bound, (nbytes, f.st_size, bound)
+        assert f.st_blocks * 512 <= grid._store._blocks(bound)
+
+
 # -- read-only and full disks (tmpfs mounts; root in CI) --------------------------
 
 

@@ -206,7 +206,7 @@ def run_grid(
     n = math.prod(len(v) for v in axes.values())
     cs = min(cs, n)
     defn = definition(model, axes, cs, sort)
-    est = _store.estimate(model, n, cs)
+    est = _store.estimate(model, n, cs, defn)
     _store.check_memory(est, in_process=executor is None)
     if executor is not None and out is None:
         raise ValueError("a dask executor needs out= (a store path the workers can reach).")

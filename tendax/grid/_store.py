@@ -43,12 +43,31 @@ def canonical(obj):
 #: Allocation unit of a file or directory on disk (ext4, xfs, tmpfs, APFS: 4 KiB): the
 #: store-size bound rounds every file up to it and counts every directory as one.
 BLOCK = 4096
-#: Bytes a chunk file may carry beyond its data (codec header) and a metadata file.
-_CHUNK_HEADER, _METADATA = 64, BLOCK
+#: Bytes of an array's metadata file (`zarr.json`: shape, chunks, codecs; ~0.6 KB).
+_METADATA = BLOCK
 
 
 def _blocks(nbytes: int) -> int:
     return -(-nbytes // BLOCK) * BLOCK
+
+
+def _chunk_file_bytes(data: int) -> int:
+    """Bound of a chunk file of `data` raw bytes: zarr v3's default codecs end in zstd,
+    whose output is at most `ZSTD_compressBound` (zstd.h: n + n/256 + (128 KiB - n)/2048
+    below 128 KiB) plus its frame header (<= 18 bytes). Measured on random bytes: 9 bytes
+    + 3 per 128 KiB block."""
+    small = ((128 << 10) - data) >> 11 if data < (128 << 10) else 0
+    return data + (data >> 8) + small + 18
+
+
+def _group_metadata_bytes(definition: dict | None) -> int:
+    """Bound of the group's `zarr.json`, which holds the grid definition in its
+    attributes as zarr writes it (indented 2, one axis value per line: ~30 bytes a
+    value, so 10^4 axis values are ~300 KB); 4 KiB without a definition."""
+    if definition is None:
+        return BLOCK
+    text = json.dumps({"attributes": {ATTR: definition}}, indent=2)
+    return _blocks(len(text.encode()) + 512)  # + zarr's own keys
 
 
 def _array_bytes(n: int, chunk: int, shape: tuple, itemsize: int) -> tuple[int, int]:
@@ -58,17 +77,19 @@ def _array_bytes(n: int, chunk: int, shape: tuple, itemsize: int) -> tuple[int, 
     plus the array's directory, its `c/` directory and its metadata file."""
     n_chunks = -(-n // chunk)
     data = chunk * int(np.prod(shape, dtype=np.int64)) * itemsize
-    per_chunk = _blocks(data + _CHUNK_HEADER) + len(shape) * BLOCK
+    per_chunk = _blocks(_chunk_file_bytes(data)) + len(shape) * BLOCK
     return n_chunks * per_chunk + 2 * BLOCK + _METADATA, n_chunks + 1
 
 
-def estimate(model, n: int, chunk_size: int) -> dict:
+def estimate(model, n: int, chunk_size: int, definition: dict | None = None) -> dict:
     """Store size (an upper bound), file count and memory of a grid run.
 
-    The store bound takes the arrays uncompressed (zarr's compression only shrinks
-    them), every chunk whole, every file rounded up to a `BLOCK` and every directory
-    as one: with small chunks the file overhead, not the data, is most of a store
-    (100 chunks of 2 linear-tendon members: 1.6 MB on disk for 10 KB of numbers).
+    The store bound takes every chunk whole at zstd's bound of its size (numbers that
+    do not compress grow by at most that), every file rounded up to a `BLOCK`, every
+    directory as one, and the group's metadata with the grid `definition` (its axis
+    values):
+    with small chunks the file overhead, not the data, is most of a store (100 chunks
+    of 2 linear-tendon members: 1.6 MB on disk for 10 KB of numbers).
     The driver holds the expected cost and the run order of every member (float64
     and int64) and the argsort's temporary, plus one chunk's inputs and outputs; a
     worker (or the driver, in-process) one chunk's solve, bounded by XLA's buffers
@@ -82,7 +103,8 @@ def estimate(model, n: int, chunk_size: int) -> dict:
     arrays.append(_array_bytes(n, chunk_size, (), 1))  # done
     oc = min(chunk_size * max(1, ORDER_CHUNK // chunk_size), max(n, 1))
     arrays.append(_array_bytes(n, oc, (), 8))  # order
-    store_bytes = sum(b for b, _ in arrays) + BLOCK + _METADATA  # the group: dir, json
+    # the group: its directory and its zarr.json (the definition)
+    store_bytes = sum(b for b, _ in arrays) + BLOCK + _group_metadata_bytes(definition)
     files = sum(f for _, f in arrays) + 1
     chunk_bytes = chunk_size * (per_member * 64 + 4096)
     return {
