@@ -15,9 +15,11 @@ process compiled the chunk solve in a warm-up grid first), the scaling efficienc
 the run (sampled every 5 ms), each worker's peak RSS (`ru_maxrss`, its lifetime) and
 the store size on disk. Then the driver's memory at 10^4 and 10^5 string members
 (the latter stopped after `--max-chunks` chunks): it holds only the run order. First,
-the dask driver's peak RSS over a whole 10^5-member string grid in 1,000 chunks on 2
-workers, for the driver as it is (event-driven, a bounded window of futures) and for
-the polling driver before 0.4 (`--dask-memory-only`: that table alone).
+the dask driver's peak RSS, and its growth past the start-up, over a whole
+10^5-member string grid in 1,000 chunks of 100 on 2 workers (`--dask-n
+100000,1000000`: also 10^6 in 10,000 chunks), for the driver as it is (event-driven,
+a bounded window of futures) and for the polling driver before 0.4, up to
+`--polling-up-to` members (`--dask-memory-only`: that table alone).
 
 The machine is shared (other jobs run beside this one), so the timings are noisy.
 Run from the repository root: `python benchmarks/grid_scaling.py [--quick]`.
@@ -48,7 +50,8 @@ from _common import current_rss_mb, markdown_table, write_results  # noqa: E402
 from tendax import grid  # noqa: E402
 
 STRING = dict(n_transient=1, n_periods=1, samples_per_period=4, rtol=1e-6, atol=1e-9)
-SHAPES = {1000: (10, 10, 10), 10_000: (25, 20, 20), 100_000: (50, 50, 40)}
+SHAPES = {1000: (10, 10, 10), 10_000: (25, 20, 20), 100_000: (50, 50, 40),
+          1_000_000: (100, 100, 100)}
 
 
 def string_axes(n):
@@ -65,23 +68,48 @@ def mtu_axes(n):
 
 
 class PeakRSS:
-    """Peak resident set size (MiB) above the level at entry, sampled in a thread."""
+    """Peak resident set size (MiB) above the level at entry, sampled in a thread every
+    5 ms, and a trace `(seconds, MiB)` every `trace_s` for the growth during the run."""
+
+    def __init__(self, trace_s=0.5):
+        self.trace_s = trace_s
 
     def __enter__(self):
         self.base = self.peak = current_rss_mb()
+        self.trace = [(0.0, self.base)]
+        self._t0 = time.perf_counter()
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._sample, daemon=True)
         self._thread.start()
         return self
 
     def _sample(self):
+        next_trace = self.trace_s
         while not self._stop.wait(0.005):
-            self.peak = max(self.peak, current_rss_mb())
+            rss = current_rss_mb()
+            self.peak = max(self.peak, rss)
+            t = time.perf_counter() - self._t0
+            if t >= next_trace:
+                self.trace.append((t, rss))
+                next_trace += self.trace_s
 
     def __exit__(self, *exc):
         self._stop.set()
         self._thread.join()
+        self.trace.append((time.perf_counter() - self._t0, current_rss_mb()))
         self.extra = max(self.peak, current_rss_mb()) - self.base
+
+    def growth(self):
+        """`(MiB from a quarter of the run to its end, MiB/min over its second half)`:
+        past the start-up (compiles, imports), a driver that holds nothing per chunk
+        stays flat."""
+        t = np.array([x for x, _ in self.trace])
+        m = np.array([y for _, y in self.trace])
+        end = t[-1]
+        quarter = m[np.searchsorted(t, end / 4)]
+        half = t >= end / 2
+        slope = np.polyfit(t[half], m[half], 1)[0] * 60 if half.sum() >= 3 else float("nan")
+        return float(m[-1] - quarter), float(slope)
 
 
 def _maxrss_mb():
@@ -136,6 +164,7 @@ def run_one(name, model, axes, chunk, client, workers, tmp, max_chunks=None):
         "workers": workers, "members": members, "grid": res.size, "chunk": chunk,
         "wall_s": wall, "members_per_s": members / wall, "warmup_s": warm_s,
         "driver_peak_extra_mb": rss.extra, "driver_maxrss_mb": _maxrss_mb(),
+        "driver_growth_mb": rss.growth()[0], "driver_slope_mb_per_min": rss.growth()[1],
         "worker_maxrss_mb": worker_mb, "store_mb": du_mb(out),
         "failed": int((res.done & (res.result != 0)).sum()),
     }
@@ -223,7 +252,13 @@ def main():
     ap.add_argument("--max-chunks", type=int, default=8, help="chunks of the 10^5 run")
     ap.add_argument("--workers", default="0,1,2", help="0 = in-process")
     ap.add_argument("--dask-memory-only", action="store_true",
-                    help="only the dask driver-memory table (10^5 members, 1,000 chunks)")
+                    help="only the dask driver-memory table")
+    ap.add_argument("--dask-n", default=None,
+                    help="members of the dask driver-memory runs, comma-separated "
+                         "(default 100000; --quick 1000), 100 members a chunk")
+    ap.add_argument("--polling-up-to", type=int, default=100_000,
+                    help="run the polling baseline only up to this many members (at "
+                         "10^5 it grew by 0.5 GiB; beyond, it takes long and grows GiBs)")
     args = ap.parse_args()
     n_string = args.string_n or (1000 if args.quick else 10_000)
     n_mtu = args.mtu_n or (125 if args.quick else 1000)
@@ -234,10 +269,15 @@ def main():
     rows, dmem = [], []
     start = time.perf_counter()
     # The dask driver's memory over a whole run of many chunks, current against polling.
-    n_dask = 1000 if args.quick else 100_000
-    for driver in ("as_completed, bounded window", "polling (before 0.4)"):
-        dmem.append(dask_driver_memory(string, n_dask, max(n_dask // 1000, 1), driver, tmp))
-        print(dmem[-1], flush=True)
+    dask_ns = ([int(x) for x in args.dask_n.split(",")] if args.dask_n else
+               [1000 if args.quick else 100_000])
+    for n_dask in dask_ns:
+        for driver in ("as_completed, bounded window", "polling (before 0.4)"):
+            if driver.startswith("polling") and n_dask > args.polling_up_to:
+                continue
+            dmem.append(dask_driver_memory(string, n_dask, 100 if n_dask >= 10**4 else 1,
+                                           driver, tmp))
+            print(dmem[-1], flush=True)
     if args.dask_memory_only:
         workers = []
     for w, client in clients(workers):
@@ -275,8 +315,11 @@ def main():
         _table(mem, ["grid", "members", "chunk", "driver_peak_extra_mb",
                              "store_mb", "members_per_s"]),
         "\n## Dask driver memory over a whole run (LocalCluster of 2 workers)\n",
+        "Peak: the driver's peak RSS above its level before the run; growth: from a "
+        "quarter of the run (past the start-up) to its end; slope: a line through the "
+        "second half's RSS (sampled every 0.5 s).\n",
         _table(dmem, ["driver", "members", "chunks", "wall_s", "driver_peak_extra_mb",
-                      "driver_maxrss_mb"]),
+                      "driver_growth_mb", "driver_slope_mb_per_min", "driver_maxrss_mb"]),
         f"\nWhole benchmark: {time.perf_counter() - start:.0f} s.\n",
     ]
     write_results("grid_scaling_dask_memory" if args.dask_memory_only else "grid_scaling",
