@@ -233,18 +233,29 @@ def test_estimate_scales_with_members():
 
 def test_two_drivers_started_at_once_on_a_new_path(tmp_path, monkeypatch, reference):
     # Both see no store and build one; the second rename once died with a raw
-    # "OSError: [Errno 39] Directory not empty". Now the loser joins as a resume.
+    # "OSError: [Errno 39] Directory not empty". Now the loser joins as a resume and
+    # runs the chunks from the other end, each driver skipping chunks marked done, so
+    # that the two share the 100 chunks (they met in the middle: at most a chunk or two
+    # run twice) instead of both running all of them.
     from tendax.grid import _run
 
     out = tmp_path / "race.zarr"
     barrier = threading.Barrier(2, timeout=60)
-    real = _run._store.create_on_disk
+    real, real_chunk = _run._store.create_on_disk, _run.run_chunk
+    computed = []
 
     def racing_create(*args, **kwargs):
         barrier.wait()  # both drivers are past the existence check
         return real(*args, **kwargs)
 
+    def counting_chunk(*args, **kwargs):
+        info = real_chunk(*args, **kwargs)
+        if not info["skipped"]:
+            computed.append(info["chunk"])
+        return info
+
     monkeypatch.setattr(_run._store, "create_on_disk", racing_create)
+    monkeypatch.setattr(_run, "run_chunk", counting_chunk)
     results, errors = [], []
 
     def driver():
@@ -266,6 +277,7 @@ def test_two_drivers_started_at_once_on_a_new_path(tmp_path, monkeypatch, refere
         _same(res, reference)
     _no_leftovers(out)
     assert not list(tmp_path.glob(".race.zarr.creating-*"))
+    assert set(computed) == set(range(100)) and len(computed) <= 104, len(computed)
 
 
 @pytest.mark.parametrize("chunk", [1, CHUNK, 64])

@@ -115,9 +115,10 @@ def run_chunk(target, model: GridModel, axes: dict, chunk_size: int, k: int) -> 
     """Run chunk `k` and write its region of the store `target` (a path or zarr group).
 
     The unit of work of both executors (a dask task on a worker). Rerunning a chunk
-    rewrites the same values, so a chunk interrupted anywhere is simply rerun.
+    rewrites the same values, so a chunk interrupted anywhere is simply rerun. A chunk
+    already marked done (by another driver writing the same store) is skipped.
 
-    **Returns:** `{"chunk", "members", "max_steps", "failed", "seconds"}`.
+    **Returns:** `{"chunk", "members", "max_steps", "failed", "seconds", "skipped"}`.
     """
     import jax
 
@@ -125,6 +126,9 @@ def run_chunk(target, model: GridModel, axes: dict, chunk_size: int, k: int) -> 
     g = _open_for_write(target)
     n = g["order"].shape[0]
     a, b = k * chunk_size, min((k + 1) * chunk_size, n)
+    if np.all(g["done"][a:b]):  # one small read: two drivers of one store share the work
+        return {"chunk": k, "members": b - a, "max_steps": 0, "failed": 0,
+                "seconds": time.perf_counter() - t0, "skipped": True}
     idx = np.asarray(g["order"][a:b])
     m = idx.size
     padded = np.concatenate([idx, np.full(chunk_size - m, idx[-1])])
@@ -139,7 +143,8 @@ def run_chunk(target, model: GridModel, axes: dict, chunk_size: int, k: int) -> 
         raise _store.disk_error(err, path, f"writing chunk {k}") from err
     res = np.asarray(got["result"])[:m]
     return {"chunk": k, "members": m, "max_steps": int(np.max(got["num_steps"])),
-            "failed": int(np.sum(res != 0)), "seconds": time.perf_counter() - t0}
+            "failed": int(np.sum(res != 0)), "seconds": time.perf_counter() - t0,
+            "skipped": False}
 
 
 def _open_for_write(target):
@@ -211,7 +216,7 @@ def run_grid(
     if executor is not None and out is None:
         raise ValueError("a dask executor needs out= (a store path the workers can reach).")
 
-    group, path = _prepare_store(model, axes, defn, est, cs, out, resume, sort)
+    group, path, joined = _prepare_store(model, axes, defn, est, cs, out, resume, sort)
     n_chunks = -(-n // cs)
     done = _store.read_done(group, path or "<memory>")
     chunk_done = np.zeros(n_chunks * cs, dtype=bool)
@@ -228,9 +233,13 @@ def run_grid(
     try:
         with stop.installed():
             if executor is None:
-                failed = _run_local(target, model, axes, cs, todo, bar, stop, path)
+                # A driver that lost the creation race runs the chunks from the other
+                # end, so that the two meet in the middle (each skips the other's).
+                failed = _run_local(target, model, axes, cs, todo[::-1] if joined else todo,
+                                    bar, stop, path)
             else:
-                failed = _run_dask(executor, target, model, axes, cs, todo, bar, stop, path)
+                failed = _run_dask(executor, target, model, axes, cs, todo, bar, stop, path,
+                                   reverse=not joined)
     finally:
         bar.close()
         if path is not None:
@@ -249,7 +258,8 @@ def _prepare_store(model, axes, defn, est, cs, out, resume, sort):
 
     if out is None:
         order = run_order(model, axes, sort)
-        return _store.create(zarr.storage.MemoryStore(), model, axes, defn, order, cs), None
+        return (_store.create(zarr.storage.MemoryStore(), model, axes, defn, order, cs),
+                None, False)
     path = pathlib.Path(out)
 
     def join(tidy=True):
@@ -259,7 +269,7 @@ def _prepare_store(model, axes, defn, est, cs, out, resume, sort):
             _store.remove_partials(path)
         done = _store.read_done(g, path)
         _store.check_disk(path, est, fraction=1.0 - done.mean())
-        return _store.open_checked(path, mode="r+"), path
+        return _store.open_checked(path, mode="r+"), path, not tidy
 
     if path.exists() and (resume or not _store.is_grid_store(path)):
         return join()
@@ -271,11 +281,13 @@ def _prepare_store(model, axes, defn, est, cs, out, resume, sort):
     _store.check_disk(path, est)
     order = run_order(model, axes, sort)
     try:
-        return _store.create_on_disk(path, model, axes, defn, order, cs), path
+        return _store.create_on_disk(path, model, axes, defn, order, cs), path, False
     except FileExistsError:
         # Two drivers started at once on a new path: the other created the store first.
         # Chunk writes are independent and atomic, so this one joins it as a resume
-        # (the same grid) or is refused by the definition check (another grid).
+        # (the same grid) or is refused by the definition check (another grid): a
+        # duplicated job (a retried batch job, two terminals) then shares the work
+        # instead of being an error to clean up after.
         return join(tidy=False)
 
 
@@ -342,7 +354,7 @@ def _run_local(target, model, axes, cs, todo, bar, stop, path) -> int:
 IN_FLIGHT_PER_THREAD = 2
 
 
-def _run_dask(client, target, model, axes, cs, todo, bar, stop, path) -> int:
+def _run_dask(client, target, model, axes, cs, todo, bar, stop, path, reverse=True) -> int:
     """Run the chunks `todo` on a dask client, at most `IN_FLIGHT_PER_THREAD` per worker
     thread at a time, and return the number of failed members.
 
@@ -356,8 +368,9 @@ def _run_dask(client, target, model, axes, cs, todo, bar, stop, path) -> int:
     threads = sum(client.nthreads().values()) or 1
     window = max(2, IN_FLIGHT_PER_THREAD * threads)
     # Most expensive chunks first (the sorted order's tail) so that a worker does not
-    # end the run alone on a costly chunk; the results do not depend on the order.
-    queue = iter(sorted((int(k) for k in todo), reverse=True))
+    # end the run alone on a costly chunk; the results do not depend on the order. A
+    # driver that joined another's new store (`reverse=False`) starts at the other end.
+    queue = iter(sorted((int(k) for k in todo), reverse=reverse))
     tag = f"{os.getpid()}-{time.monotonic_ns()}"
 
     def submit(k):
