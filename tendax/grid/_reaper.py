@@ -5,7 +5,8 @@ pipe), but only once its interpreter has imported distributed and reached that
 watch: a driver SIGKILLed during cluster start-up left its workers running for that
 import, 3-8 s on a loaded 2-core machine. A reaper closes the gap: a small process
 (stdlib and psutil only, so it is watching in a fraction of the workers' start-up)
-that records the driver's multiprocessing descendants every `PERIOD` s and, when
+that records the driver's multiprocessing descendants every `PERIOD` s (`SLOW` s
+after the first minute) and, when
 the driver dies, terminates them (SIGTERM, then SIGKILL). Killing a worker at any
 moment is safe for a grid store (every chunk file is written by a rename; `done`
 after the outputs). The driver disarms it when its cluster closes (`disarm`).
@@ -18,13 +19,15 @@ from __future__ import annotations
 import subprocess
 import sys
 
-#: Seconds between the reaper's scans of the driver's descendants and checks of its life.
-PERIOD = 0.05
+#: Seconds between the reaper's scans of the driver's descendants and checks of its life
+#: during the first `STARTUP` s (a cluster's start), then `SLOW` (a scan reads all of
+#: /proc: every 0.05 s it cost 9 % of a core on a machine of 100 processes).
+PERIOD, STARTUP, SLOW = 0.05, 60.0, 1.0
 
 _CODE = r"""
-import os, select, sys, psutil
-driver, period = psutil.Process(int(sys.argv[1])), float(sys.argv[2])
-seen, me = {}, os.getpid()
+import os, select, sys, time, psutil
+driver, period, startup, slow = psutil.Process(int(sys.argv[1])), *map(float, sys.argv[2:5])
+seen, me, t0 = {}, os.getpid(), time.monotonic()
 
 def is_worker(p):
     try:
@@ -41,7 +44,8 @@ while True:
                 seen[p.pid] = p
     except psutil.NoSuchProcess:
         break
-    ready, _, _ = select.select([0], [], [], period)
+    fast = time.monotonic() - t0 < startup
+    ready, _, _ = select.select([0], [], [], period if fast else slow)
     if ready:
         if os.read(0, 1):  # the driver disarmed the reaper: its cluster closed
             sys.exit(0)
@@ -66,13 +70,14 @@ for signal in ("terminate", "kill"):
 """
 
 
-def start_reaper(driver_pid: int | None = None, period: float = PERIOD) -> subprocess.Popen:
+def start_reaper(driver_pid: int | None = None, period: float = PERIOD,
+                 startup: float = STARTUP, slow: float = SLOW) -> subprocess.Popen:
     """Start a reaper of `driver_pid`'s (default: this process's) worker processes.
 
     **Arguments:**
 
     - `driver_pid`: the process whose multiprocessing descendants die with it.
-    - `period`: seconds between scans.
+    - `period`: seconds between scans for the first `startup` seconds, then `slow`.
 
     **Returns:** the reaper's `Popen`; pass it to `disarm` once the workers are closed.
     """
@@ -85,7 +90,8 @@ def start_reaper(driver_pid: int | None = None, period: float = PERIOD) -> subpr
 
     site = os.path.dirname(os.path.dirname(psutil.__file__))
     code = f"import sys; sys.path.insert(0, {site!r})\n" + _CODE
-    return subprocess.Popen([sys.executable, "-I", "-S", "-c", code, str(pid), str(period)],
+    args = [str(pid), str(period), str(startup), str(slow)]
+    return subprocess.Popen([sys.executable, "-I", "-S", "-c", code, *args],
                             stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, start_new_session=True)
 
