@@ -17,7 +17,8 @@ the store size on disk. Then the driver's memory at 10^4 and 10^5 string members
 (the latter stopped after `--max-chunks` chunks): it holds only the run order. First,
 the dask driver's peak RSS, and its growth past the start-up, over a whole
 10^5-member string grid in 1,000 chunks of 100 on 2 workers (`--dask-n
-100000,1000000`: also 10^6 in 10,000 chunks), for the driver as it is (event-driven,
+100000,1000000`: also 10^6 in 10,000 chunks; `--dask-chunks 100,20`: also 5,000
+chunks of 20), for the driver as it is (event-driven,
 a bounded window of futures) and for the polling driver before 0.4, up to
 `--polling-up-to` members (`--dask-memory-only`: that table alone).
 
@@ -174,7 +175,8 @@ def run_one(name, model, axes, chunk, client, workers, tmp, max_chunks=None):
 
 # The driver loop before 0.4, kept as the baseline of the driver-memory table: every
 # chunk submitted at once, completion polled with `wait` over all pending futures.
-def _polling_run_dask(client, target, model, axes, cs, todo, bar, stop, path) -> int:
+def _polling_run_dask(client, target, model, axes, cs, todo, bar, stop, path,
+                      reverse=True) -> int:
     from distributed import wait
 
     from tendax.grid._run import GridInterrupted, run_chunk
@@ -255,7 +257,10 @@ def main():
                     help="only the dask driver-memory table")
     ap.add_argument("--dask-n", default=None,
                     help="members of the dask driver-memory runs, comma-separated "
-                         "(default 100000; --quick 1000), 100 members a chunk")
+                         "(default 100000; --quick 1000, in chunks of 1)")
+    ap.add_argument("--dask-chunks", default="100",
+                    help="members a chunk of the dask driver-memory runs, comma-separated "
+                         "(the polling baseline runs the first only)")
     ap.add_argument("--polling-up-to", type=int, default=100_000,
                     help="run the polling baseline only up to this many members (at "
                          "10^5 it grew by 0.5 GiB; beyond, it takes long and grows GiBs)")
@@ -271,13 +276,18 @@ def main():
     # The dask driver's memory over a whole run of many chunks, current against polling.
     dask_ns = ([int(x) for x in args.dask_n.split(",")] if args.dask_n else
                [1000 if args.quick else 100_000])
+    dask_chunks = [1] if args.quick else [int(x) for x in args.dask_chunks.split(",")]
     for n_dask in dask_ns:
-        for driver in ("as_completed, bounded window", "polling (before 0.4)"):
-            if driver.startswith("polling") and n_dask > args.polling_up_to:
-                continue
-            dmem.append(dask_driver_memory(string, n_dask, 100 if n_dask >= 10**4 else 1,
-                                           driver, tmp))
-            print(dmem[-1], flush=True)
+        for i, chunk in enumerate(dask_chunks):
+            for driver in ("as_completed, bounded window", "polling (before 0.4)"):
+                if driver.startswith("polling") and (n_dask > args.polling_up_to or i):
+                    continue
+                dmem.append(dask_driver_memory(string, n_dask, chunk, driver, tmp))
+                print(dmem[-1], flush=True)
+                if args.dask_memory_only:  # kept if a long run is stopped
+                    write_results("grid_scaling_dask_memory",
+                                  {"dask_memory": dmem, "loadavg": os.getloadavg(),
+                                   "string_settings": STRING, "partial": True})
     if args.dask_memory_only:
         workers = []
     for w, client in clients(workers):
