@@ -277,17 +277,19 @@ def main():
     dask_ns = ([int(x) for x in args.dask_n.split(",")] if args.dask_n else
                [1000 if args.quick else 100_000])
     dask_chunks = [1] if args.quick else [int(x) for x in args.dask_chunks.split(",")]
-    for n_dask in dask_ns:
-        for i, chunk in enumerate(dask_chunks):
-            for driver in ("as_completed, bounded window", "polling (before 0.4)"):
-                if driver.startswith("polling") and (n_dask > args.polling_up_to or i):
-                    continue
-                dmem.append(dask_driver_memory(string, n_dask, chunk, driver, tmp))
-                print(dmem[-1], flush=True)
-                if args.dask_memory_only:  # kept if a long run is stopped
-                    write_results("grid_scaling_dask_memory",
-                                  {"dask_memory": dmem, "loadavg": os.getloadavg(),
-                                   "string_settings": STRING, "partial": True})
+    # The polling runs last: the RSS they leave would hide a later run's growth.
+    runs = [(n, c, d) for d in ("as_completed, bounded window", "polling (before 0.4)")
+            for n in dask_ns for c in dask_chunks]
+    for n_dask, chunk, driver in runs:
+        if driver.startswith("polling") and (n_dask > args.polling_up_to
+                                             or chunk != dask_chunks[0]):
+            continue
+        dmem.append(dask_driver_memory(string, n_dask, chunk, driver, tmp))
+        print(dmem[-1], flush=True)
+        if args.dask_memory_only:  # kept if a long run is stopped
+            write_results("grid_scaling_dask_memory",
+                          {"dask_memory": dmem, "loadavg": os.getloadavg(),
+                           "string_settings": STRING, "partial": True})
     if args.dask_memory_only:
         workers = []
     for w, client in clients(workers):
