@@ -233,18 +233,29 @@ def test_estimate_scales_with_members():
 
 def test_two_drivers_started_at_once_on_a_new_path(tmp_path, monkeypatch, reference):
     # Both see no store and build one; the second rename once died with a raw
-    # "OSError: [Errno 39] Directory not empty". Now the loser joins as a resume.
+    # "OSError: [Errno 39] Directory not empty". Now the loser joins as a resume and
+    # runs the chunks from the other end, each driver skipping chunks marked done, so
+    # that the two share the 100 chunks (they met in the middle: at most a chunk or two
+    # run twice) instead of both running all of them.
     from tendax.grid import _run
 
     out = tmp_path / "race.zarr"
     barrier = threading.Barrier(2, timeout=60)
-    real = _run._store.create_on_disk
+    real, real_chunk = _run._store.create_on_disk, _run.run_chunk
+    computed = []
 
     def racing_create(*args, **kwargs):
         barrier.wait()  # both drivers are past the existence check
         return real(*args, **kwargs)
 
+    def counting_chunk(*args, **kwargs):
+        info = real_chunk(*args, **kwargs)
+        if not info["skipped"]:
+            computed.append(info["chunk"])
+        return info
+
     monkeypatch.setattr(_run._store, "create_on_disk", racing_create)
+    monkeypatch.setattr(_run, "run_chunk", counting_chunk)
     results, errors = [], []
 
     def driver():
@@ -266,6 +277,7 @@ def test_two_drivers_started_at_once_on_a_new_path(tmp_path, monkeypatch, refere
         _same(res, reference)
     _no_leftovers(out)
     assert not list(tmp_path.glob(".race.zarr.creating-*"))
+    assert set(computed) == set(range(100)) and len(computed) <= 104, len(computed)
 
 
 @pytest.mark.parametrize("chunk", [1, CHUNK, 64])
@@ -278,6 +290,49 @@ def test_store_estimate_bounds_the_store_on_disk(tmp_path, chunk):
     on_disk = sum(f.stat().st_blocks * 512 for f in out.rglob("*")) + out.stat().st_blocks * 512
     est = grid._store.estimate(MODEL, 200, chunk)["store_bytes"]
     assert on_disk <= est <= 2.5 * on_disk, (chunk, on_disk, est)
+
+
+def _du(path):
+    path = pathlib.Path(path)
+    return sum(f.stat().st_blocks * 512 for f in path.rglob("*")) + path.stat().st_blocks * 512
+
+
+def noise_member(p, args, **settings):
+    """The linear tendon law's outputs replaced by numbers zstd cannot compress."""
+    out = tendon_member(p, args, **settings)
+    noise = jnp.sin(p.E_hat * 7.3e-3 + jnp.arange(3.0))  # E_hat steps of 1e5: 730 rad
+    return {**out, "stiffness": noise, "stress": noise[::-1]}
+
+
+NOISE_MODEL = GridModel("tendon-noise", MODEL.params, noise_member, MODEL.outputs,
+                        MODEL.settings)
+
+
+def test_store_estimate_counts_the_definition_and_incompressible_chunks(tmp_path):
+    # The group's zarr.json holds every axis value (one a line, ~30 bytes each) and
+    # numbers that do not compress grow a little in zstd: 4,000 values of one axis in 2
+    # chunks of such numbers made 434 KB on disk against an estimate of 401 KB that
+    # counted the metadata as one 4 KiB block and a chunk as its raw bytes + 64.
+    axes = {"E_hat": np.linspace(0.8e9, 1.2e9, 4000), "V_f": [0.5], "E_m": [1e6]}
+    out = tmp_path / "long.zarr"
+    res = grid.run_grid(NOISE_MODEL, axes, chunk_size=2000, out=out, progress=False)
+    est = grid._store.estimate(NOISE_MODEL, 4000, 2000, res.meta)["store_bytes"]
+    on_disk = _du(out)
+    assert on_disk <= est <= 3 * on_disk + 64 * 1024, (on_disk, est)
+    # zstd's worst case: random bytes grow by 9 bytes + 3 per 128 KiB block (measured),
+    # within the bound at any size; 3 MiB + 4 KiB - 64 bytes is a size whose file
+    # crosses the 4 KiB block that its raw bytes + 64 fit in.
+    import zarr
+
+    rng = np.random.default_rng(0)
+    for nbytes in (3 << 20, (3 << 20) + 4096 - 64):
+        a = zarr.create_array(store=str(tmp_path / f"r{nbytes}"), shape=(nbytes,),
+                              chunks=(nbytes,), dtype="uint8")
+        a[:] = rng.integers(0, 256, nbytes, dtype=np.uint8)
+        f = (tmp_path / f"r{nbytes}" / "c" / "0").stat()
+        bound = grid._store._chunk_file_bytes(nbytes)
+        assert nbytes < f.st_size <= bound, (nbytes, f.st_size, bound)
+        assert f.st_blocks * 512 <= grid._store._blocks(bound)
 
 
 # -- read-only and full disks (tmpfs mounts; root in CI) --------------------------
@@ -393,25 +448,43 @@ def test_dask_workers_write_the_same_store(client, spin_reference, tmp_path, cap
 
 
 def test_dask_driver_holds_a_bounded_window_of_futures(client, tmp_path, monkeypatch):
-    # The driver once submitted every chunk at once and polled them all: its memory grew
-    # with chunks x time. Now at most IN_FLIGHT_PER_THREAD chunks per worker thread are
-    # in flight; 100 chunks of 2 members on 2 threads: never more than 4 futures.
+    # The driver once submitted every chunk at once and polled them all with
+    # distributed.wait: its memory grew with chunks x time. Now at most
+    # IN_FLIGHT_PER_THREAD chunks per worker thread are in flight and each finished
+    # future is released: 100 chunks of 2 members on 2 threads, never more than 4 chunk
+    # futures held (the client's reference counts; +1: a release reaches them through
+    # the client's event loop), none after the run, and no call of distributed.wait.
+    import distributed
+
     from tendax.grid import _run
 
-    submitted, peak = [], [0]
-    real_submit = client.submit
+    def held():
+        return sum(str(k).startswith("tendax-grid-chunk-") for k in list(client.refcount))
+
+    submitted, peak, waits = [0], [0], [0]
+    real_submit, real_wait = client.submit, distributed.wait
 
     def counting_submit(*args, **kwargs):
-        future = real_submit(*args, **kwargs)
-        submitted.append(future)
-        peak[0] = max(peak[0], sum(not f.done() for f in submitted))
+        future = real_submit(*args, **kwargs)  # not kept: the count is the driver's
+        submitted[0] += 1
+        peak[0] = max(peak[0], held())
         return future
 
+    def counting_wait(*args, **kwargs):
+        waits[0] += 1
+        return real_wait(*args, **kwargs)
+
     monkeypatch.setattr(client, "submit", counting_submit)
+    monkeypatch.setattr(distributed, "wait", counting_wait)
     res = grid.run_grid(MODEL, AXES, chunk_size=CHUNK, out=tmp_path / "window.zarr",
                         executor=client, progress=False)
     window = _run.IN_FLIGHT_PER_THREAD * sum(client.nthreads().values())
-    assert len(submitted) == 100 and 2 <= peak[0] <= window
+    assert submitted[0] == 100 and 2 <= peak[0] <= window + 1, (submitted, peak, window)
+    assert waits[0] == 0
+    t0 = time.monotonic()
+    while held() and time.monotonic() - t0 < 5:
+        time.sleep(0.01)
+    assert held() == 0
     _same(res, grid.run_grid(MODEL, AXES, chunk_size=CHUNK, progress=False))
 
 
