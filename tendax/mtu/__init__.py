@@ -4,7 +4,8 @@ Public namespace; see `docs/mtu.md`. The unit (`simulate_contraction`, its core
 `solve_contraction`) puts any muscle model (a `tendax.muscle.AbstractMuscle`:
 `MuscleParams`, `DeGrooteParams`, `ThelenParams`, `MillardParams`) in series with any
 tendon law (an `AbstractTendonLaw`: `DeGrooteTendon`, `ThelenTendon`, `MillardTendon`,
-`CollagenTendon`) along a prescribed length. `fixed_end_contraction` (and its unit,
+`CollagenTendon`, the damaged `DamagedCollagenTendon`) along a prescribed length.
+`fixed_end_contraction` (and its unit,
 `fixed_end_unit`) is the [M12] muscle and tendon at a fixed length, started at rest. The
 tendon force tables are `tendax.tendon.TendonTable`s (`tendon_table`); the linear
 stiffness [M12, eq. 11] is `tendax.tendon.linear_stiffness`; the trained tendon
@@ -34,6 +35,8 @@ from ._contraction import initial_fiber_length as initial_fiber_length
 from ._contraction import initial_state as initial_state
 from ._contraction import simulate_contraction as simulate_contraction
 from ._contraction import solve_contraction as solve_contraction
+from ._damaged_tendon import DamagedCollagenTendon as DamagedCollagenTendon
+from ._damaged_tendon import TabulatedDamagedTendon as TabulatedDamagedTendon
 from ._fixed_end import fixed_end_contraction as fixed_end_contraction
 from ._fixed_end import fixed_end_unit as fixed_end_unit
 from ._osim import OSIM_MUSCLES as OSIM_MUSCLES

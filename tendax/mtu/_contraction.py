@@ -6,11 +6,12 @@ a prescribed MTU length `l_MT(t)`, inertia neglected (`docs/mtu.md#general-mtu`)
     l_MT = l_T + l cos(alpha),   l sin(alpha) = l_opt sin(alpha_opt)   (constant thickness)
     (A f_v(l') + P(l) + c_m l') cos(alpha) = F_T(l_T) + eta_t l_T'     (equilibrium)
 
-with `l_T' = l_MT' - l' / cos(alpha)`. The state is `(l / l_opt, activation state)`;
-the fiber velocity `l'` solves the equilibrium, which is strictly increasing in `l'`
-(a bracketed Newton iteration, differentiated by the implicit-function theorem;
-for an undamped fiber and tendon, the closed-form inverse of `f_v` as in OpenSim's
-explicit DeGroote formulation). `solve_contraction` is the pure core;
+with `l_T' = l_MT' - l' / cos(alpha)`. The state is `(l / l_opt, activation state,
+tendon state)`, the last empty but for a tendon law with a history (a damaged tendon,
+`AbstractTendonLaw.initial_state`); the fiber velocity `l'` solves the equilibrium,
+which is strictly increasing in `l'` (a bracketed Newton iteration, differentiated by
+the implicit-function theorem; for an undamped fiber and tendon, the closed-form inverse
+of `f_v` as in OpenSim's explicit DeGroote formulation). `solve_contraction` is the pure core;
 `simulate_contraction` checks and batches.
 """
 
@@ -126,9 +127,10 @@ class ContractionResult(eqx.Module):
     activation: Array
     """Activation (-)."""
     state: Array
-    """The integrated state `(l / l_opt, activation state...)` (-), last axis: what
-    `solve_contraction(y0=...)` takes; for the [M12] muscle `(l / l_opt, n_e, n_a)`
-    with the neural excitation `n_e`."""
+    """The integrated state `(l / l_opt, activation state..., tendon state...)`, last
+    axis: what `solve_contraction(y0=...)` takes; for the [M12] muscle and an elastic
+    tendon `(l / l_opt, n_e, n_a)` with the neural excitation `n_e`; a
+    `DamagedCollagenTendon` adds its largest strain so far `eps_max` (-)."""
     num_steps: Array
     """Solver steps."""
     result: diffrax.RESULTS
@@ -247,12 +249,20 @@ def fiber_velocity_root(A, G, c, muscle, a=1.0):
     return _velocity_root(A, G, c, muscle, jnp.asarray(a, dtype=float))
 
 
+def split_state(muscle, y):
+    """`(l / l_opt, muscle activation state, tendon state)` of a contraction state `y`."""
+    n = 1 + muscle.initial_activation_state().shape[0]
+    return y[0], y[1:n], y[n:]
+
+
 def _state_of(unit, table, path, t, y):
     """Everything at time `t` and state `y`: `(v, cos, l_T, l_MT, F_T, a)`."""
     muscle = unit.muscle
     l_opt = muscle.optimal_fiber_length()
-    l = muscle.clamp_fiber_length(y[0] * l_opt)
-    a = muscle.activation(y[1:])
+    x, z, w = split_state(muscle, y)
+    table = table.at_state(w)  # the tendon law in its state (itself for most laws)
+    l = muscle.clamp_fiber_length(x * l_opt)
+    a = muscle.activation(z)
     l_MT, v_MT = path(t), path.velocity(t)
     cos, l_T = _geometry(unit.fiber_width(), l, l_MT)
     eta_t = table.damping()
@@ -260,18 +270,21 @@ def _state_of(unit, table, path, t, y):
     A, P, c_m = muscle.fiber_force_parts(a, l)
     v = _velocity_root(A * cos, P * cos - F_el - eta_t * v_MT,
                        c_m * cos + eta_t / cos, muscle, a)
-    v = muscle.clamp_fiber_velocity(y[0] * l_opt, v)
+    v = muscle.clamp_fiber_velocity(x * l_opt, v)
     F_T = F_el + eta_t * (v_MT - v / cos)
     return v, cos, l_T, l_MT, F_T, a
 
 
 def contraction_vector_field(t, y, args):
-    """Vector field of the general MTU, state `(l/l_opt, activation state)`.
+    """Vector field of the general MTU, state `(l/l_opt, activation state, tendon state)`.
     `args = (unit, table, path, u_fn)` with `table = unit.tendon.prepare()`."""
     unit, table, path, u_fn = args
-    v = _state_of(unit, table, path, t, y)[0]
-    dz = unit.muscle.activation_state_rate(u_fn(t), y[1:])
-    return jnp.concatenate([jnp.reshape(v / unit.muscle.optimal_fiber_length(), (1,)), dz])
+    v, cos, l_T = _state_of(unit, table, path, t, y)[:3]
+    _, z, w = split_state(unit.muscle, y)
+    dz = unit.muscle.activation_state_rate(u_fn(t), z)
+    dw = table.state_rate(l_T, path.velocity(t) - v / cos, w)
+    return jnp.concatenate([jnp.reshape(v / unit.muscle.optimal_fiber_length(), (1,)), dz,
+                            dw])
 
 
 def initial_fiber_length(unit, table, path, a, *, iterations=200):
@@ -348,9 +361,11 @@ def _jump_ts(u_fn, path):
 
 
 def initial_state(unit, table, path, initial: str = "equilibrium", t0=0.0):
-    """The state `(l / l_opt, activation state)` a contraction starts from at `t0`.
+    """The state `(l / l_opt, activation state, tendon state)` a contraction starts
+    from at `t0`.
 
-    The activation state is the muscle's resting one; the fiber length is
+    The activation state is the muscle's resting one, the tendon state the law's
+    `initial_state` at the starting tendon length; the fiber length is
     `"equilibrium"`: in force equilibrium with a still tendon (`initial_fiber_length`,
     OpenSim's `computeInitialFiberEquilibrium`), or `"slack_tendon"`: the length that
     leaves the tendon at its slack length, `l = sqrt((l_MT - l_s)^2 + h^2)` (the rest
@@ -366,7 +381,8 @@ def initial_state(unit, table, path, initial: str = "equilibrium", t0=0.0):
     else:
         h = unit.fiber_width()
         l0 = jnp.sqrt((path(t0) - table.slack_length()) ** 2 + h**2)
-    return jnp.concatenate([jnp.reshape(l0 / muscle.optimal_fiber_length(), (1,)), z0])
+    w0 = table.initial_state(_geometry(unit.fiber_width(), l0, path(t0))[1])
+    return jnp.concatenate([jnp.reshape(l0 / muscle.optimal_fiber_length(), (1,)), z0, w0])
 
 
 def solve_contraction(unit: MuscleTendonUnit, path: LengthPath, ts, t1, *, excitation=None,
@@ -380,7 +396,7 @@ def solve_contraction(unit: MuscleTendonUnit, path: LengthPath, ts, t1, *, excit
     calibration residuals (`tendax.calibrate.MTUResiduals`), the grids and the CLI
     call. Pure and jittable, no input checks and no batching (`simulate_contraction`
     has both): prepares the tendon (the collagen law's table), takes the initial state
-    (`initial_state`) and integrates `(l/l_opt, activation state)` through
+    (`initial_state`) and integrates `(l/l_opt, activation state, tendon state)` through
     `tendax.solvers.integrate`, with the jumps of the excitation and of the path's
     velocity handed to the step-size controller.
 
@@ -394,7 +410,7 @@ def solve_contraction(unit: MuscleTendonUnit, path: LengthPath, ts, t1, *, excit
       `tendax.muscle` command or a callable `t -> u`.
     - `solver`: None (`DEFAULT_SOLVER`, Kvaerno5 with full Newton stages), a method
       name (`"kvaerno3"`, `"trbdf2"`, ..., with the same Newton stages) or a diffrax
-      implicit solver; `rtol`, `atol` (on the state `(l/l_opt, activation state)`),
+      implicit solver; `rtol`, `atol` (on the state),
       `max_steps`: as `tendax.string.simulate`.
     - `throw`: raise inside jit (diffrax's runtime error) when the solve fails.
     - `adjoint`: a diffrax adjoint; None = `RecursiveCheckpointAdjoint` (reverse mode,

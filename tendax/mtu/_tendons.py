@@ -83,7 +83,29 @@ class AbstractTendonLaw(Params):
     `elastic_force(l_T, F_max)` (N) and `stiffness(l_T, F_max)` (N/m) at tendon length
     `l_T` (m), `slack_length()` (m), `damping()` (N s/m), and `prepare()`: the law in
     the form the vector field evaluates (itself, or a table). `check()` is `Params`'.
+
+    A law with a history (a damaged tendon) also has a **tendon state** of `k` entries,
+    integrated with the muscle's (`ContractionResult.state`): `initial_state(l_T)`, its
+    `state_rate(l_T, v_T, state)` and `at_state(state)`, the law at that state. The
+    defaults are those of a law without one (`k = 0`, the law itself).
     """
+
+    def initial_state(self, l_T):
+        """The tendon state (1-D, `k` entries) at the start, at tendon length `l_T` (m)
+        (default: none)."""
+        del l_T
+        return jnp.zeros(0)
+
+    def state_rate(self, l_T, v_T, state):
+        """Time derivative of the tendon state at length `l_T` (m) and velocity `v_T`
+        (m/s) (default: none)."""
+        del l_T, v_T
+        return jnp.zeros_like(state)
+
+    def at_state(self, state):
+        """The law in the tendon state `state` (default: itself)."""
+        del state
+        return self
 
     @abc.abstractmethod
     def slack_length(self):
