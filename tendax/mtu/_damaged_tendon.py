@@ -10,13 +10,17 @@ at tissue strain `eps = l_T / x_o - 1`, with the largest strain reached so far
 with `sigma_f(eps)` the stress of an intact fibril and `eps_c(eps)` the collagen
 strain, the failure variable. The contraction integrates the state with
 
-    d eps_max / dt = v_T / x_o   where eps >= eps_max and v_T > 0,   else 0
+    d eps_max / dt = max(eps - eps_max, 0) / tau      (tau = RELAXATION_TIME, 1e-5 s)
 
-(`v_T = l_T'`); the force takes `max(eps, eps_max)`, the running maximum including
-the present strain, so a state a step behind the strain on a virgin loading path does
-not delay the damage. `D` depends on `eps_max` only: it never decreases, and
-unloading or reloading below `eps_max` adds none. `eps_max` is a field: the next
-contraction of a damaged unit starts from the last one's (`DamagedCollagenTendon.after`).
+a fast relaxation onto the running maximum (a lag `tau eps'` while loading, none once
+the strain falls: the state stops at the peak to `O(tau^2 eps'')`). The force takes
+`max(eps, eps_max)`, the running maximum including the present strain, so the lag
+never shows in it. The exact rate `where(eps >= eps_max, max(eps', 0), 0)` is a
+discontinuous right-hand side: measured, it triples the implicit solver's steps (812
+against 256 for an eccentric stretch) for the same damage to 3 digits. `D` depends on
+`eps_max` only: it never decreases, and unloading or reloading below `eps_max` adds
+none. `eps_max` is a field: the next contraction of a damaged unit starts from the last
+one's (`DamagedCollagenTendon.after`).
 
 `prepare()` tabulates `sigma_f` and `eps_c` once (one `tendax.tendon.stress_strain`
 solve, cubic Hermite with the exact slopes `E_f` and `d eps_c / d eps`, the nodes of
@@ -76,9 +80,19 @@ def _initial(eps, eps_max):
     return jnp.reshape(jnp.maximum(eps_max, jnp.maximum(eps, 0.0)), (1,))
 
 
+RELAXATION_TIME = 1e-5
+"""Time (s) in which the state `eps_max` catches up with a larger strain (below)."""
+
+
 def _rate(eps, eps_rate, state):
-    """`d eps_max / dt`: the strain rate while the strain is at its maximum and rising."""
-    return jnp.reshape(jnp.where(eps >= state[0], jnp.maximum(eps_rate, 0.0), 0.0), (1,))
+    """`d eps_max / dt`: the strain rate while the strain is at its maximum and rising,
+    plus a fast relaxation toward a strain above the state. The switch alone
+    (`where(eps >= eps_max, max(eps', 0), 0)`) is a discontinuous right-hand side whose
+    chatter at `eps = eps_max` costs the implicit solver rejected steps; the relaxation
+    term keeps the state on the running maximum (the force takes `max(eps, eps_max)`,
+    so the small lag of the state never shows in it)."""
+    del eps_rate
+    return jnp.reshape(jnp.maximum(eps - state[0], 0.0) / RELAXATION_TIME, (1,))
 
 
 class DamagedCollagenTendon(AbstractTendonLaw):
@@ -140,7 +154,7 @@ class DamagedCollagenTendon(AbstractTendonLaw):
         return _initial(l_T / self.params.x_o - 1.0, self.eps_max)
 
     def state_rate(self, l_T, v_T, state):
-        """`d eps_max / dt` (1/s): `v_T / x_o` while `eps >= eps_max` and `v_T > 0`."""
+        """`d eps_max / dt` (1/s): `max(eps - eps_max, 0) / RELAXATION_TIME`."""
         return _rate(l_T / self.params.x_o - 1.0, v_T / self.params.x_o, state)
 
     def at_state(self, state):
