@@ -10,6 +10,7 @@ history-dependent law, by `stress_strain` without the tables); `eps_max` and `D`
 decrease.
 """
 
+import diffrax
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -23,6 +24,7 @@ from tendax.mtu import (
     Isokinetic,
     MuscleTendonUnit,
     simulate_contraction,
+    solve_contraction,
 )
 from tendax.mtu._damaged_tendon import RELAXATION_TIME
 from tendax.muscle import DeGrooteParams
@@ -127,3 +129,27 @@ def test_eccentric_damage_weakens_the_next_contraction(virgin, after):
     # Reloading below the previous maximum adds no damage.
     D_after = np.asarray(tendon.damage(after.state[1, :, -1]))
     np.testing.assert_allclose(D_after, D_ecc, rtol=1e-9)
+
+
+@pytest.mark.slow  # its own forward-mode program: 38 s (cache warm) to 107 s at load ~9
+def test_forward_derivative_of_the_damage_state_matches_fd():
+    """d eps_max(t1) / d scale of the eccentric stretch, forward mode through the solve,
+    against a central difference (two members of the fixtures' program)."""
+    path = _path(0.2)
+
+    def final_eps_max(scale):
+        unit = MuscleTendonUnit(MUSCLE, DamagedCollagenTendon(
+            TENDON, WeibullFailure(scale=scale, shape=6.0)))
+        res = solve_contraction(unit, path, TS[-1:], 0.4, excitation=1.0,
+                                initial="slack_tendon", adjoint=diffrax.ForwardMode())
+        return res.state[-1, -1]
+
+    s, h = 0.02, 1e-5
+    slope = jax.jit(lambda x: jax.jvp(final_eps_max, (x,), (jnp.ones(()),))[1])(jnp.asarray(s))
+    pm = _run(_damaged(WeibullFailure(scale=jnp.array([s + h, s - h]), shape=6.0),
+                       [0.0, 0.0]), jnp.full(2, 0.2))
+    fd = float(pm.state[0, -1, -1] - pm.state[1, -1, -1]) / (2 * h)
+    # Measured: -1.7408 (rtol 1e-8; -1.7322 at rtol 1e-10) against the difference -1.7332
+    # (h = 1e-5; -1.7256 at h = 1e-6: the adaptive steps change with the parameter, so
+    # at rtol 1e-8 both are good to a few 1e-3).
+    np.testing.assert_allclose(float(slope), fd, rtol=1e-2)
