@@ -78,6 +78,7 @@ def test_undamaged_limit_is_the_collagen_tendon():
     far = _run(_damaged(FAR, [0.0, 0.0]))
     ref = _run(CollagenTendon(TENDON))
     # The tables differ only by interpolation (1e-7 N); the rest is solver error.
+    # Measured: 8.4e-7 of the peak force, 3.4e-8 of the fiber length.
     for k in range(2):
         assert_close_rel(far.tendon_force[k], ref.tendon_force[k], 1e-5, f"force {k}")
         assert_close_rel(far.fiber_length[k], ref.fiber_length[k], 1e-6, f"fiber {k}")
@@ -94,7 +95,8 @@ def test_force_along_the_path_is_the_damage_cycle(virgin):
         eps_rate = np.max(np.abs(np.gradient(eps[k], np.asarray(TS))))
         assert np.all(lag <= RELAXATION_TIME * eps_rate + 1e-9) and np.all(lag >= -1e-6)
         assert abs(lag[-1]) < 1e-6
-        assert_close_rel(_elastic(virgin)[k], cyc.force - cyc.sigma_eta * TENDON.A_t, 1e-4,
+        # Measured: 4.8e-6 of the peak (eccentric), 4e-11 (isometric).
+        assert_close_rel(_elastic(virgin)[k], cyc.force - cyc.sigma_eta * TENDON.A_t, 2e-5,
                          f"elastic force {k}")
 
 
