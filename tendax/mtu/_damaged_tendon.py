@@ -103,6 +103,10 @@ class DamagedCollagenTendon(AbstractTendonLaw):
     `D = failure.broken(eps_c(max(eps, eps_max)))` (`tendax.tendon.damage_curve`); the
     slack length is `x_o`, the force does not depend on the muscle's `F_max`. Failure
     strains far beyond those reached give the `CollagenTendon` (multiscale).
+
+    Start a contraction with `initial="slack_tendon"`: the force is not monotone in
+    `l_T` (it falls past the ultimate strain), and the equilibrium start's bisection
+    over tendon strains up to 100 % can land on the ruptured branch.
     """
 
     params: TendonParams
