@@ -25,6 +25,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ._validate import is_concrete
+
 #: Domains a field may declare, with the rule in words (for messages).
 DOMAINS = {
     "positive": "finite and > 0",
@@ -109,7 +111,7 @@ def field_spec(module_or_cls, name: str) -> dict:
 
 
 def _is_traced(x) -> bool:
-    return isinstance(x, jax.core.Tracer)
+    return not is_concrete(x)  # the one test of tracedness (`_validate.is_concrete`)
 
 
 def _violations(domain: str, v):
