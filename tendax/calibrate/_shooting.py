@@ -40,6 +40,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array
 
+from .._internal._params import set_fields
 from ._fit import FitResult, fit, fit_weighted
 from ._multistart import multistart
 from ._residuals import (
@@ -382,13 +383,7 @@ def _shooting_starts(params0, free, n_starts, sp0, ms):
     start = 0
     for name, size, shape in zip(spec.names, spec.sizes, spec.shapes, strict=True):
         col = values[:, start : start + size].reshape((len(zs),) + shape)
-        model = eqx.tree_at(lambda p, name=name: _get(p, name), model, jnp.asarray(col))
+        model = set_fields(model, {name: jnp.asarray(col)})
         start += size
     delta = jnp.broadcast_to(sp0.delta, (len(zs),) + sp0.delta.shape)
     return ShootingParams(model=model, delta=delta)
-
-
-def _get(p, name):
-    import functools
-
-    return functools.reduce(getattr, name.split("."), p)
