@@ -138,12 +138,13 @@ def check_count(name: str, value, low: int = 0) -> int:
     return int(value)
 
 
-def check_ts(ts, t1=None, *, name: str = "ts") -> None:
+def check_ts(ts, t1=None, *, name: str = "ts", strict: bool = False) -> None:
     """Raise `ValueError` unless concrete save times are usable.
 
-    `ts` must be a non-empty, finite, non-decreasing 1-D array inside `[0, t1]`
-    (`t1` defaults to the last save time, which must then be > 0). Traced `ts` or
-    `t1` (the caller's jit) are left to the solver.
+    `ts` must be a non-empty, finite, non-decreasing (`strict`: increasing) 1-D array
+    inside `[0, t1]` (`t1` defaults to the last save time, which must then be > 0).
+    Traced `ts` or `t1` (the caller's jit) are left to the solver. The one check of
+    save times in tendax.
 
     **Raises:** `ValueError` saying which condition failed and the values found.
     """
@@ -154,6 +155,9 @@ def check_ts(ts, t1=None, *, name: str = "ts") -> None:
         raise ValueError(f"{name} must be a non-empty 1-D array, got shape {t.shape}.")
     if not np.all(np.isfinite(t)):
         raise ValueError(f"{name} must be finite.")
+    if np.any(np.diff(t) < 0) or (strict and np.any(np.diff(t) == 0)):
+        raise ValueError(f"{name} must be {'strictly increasing' if strict else 'non-decreasing'}"
+                         " (times in s).")
     end = float(t[-1]) if t1 is None else float(np.asarray(t1, dtype=np.float64))
     if end <= 0:
         raise ValueError(f"the final time must be > 0 s, got {end}.")
@@ -162,8 +166,6 @@ def check_ts(ts, t1=None, *, name: str = "ts") -> None:
             f"{name} must lie in [0, t1] = [0, {end}] s; got values in "
             f"[{t.min()}, {t.max()}]."
         )
-    if np.any(np.diff(t) < 0):
-        raise ValueError(f"{name} must be non-decreasing.")
 
 
 def tolerance_arrays(rtol, atol):

@@ -54,7 +54,7 @@ from jaxtyping import Array, ArrayLike
 
 from .._internal._batching import as_arrays, batch_shape, map_over_batch, require
 from .._internal._errors import checked_jit, host_checked, raise_if_failed
-from .._internal._validate import check_finite, is_concrete, tolerance_arrays
+from .._internal._validate import check_finite, check_ts, is_concrete, tolerance_arrays
 from ._failure import AbstractFibrilFailure, require_failure
 from ._params import TendonParams
 from ._stress_strain import (
@@ -329,11 +329,8 @@ def damage_cycle(
     """
     tendon = _prepare(params, failure)
     _refuse_yield(tendon.failure, "damage_cycle")
+    check_ts(ts, strict=True)
     ts = jnp.asarray(check_finite("ts", ts), dtype=float)
-    if ts.ndim != 1 or ts.shape[0] == 0:
-        raise ValueError(f"ts must be a non-empty 1-D array of times (s), got shape {ts.shape}.")
-    if is_concrete(ts) and np.any(np.diff(np.asarray(ts)) <= 0):
-        raise ValueError("ts must be strictly increasing (times in s).")
     eps, rate = _strain_history(strain, ts)
     kwargs = dict(rtol=rtol, atol=atol, max_steps=max_steps, adjoint=adjoint, throw=throw)
 

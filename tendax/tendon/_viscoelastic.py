@@ -25,11 +25,16 @@ import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-import numpy as np
 from jaxtyping import Array, ArrayLike
 
 from .._internal._errors import checked_jit, host_checked, raise_if_failed
-from .._internal._validate import check_finite, check_positive, is_concrete, tolerance_arrays
+from .._internal._validate import (
+    check_finite,
+    check_positive,
+    check_ts,
+    is_concrete,
+    tolerance_arrays,
+)
 from ..solvers import integrate, make_solver
 from ._force import TendonTable, force_stiffness, force_table
 from ._stress_strain import TendonParams, as_arrays
@@ -184,10 +189,7 @@ def load_cycle(
     p = as_arrays(params)
     ts = jnp.asarray(ts, dtype=float)
     t1 = jnp.asarray(t1, dtype=float)
-    if is_concrete(ts) and is_concrete(t1):
-        ts_np = np.asarray(ts)
-        if ts_np.ndim != 1 or np.any(np.diff(ts_np) < 0) or ts_np[0] < 0 or ts_np[-1] > t1:
-            raise ValueError("ts must be 1-D, non-decreasing and inside [0, t1].")
+    check_ts(ts, t1)
     fn, samples = _force_spec(force_fn_or_samples, t1)
     # The tendon-law solves take the same adjoint (forward mode must reach them too).
     law_kwargs = {} if adjoint is None else {"adjoint": adjoint}
