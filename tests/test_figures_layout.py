@@ -246,12 +246,18 @@ def test_sweep_data_from_a_sweep_result(sweep):
     from tendax.string import StringParams
 
     ys = np.stack([sweep[k] for k in ("X1", "X2", "X1_dot", "X2_dot")], axis=-1)
+    import diffrax
+
+    n_freqs = len(sweep["freqs"])
     result = types.SimpleNamespace(freqs=sweep["freqs"], ts=sweep["ts"], ys=ys,
                                    poincare=sweep["poincare"], n_transient=2, n_periods=8,
-                                   samples_per_period=16)
+                                   samples_per_period=16, num_steps=np.zeros(n_freqs),
+                                   result=diffrax.RESULTS.successful)
     data = tp.sweep_data(result, StringParams())
     np.testing.assert_allclose(data["z0"], sweep["z0"], rtol=1e-12, atol=1e-15)
     assert float(data["params_Z"]) == 0.01 and data["X2_dot"].shape == sweep["X2"].shape
+    # the arrays save_sweep writes, from the same function
+    assert data["poincare_ts"].shape == sweep["poincare"].shape[:2]
     assert_readable(tp.plot_poincare(data, component="X2"))
 
 

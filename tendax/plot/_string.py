@@ -29,8 +29,8 @@ PHYSICS = {"X1": "transverse vibration X1 of the tendon", "X2": "position X2 of 
 def sweep_data(result, params, low=None) -> dict:
     """The dict the `plot_*` functions take, from a `tendax.string.sweep` result.
 
-    The same arrays as `tendax.string.load_sweep` of the file `save_sweep` would
-    write (so a notebook need not save first).
+    The arrays `save_sweep` writes (`tendax.string.load_sweep` reads them back), made
+    by the same function, so a notebook need not save first.
 
     **Arguments:**
 
@@ -42,28 +42,11 @@ def sweep_data(result, params, low=None) -> dict:
 
     **Raises:** `ValueError` for a batched result.
     """
-    import dataclasses
+    from ..string._io import sweep_arrays
 
-    from ..string._model import muscle_command
-
-    ys = np.asarray(result.ys)
-    if ys.ndim != 3:
+    if np.ndim(result.ys) != 3:
         raise ValueError("sweep_data takes an unbatched SweepResult (ys of shape (F, T, 4)).")
-    freqs, ts = np.asarray(result.freqs), np.asarray(result.ts)
-    data = dict(freqs=freqs, ts=ts, X1=ys[..., 0], X2=ys[..., 1], X1_dot=ys[..., 2],
-                X2_dot=ys[..., 3], poincare=np.asarray(result.poincare),
-                z0=np.asarray(muscle_command(params, freqs[:, None], ts)),
-                n_transient=np.asarray(result.n_transient),
-                n_periods=np.asarray(result.n_periods),
-                samples_per_period=np.asarray(result.samples_per_period))
-    for field in dataclasses.fields(params):
-        data[f"params_{field.name}"] = np.asarray(getattr(params, field.name), dtype=float)
-    if low is not None:
-        f_low, t_low, y_low = (np.asarray(low.freqs)[0], np.asarray(low.ts)[0],
-                               np.asarray(low.ys)[0])
-        data.update(low_freq=f_low, low_ts=t_low, low_X1=y_low[:, 0], low_X2=y_low[:, 1],
-                    low_z0=np.asarray(muscle_command(params, f_low, t_low)))
-    return data
+    return sweep_arrays(result, params, low=low)
 
 
 def _index(data, freq) -> int:

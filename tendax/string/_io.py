@@ -50,12 +50,31 @@ def save_sweep(path, result: SweepResult, params: StringParams, *, low=None,
     **Arguments:**
 
     - `path`: output file; parent folders are created.
+    - `result`, `params`, `low`, `settings`: as `sweep_arrays`.
+
+    **Returns:** the path written.
+
+    **Raises:** `ValueError` for a result whose `ys` is not `(S..., F, T, 4)`.
+    """
+    arrays = sweep_arrays(result, params, low=low, **settings)
+    path = pathlib.Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.savez(path, **arrays)
+    return path
+
+
+def sweep_arrays(result: SweepResult, params: StringParams, *, low=None, **settings) -> dict:
+    """The arrays of `sweep.npz` (names: module docstring) of a `SweepResult`: what
+    `save_sweep` writes and the plots take (`tendax.plot.sweep_data`), in one place.
+
+    **Arguments:**
+
     - `result`: a `SweepResult` (`ys` of shape `(S..., F, T, 4)`).
     - `params`: the `StringParams` it was run with (batch shape `S` or scalars).
     - `low`: optional unbatched `SweepResult` of the 0.125 Hz case (one frequency).
     - `settings`: extra scalar settings to store (solver, rtol, ...).
 
-    **Returns:** the path written.
+    **Returns:** a dict of NumPy arrays.
 
     **Raises:** `ValueError` for a result whose `ys` is not `(S..., F, T, 4)`.
     """
@@ -66,11 +85,9 @@ def save_sweep(path, result: SweepResult, params: StringParams, *, low=None,
 
     ys = np.asarray(result.ys)
     if ys.ndim < 3 or ys.shape[-1] != 4:
-        raise ValueError(f"save_sweep takes a SweepResult with ys of shape (..., F, T, 4), "
+        raise ValueError(f"a sweep's arrays need a SweepResult with ys of shape (..., F, T, 4), "
                          f"got {ys.shape}.")
     batch = ys.shape[:-3]
-    path = pathlib.Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     freqs = np.asarray(result.freqs).reshape(-1)[: ys.shape[-3]]
     ts = np.broadcast_to(np.asarray(result.ts), ys.shape[:-1])
     start = result.n_transient * result.samples_per_period
@@ -91,9 +108,9 @@ def save_sweep(path, result: SweepResult, params: StringParams, *, low=None,
         "num_steps": np.asarray(result.num_steps),
         "result": np.asarray(result_code(result.result)),
         "batch_shape": np.asarray(batch, dtype=np.int64),
-        "n_transient": result.n_transient,
-        "n_periods": result.n_periods,
-        "samples_per_period": result.samples_per_period,
+        "n_transient": np.asarray(result.n_transient),
+        "n_periods": np.asarray(result.n_periods),
+        "samples_per_period": np.asarray(result.samples_per_period),
         "tendax_version": __version__,
     }
     for field in dataclasses.fields(params):
@@ -107,8 +124,7 @@ def save_sweep(path, result: SweepResult, params: StringParams, *, low=None,
             low_z0=np.asarray(muscle_command(params, f_low, t_low)),
         )
     arrays.update({k: np.asarray(v) for k, v in settings.items()})
-    np.savez(path, **arrays)
-    return path
+    return arrays
 
 
 class SavedSweep(Mapping):
