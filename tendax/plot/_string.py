@@ -42,7 +42,7 @@ def sweep_data(result, params, low=None) -> dict:
 
     **Raises:** `ValueError` for a batched result.
     """
-    from ..string._io import sweep_arrays
+    from ..string import sweep_arrays
 
     if np.ndim(result.ys) != 3:
         raise ValueError("sweep_data takes an unbatched SweepResult (ys of shape (F, T, 4)).")

@@ -2,13 +2,14 @@
 
 Public namespace: `tendax.string.simulate`, `tendax.string.sweep`, the vector field
 and the result types, `steady_state` (mean, amplitude and phase after the transient),
-`save_sweep` / `load_sweep` (`sweep.npz`) and the Lyapunov / frequency-locking sweep
-`lyapunov_sweep`. See `docs/string.md`.
+`save_sweep` / `load_sweep` (`sweep.npz`, its arrays `sweep_arrays`) and the
+Lyapunov / frequency-locking sweep `lyapunov_sweep`. See `docs/string.md`.
 """
 
 from .._internal import _x64 as _x64  # float64 before any array is made
 from ._io import load_sweep as load_sweep
 from ._io import save_sweep as save_sweep
+from ._io import sweep_arrays as sweep_arrays
 from ._lyapunov import lyapunov_sweep as lyapunov_sweep
 from ._lyapunov import lyapunov_verdict as lyapunov_verdict
 from ._model import FORCINGS as FORCINGS
