@@ -5,8 +5,11 @@ nothing; written to a file every refresh is kept (measured: 135 KB of `\\r` upda
 from one 40 s `tendax string sweep` redirected to a file, diffrax's bar refreshing
 every 20 solver steps). So a bar refreshes at most every `TERMINAL_INTERVAL` s on a
 terminal and every `FILE_INTERVAL` s elsewhere, and `progress=None` follows tqdm's
-`disable=None`: no bar at all unless the output is a terminal.
+`disable=None`: no bar at all unless the output is a terminal or a notebook, where
+`tqdm.auto` draws a widget. Every bar of tendax (sweeps, fits, profiles, grids, the CLI)
+follows this policy.
 
+- `progress_bar(total, desc, progress)`: the bar of a long job (a widget in a notebook);
 - `bar_options(progress, file)`: keyword arguments for `tqdm.tqdm`.
 - `shows_bar(progress)`: whether a bar will be drawn;
 - `progress_meter(progress)`: a diffrax progress meter with the same policy (for
@@ -32,23 +35,49 @@ def _isatty(file) -> bool:
         return False
 
 
+def in_notebook() -> bool:
+    """Whether `tqdm.auto` draws notebook widgets here (a Jupyter kernel)."""
+    try:
+        from tqdm.auto import tqdm
+        from tqdm.notebook import tqdm as notebook_tqdm
+    except ImportError:  # ipywidgets missing: text bars
+        return False
+    return issubclass(tqdm, notebook_tqdm)
+
+
+def progress_bar(total: int, desc: str, progress: bool | None = True, **kwargs):
+    """A tqdm bar with the module's policy (`bar_options`; a widget in a notebook).
+
+    **Arguments:** `total` units of work; `desc` the bar's label; `progress` as
+    `bar_options`; `kwargs` more tqdm options (`unit`, `initial`, `leave`, ...).
+
+    **Returns:** the bar (a context manager; `update`, `close`).
+    """
+    from tqdm.auto import tqdm
+
+    options = bar_options(progress)
+    if in_notebook():
+        options.pop("file")  # the widget draws in the cell, not on stderr
+    return tqdm(total=int(total), desc=desc, **options, **kwargs)
+
+
 def bar_options(progress: bool | None = True, file=None) -> dict:
     """Keyword arguments for `tqdm.tqdm` that follow the module's policy.
 
     **Arguments:**
 
-    - `progress`: True: show the bar; False: hide it; None: tqdm's `disable=None`,
-      show it only when `file` is a terminal.
+    - `progress`: True: show the bar; False: hide it; None: show it only when `file`
+      is a terminal or in a notebook.
     - `file`: where the bar writes (None: `sys.stderr`, tqdm's default).
 
     **Returns:** a dict with `disable`, `mininterval` and `file`: `mininterval` is
     `TERMINAL_INTERVAL` on a terminal, `FILE_INTERVAL` otherwise.
     """
     file = sys.stderr if file is None else file
-    tty = _isatty(file)
-    disable = None if progress is None else not progress
+    live = _isatty(file) or in_notebook()
+    disable = (not live) if progress is None else not progress
     return dict(disable=disable, file=file,
-                mininterval=TERMINAL_INTERVAL if tty else FILE_INTERVAL)
+                mininterval=TERMINAL_INTERVAL if live else FILE_INTERVAL)
 
 
 class TqdmMeter(diffrax.TqdmProgressMeter):

@@ -25,6 +25,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
+from .._internal._progress import progress_bar
 from ._covariance import Uncertainty, covariance, evaluator, host_arrays
 from ._optimizer import drive, has_own_line_search, member, thread_evaluator
 from ._residuals import as_residuals
@@ -184,35 +185,6 @@ def _check_steps(steps, gtol, ftol):
         raise ValueError(f"gtol and ftol must be >= 0, got {gtol!r}, {ftol!r}.")
 
 
-def progress_bar(total: int, desc: str, progress):
-    """A `tqdm.auto` bar that works in a terminal, a notebook and a log file.
-
-    `progress=None` (auto): shown in a notebook or when stderr is a terminal, hidden
-    otherwise; `True`: always shown, updated at most every 10 s when stderr is
-    redirected (a log file gets a line now and then, not thousands); `False`: hidden.
-    """
-    import sys
-
-    from tqdm.auto import tqdm
-
-    try:
-        from tqdm.notebook import tqdm as notebook_tqdm
-
-        in_notebook = issubclass(tqdm, notebook_tqdm)
-    except ImportError:  # pragma: no cover - ipywidgets missing
-        in_notebook = False
-    tty = bool(getattr(sys.stderr, "isatty", lambda: False)())
-    if progress is False:
-        disable = True
-    elif in_notebook or progress is None:
-        disable = False if in_notebook else None  # None: tqdm hides itself off a TTY
-    else:
-        disable = False
-    mininterval = 0.1 if (tty or in_notebook) else 10.0
-    return tqdm(total=int(total), desc=desc, disable=disable, leave=False,
-                mininterval=mininterval)
-
-
 def fit(
     residuals,
     params0,
@@ -309,7 +281,7 @@ def fit_weighted(residuals, params0, data, *, free, verdict_scale=None, kinds=No
     z0 = pack(params0, spec, scales)
     ev = evaluator(residuals, spec, jac_mode)
     ctx, start = _normalised(ev, z0, params0, scales, data)
-    with progress_bar(steps, "fit", progress) as bar:
+    with progress_bar(steps, "fit", progress, leave=False) as bar:
         def on_iteration(value):
             bar.update(1)
             bar.set_postfix(loss=f"{value * float(ctx[2]):.6e}")

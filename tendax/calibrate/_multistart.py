@@ -22,6 +22,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .._internal._progress import progress_bar
 from ._covariance import evaluator, host_arrays
 from ._fit import (
     FitResult,
@@ -29,7 +30,6 @@ from ._fit import (
     _normalised,
     _prepare,
     _result,
-    progress_bar,
     verdict_of,
 )
 from ._optimizer import drive, member, thread_evaluator
@@ -275,7 +275,7 @@ def multistart(
                                      noise_known)
             return verdicts[i].fit_ok
 
-        with progress_bar(n, f"multistart x{n}", progress) as bar:
+        with progress_bar(n, f"multistart x{n}", progress, leave=False) as bar:
             gens = [member(points[i], opt, line_search_on=search, steps=steps, gtol=gtol,
                            ftol=ftol, se_tol=se_tol, xtol=xtol,
                            on_iteration=lambda v, b=bar: b.set_postfix(
@@ -360,7 +360,7 @@ def fit_batch(residuals, params0, data_batch, *, free, kinds=None, optimizer=Non
     evaluate = _evaluate_fn(ev, ctx, data_batch, n, parallel, workers, True)
     try:  # member 0 was evaluated for the normalisation
         points = [first] + (evaluate([(i, z0) for i in range(1, n)]) if n > 1 else [])
-        with progress_bar(n, f"fit batch x{n}", progress) as bar:
+        with progress_bar(n, f"fit batch x{n}", progress, leave=False) as bar:
             gens = [member(p, opt, line_search_on=search, steps=steps, gtol=gtol, ftol=ftol,
                            se_tol=se_tol, xtol=xtol) for p in points]
 

@@ -241,11 +241,10 @@ def profile(residuals, params, data, *, free, names=None, kinds=None, sigma2=Non
     def natural(z):
         return np.asarray(natural_values(jnp.asarray(z), spec, scales))
 
-    from tqdm.auto import tqdm
+    from .._internal._progress import progress_bar
 
     out = {}
-    bar = tqdm(total=2 * int(max_points) * len(names), desc="profile", disable=not progress,
-               leave=False)
+    bar = progress_bar(2 * int(max_points) * len(names), "profile", progress, leave=False)
     for name in names:
         i = labels.index(name)
         move = np.arange(p) != i

@@ -24,6 +24,7 @@ import warnings
 
 import numpy as np
 
+from .._internal._progress import progress_bar
 from .._internal._validate import check_count
 from . import _store
 from ._result import GridResult
@@ -202,8 +203,6 @@ def run_grid(
     store, is damaged or holds another grid (nothing there is changed).
     `GridInterrupted` on SIGINT/SIGTERM.
     """
-    from tqdm import tqdm
-
     axes = check_axes(model, axes)
     cs = check_count("chunk_size", chunk_size, 1)
     if max_chunks is not None:
@@ -226,8 +225,8 @@ def run_grid(
     if max_chunks is not None:
         todo = todo[:max_chunks]
     target = os.fspath(path) if path is not None else group
-    bar = tqdm(total=n, initial=int(done.sum()), unit="member", disable=not progress,
-               desc=f"{model.name} grid", smoothing=0.1)
+    bar = progress_bar(n, f"{model.name} grid", progress, initial=int(done.sum()),
+                       unit="member", smoothing=0.1)
     stop = _Stop()
     failed = 0
     try:
