@@ -31,7 +31,7 @@ from ._integrate import integrate as integrate
 from ._lu import SmallDenseSolver as SmallDenseSolver
 from ._lu import small_lu as small_lu
 from ._lu import small_lu_solve as small_lu_solve
-from ._presets import DEFAULT_SOLVER as DEFAULT_SOLVER
+from ._presets import DEFAULT_METHOD as DEFAULT_METHOD
 from ._presets import EXPLICIT_SOLVERS as EXPLICIT_SOLVERS
 from ._presets import FIT_KAPPA as FIT_KAPPA
 from ._presets import NEWTON_KAPPA as NEWTON_KAPPA
@@ -50,3 +50,11 @@ from ._rosenbrock import Rodas5P as Rodas5P
 from ._rosenbrock import RosenbrockInterpolation as RosenbrockInterpolation
 from ._sensitivity import ForwardSensitivity as ForwardSensitivity
 from ._trbdf2 import TRBDF2 as TRBDF2
+
+
+def __getattr__(name):
+    if name == "DEFAULT_SOLVER":
+        # Renamed: it is a method name, and `tendax.mtu.DEFAULT_SOLVER` is a solver.
+        raise AttributeError("tendax.solvers.DEFAULT_SOLVER is now tendax.solvers."
+                             "DEFAULT_METHOD (the method name make_solver(None) uses).")
+    raise AttributeError(f"module 'tendax.solvers' has no attribute {name!r}")

@@ -1,7 +1,7 @@
 """Solver presets: the Newton (stage-equation) recipes of the models, chosen by name.
 
 Every model picks its solver through `make_solver(solver, preset=...)`: `solver` names
-the Runge--Kutta method (`SOLVERS`; None is `DEFAULT_SOLVER`, Kvaerno5) and `preset`
+the Runge--Kutta method (`SOLVERS`; None is `DEFAULT_METHOD`, Kvaerno5) and `preset`
 the root finder its stages use (`PRESETS`). The recipes differ because the models do,
 and each was measured on its model (see the functions below):
 
@@ -137,7 +137,7 @@ EXPLICIT_SOLVERS: dict[str, Callable[..., diffrax.AbstractSolver]] = {
 }
 
 #: The method `make_solver(None)` returns.
-DEFAULT_SOLVER = "kvaerno5"
+DEFAULT_METHOD = "kvaerno5"
 
 
 def _normalise(name: str) -> str:
@@ -159,7 +159,7 @@ def make_solver(solver=None, preset: str = "chord") -> diffrax.AbstractSolver:
 
     **Arguments:**
 
-    - `solver`: None (`DEFAULT_SOLVER`, Kvaerno5: 5th-order, L-stable ESDIRK), a name
+    - `solver`: None (`DEFAULT_METHOD`, Kvaerno5: 5th-order, L-stable ESDIRK), a name
       in `SOLVERS` or `ROSENBROCK_SOLVERS` (or in `EXPLICIT_SOLVERS` for an `explicit`
       preset), or a diffrax implicit solver or a `Rodas4`/`Rodas5P` instance,
       returned as it is.
@@ -173,7 +173,7 @@ def make_solver(solver=None, preset: str = "chord") -> diffrax.AbstractSolver:
     """
     spec = get_preset(preset)
     if solver is None:
-        solver = DEFAULT_SOLVER
+        solver = DEFAULT_METHOD
     if isinstance(solver, str):
         key = _normalise(solver)
         if key in SOLVERS:
