@@ -50,7 +50,7 @@ class DamageResiduals(AbstractResiduals):
 
     def predict(self, params: DamagedTendon, data):
         """Model stress `sigma_t` (Pa) at the strains `data["x"]`."""
-        from ..tendon._damage import damage_curve
+        from ..tendon import damage_curve
 
         return damage_curve(params.tendon, params.failure, data["x"], rtol=self.rtol,
                             atol=self.atol, adjoint="forward", throw=False).sigma_t

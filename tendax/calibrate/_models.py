@@ -20,7 +20,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._internal._csv import Curve, check_lengths, record_column, record_freq
-from ..mtu._params import MTUParams
+from ..mtu import MTUParams
 from ._fit import fit
 from ._multistart import multistart
 from ._residuals import AbstractResiduals, AbstractShootingResiduals
@@ -204,7 +204,7 @@ def fit_string(data, params0=None, *, free=STRING_FREE, freq=None, t1=None, y0=N
 
     **Returns:** a `FitResult` (`method` says which was used).
     """
-    from ..string._model import StringParams
+    from ..string import StringParams
 
     params0 = StringParams() if params0 is None else params0
     d = string_data(data, freq=freq, t1=t1, y0=y0, noise=noise)
@@ -242,8 +242,7 @@ class TendonResiduals(AbstractResiduals):
 
     def predict(self, params, data):
         """Model stress (Pa) at the strains `data["x"]`, or stiffness (N/m) at forces."""
-        from ..tendon._force import force_stiffness
-        from ..tendon._stress_strain import stress_strain
+        from ..tendon import force_stiffness, stress_strain
 
         kw = dict(rtol=self.rtol, atol=self.atol, adjoint="forward", throw=False)
         if self.kind == "stress":
@@ -292,7 +291,7 @@ def fit_tendon(data, params0=None, *, free=TENDON_FREE, noise=None, rtol=1e-8, a
 
     **Returns:** a `FitResult`.
     """
-    from ..tendon._stress_strain import TendonParams
+    from ..tendon import TendonParams
 
     params0 = TendonParams.cat_soleus() if params0 is None else params0
     kind, d = tendon_data(data, noise=noise)

@@ -22,8 +22,7 @@ def run_model_contract(args: argparse.Namespace) -> int:
     import numpy as np
 
     from .._internal._sto import read_sto
-    from ..mtu import SplineLength, from_osim, simulate_contraction
-    from ..mtu._paths import excitation_from_csv
+    from ..mtu import SplineLength, excitation_from_csv, from_osim, simulate_contraction
 
     if not args.lengths:
         raise ValueError("--osim without --name runs every muscle of the file and needs "

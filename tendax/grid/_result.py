@@ -175,15 +175,15 @@ def _base_params(meta):
 
     model = meta["model"]
     if model in ("string", "lyapunov"):
-        from ..string._model import StringParams
+        from ..string import StringParams
 
         base = StringParams()
     elif model == "tendon":
-        from ..tendon._params import TendonParams
+        from ..tendon import TendonParams
 
         base = TendonParams.cat_soleus()
     elif model == "mtu":
-        from ..mtu._params import MTUParams
+        from ..mtu import MTUParams
 
         base = MTUParams.cat_soleus()
     else:

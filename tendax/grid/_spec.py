@@ -161,7 +161,7 @@ def string_member(p, args, *, n_transient, n_periods, spp, forcing, solver, rtol
                   max_steps, y0):
     """Poincaré points and X1/X2 statistics of one string trajectory [P14, eq. 17]."""
     from ..solvers import make_solver
-    from ..string._solve import solve
+    from ..string import solve
 
     f = args["freq"]
     # Save only the last n_periods periods (spp samples each): the output of a chunk
@@ -220,8 +220,7 @@ def string_model(params=None, *, n_periods: int = 8, n_transient: int = 10,
 
     **Raises:** `ValueError` for bad counts, forcing, `y0` or non-scalar `params`.
     """
-    from ..string._model import FORCINGS, StringParams
-    from ..string._solve import default_y0
+    from ..string import FORCINGS, StringParams, default_y0
 
     check_choice("forcing", forcing, FORCINGS)
     if not isinstance(solver, str):
@@ -268,14 +267,14 @@ def tendon_member(p, args, *, strains, tendon_model, rtol, atol, max_steps):
     """Stress and stiffness `k_t = E_t A_t / x_o` [M12, eq. 1] at the given strains:
     of the multiscale law (`tendax.tendon.stress_strain`) or its linear bound
     `E_t = V_f Ê + (1 - V_f) E_m` [M12, eq. 11] (the matrix alone in compression)."""
-    from ..tendon._stress_strain import linear_modulus
+    from ..tendon import linear_modulus
 
     eps = jnp.asarray(strains)
     if tendon_model == "linear":
         E_t = jnp.where(eps >= 0, linear_modulus(p), (1 - p.V_f) * p.E_m)
         sigma, steps, ok = E_t * eps, jnp.asarray(0), jnp.asarray(True)
     else:
-        from ..tendon._stress_strain import stress_strain
+        from ..tendon import stress_strain
 
         ss = stress_strain(p, eps, rtol=rtol, atol=atol, max_steps=max_steps, throw=False)
         E_t, sigma, steps = ss.E_t, ss.sigma_t, ss.num_steps[0]
@@ -298,7 +297,7 @@ def tendon_model(params=None, *, strains=(0.01, 0.02, 0.04), tendon_model: str =
     strains or tolerances; `TypeError` for the old keyword `law`.
     """
     from ..mtu import TENDON_MODELS
-    from ..tendon._params import TendonParams
+    from ..tendon import TendonParams
     from ..tendon._stress_strain import check_strain
 
     reject_renamed("grid.tendon_model", renamed, law="tendon_model")
@@ -359,8 +358,7 @@ def mtu_model(params=None, *, t1: float = 1.0, n_save: int = 1001,
 
     **Raises:** `ValueError` for non-scalar `params`, `t1 <= 0`, bad counts.
     """
-    from ..mtu import TENDON_MODELS
-    from ..mtu._params import MTUParams
+    from ..mtu import TENDON_MODELS, MTUParams
 
     check_choice("tendon_model", tendon_model, TENDON_MODELS)
     params = MTUParams.cat_soleus() if params is None else params
@@ -386,7 +384,7 @@ def lyapunov_member(p, args, *, n_periods, transient, n_qr, saves, forcing, last
     over `n_periods` forcing periods after `transient` seconds."""
     from ..dynamics import lyapunov_spectrum
     from ..solvers import make_solver
-    from ..string._model import vector_field
+    from ..string import vector_field
 
     f = args["freq"]
     spec = lyapunov_spectrum(
@@ -416,8 +414,7 @@ def lyapunov_model(params=None, *, n_periods: int = 100, transient: float = 40.0
 
     **Raises:** `ValueError` for bad counts, times, forcing or non-scalar `params`.
     """
-    from ..string._model import FORCINGS, StringParams
-    from ..string._solve import default_y0
+    from ..string import FORCINGS, StringParams, default_y0
 
     check_choice("forcing", forcing, FORCINGS)
     check_choice("last_exponent", last_exponent, ("trace", "qr"))
@@ -453,8 +450,7 @@ def string_cost_lyapunov(params, values, n, settings):
 
 
 def _failure_classes():
-    from ..tendon._failure import GaussianFailure, WeibullFailure
-    from ..tendon._yield import YieldingFailure
+    from ..tendon import GaussianFailure, WeibullFailure, YieldingFailure
 
     return {"WeibullFailure": WeibullFailure, "GaussianFailure": GaussianFailure,
             "YieldingFailure": YieldingFailure}
@@ -531,7 +527,7 @@ def rupture_model(params=None, failure=None, *, fraction: float = 0.5, rtol: flo
     (0, 1), bad tolerances; `TypeError` for a failure other than `WeibullFailure`,
     `GaussianFailure` or a `YieldingFailure` of those.
     """
-    from ..tendon._params import TendonParams
+    from ..tendon import TendonParams
 
     classes = _failure_classes()
     params = TendonParams.human_patellar() if params is None else params

@@ -12,7 +12,7 @@ from __future__ import annotations
 import dataclasses
 import os
 
-from ..string._params import StringParams
+from ..string import StringParams
 from ._result import GridResult
 from ._run import run_grid
 from ._spec import STAT_NAMES, string_model

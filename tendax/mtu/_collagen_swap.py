@@ -24,7 +24,7 @@ import numpy as np
 
 from .._internal._errors import raise_if_failed
 from .._internal._validate import check_choice, is_concrete
-from ..tendon._params import TendonParams
+from ..tendon import TendonParams
 from ._contraction import MuscleTendonUnit, simulate_contraction
 from ._osim import OsimMuscles
 from ._tendons import N_TABLE, TENDON_MODELS, CollagenTendon, _OpenSimTendon, tendon_table

@@ -42,12 +42,17 @@ from .._internal._validate import (
     is_concrete,
     tolerance_arrays,
 )
-from ..muscle._activation import Command, Pulse, Samples
-from ..muscle._degroote import DeGrooteParams
-from ..muscle._interface import AbstractFixedWidthMuscle, AbstractMuscle
-from ..muscle._millard import MillardParams
-from ..muscle._params import MuscleParams
-from ..muscle._thelen import ThelenParams
+from ..muscle import (
+    AbstractFixedWidthMuscle,
+    AbstractMuscle,
+    Command,
+    DeGrooteParams,
+    MillardParams,
+    MuscleParams,
+    Pulse,
+    Samples,
+    ThelenParams,
+)
 from ..solvers import integrate, make_solver
 from ._paths import FixedLength, LengthPath, SampledLength, SplineLength
 from ._tendons import TENDON_LAW_CLASSES, AbstractTendonLaw

@@ -37,11 +37,8 @@ from jaxtyping import Array, ArrayLike
 from .._internal._batching import floats_as_arrays
 from .._internal._errors import checked_jit
 from .._internal._params import param
+from ..tendon import AbstractFibrilFailure, TendonParams, YieldingFailure, stress_strain
 from ..tendon._damage import _collagen_strain_rate
-from ..tendon._failure import AbstractFibrilFailure
-from ..tendon._params import TendonParams
-from ..tendon._stress_strain import stress_strain
-from ..tendon._yield import YieldingFailure
 from ._tendons import EPS_TABLE_MAX, N_TABLE, AbstractTendonLaw
 
 

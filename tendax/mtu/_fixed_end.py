@@ -18,8 +18,8 @@ from __future__ import annotations
 from .._internal._batching import require
 from .._internal._errors import host_checked
 from .._internal._validate import check_choice
-from ..muscle._params import MuscleParams
-from ..tendon._params import TendonParams
+from ..muscle import MuscleParams
+from ..tendon import TendonParams
 from ._contraction import ContractionResult, MuscleTendonUnit, run_contraction
 from ._params import MTUParams
 from ._paths import FixedLength

@@ -107,9 +107,7 @@ OSIM_MUSCLES = {
 
 def _classes(kind):
     """`(muscle params class, tendon law class)` of OpenSim muscle class `kind`."""
-    from ..muscle._degroote import DeGrooteParams
-    from ..muscle._millard import MillardParams
-    from ..muscle._thelen import ThelenParams
+    from ..muscle import DeGrooteParams, MillardParams, ThelenParams
     from ._tendons import DeGrooteTendon, MillardTendon, ThelenTendon
 
     return {"DeGrooteFregly2016Muscle": (DeGrooteParams, DeGrooteTendon),

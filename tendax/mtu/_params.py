@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from .._internal._batching import require
 from .._internal._params import Params
-from ..muscle._params import MuscleParams
-from ..tendon._params import TendonParams
+from ..muscle import MuscleParams
+from ..tendon import TendonParams
 
 
 class MTUParams(Params):

@@ -13,8 +13,9 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike
 
+from .._internal._spline import natural_spline
 from .._internal._validate import check_finite, check_nonnegative, check_positive, is_concrete
-from ..muscle._activation import Samples
+from ..muscle import Samples
 
 
 class LengthPath(eqx.Module):
@@ -216,8 +217,8 @@ class SplineLength(LengthPath):
                     "the file with SplineLength.from_csv and a unit in the header "
                     "(`l_MT [mm]`).")
         self.times, self.lengths = t, y
-        self.coefficients = (_natural_spline(t, y) if y.ndim == 1 else
-                             jax.vmap(_natural_spline, in_axes=(None, 0))(t, y))
+        self.coefficients = (natural_spline(t, y) if y.ndim == 1 else
+                             jax.vmap(natural_spline, in_axes=(None, 0))(t, y))
 
     @classmethod
     def from_sto(cls, path, muscles, *, quantity=None) -> SplineLength:
@@ -285,27 +286,6 @@ class SplineLength(LengthPath):
     def jump_ts(self):
         """The two ends `t_0, t_N` (the velocity falls to 0 outside); none between."""
         return jnp.stack([self.times[0], self.times[-1]])
-
-
-@jax.jit
-def _natural_spline(t, y):
-    """Coefficients `(b, c, d)`, shape `(3, N - 1)`, of the natural cubic spline
-    through `(t, y)`: the second derivatives `M` solve the tridiagonal system
-    `h_{i-1} M_{i-1} + 2 (h_{i-1} + h_i) M_i + h_i M_{i+1} = 6 (slope_i - slope_{i-1})`
-    with `M_0 = M_N = 0` (differentiable: `jax.lax.linalg.tridiagonal_solve`; jitted, so
-    an eager construction compiles once per `N`)."""
-    h = jnp.diff(t)
-    slope = jnp.diff(y) / h
-    rhs = 6.0 * jnp.diff(slope)
-    diag = 2.0 * (h[:-1] + h[1:])
-    lower = jnp.concatenate([jnp.zeros(1), h[1:-1]])
-    upper = jnp.concatenate([h[1:-1], jnp.zeros(1)])
-    inner = jax.lax.linalg.tridiagonal_solve(lower, diag, upper, rhs[:, None])[:, 0]
-    M = jnp.concatenate([jnp.zeros(1), inner, jnp.zeros(1)])
-    b = slope - h * (2.0 * M[:-1] + M[1:]) / 6.0
-    c = 0.5 * M[:-1]
-    d = (M[1:] - M[:-1]) / (6.0 * h)
-    return jnp.stack([b, c, d])
 
 
 def excitation_from_csv(path, *, time="t", value="u", hold="linear") -> Samples:

@@ -19,12 +19,15 @@ from .._internal._batching import floats_as_arrays
 from .._internal._errors import checked_jit
 from .._internal._params import Params, param
 from .._internal._validate import check_choice, is_concrete, reject_renamed
-from ..muscle._bezier import millard_tendon_force_length_curve
-from ..muscle._degroote import degroote_tendon_force_length, degroote_tendon_force_length_slope
+from ..muscle import (
+    degroote_tendon_force_length,
+    degroote_tendon_force_length_slope,
+    millard_tendon_force_length_curve,
+    thelen_tendon_force_length,
+    thelen_tendon_force_length_slope,
+)
 from ..muscle._millard import _curve_eval
-from ..muscle._thelen import thelen_tendon_force_length, thelen_tendon_force_length_slope
-from ..tendon._force import TendonTable, force_table, linear_force_table
-from ..tendon._params import TendonParams
+from ..tendon import TendonParams, TendonTable, force_table, linear_force_table
 
 TENDON_MODELS = ("multiscale", "linear")
 """The two models of the [M12] tendon, `tendon_model` wherever the choice is made

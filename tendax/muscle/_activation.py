@@ -147,11 +147,11 @@ class Samples(Command):
                     "Samples.times must be finite, >= 0 and strictly increasing."
                 )
         if hold == "spline":
-            from ..mtu._paths import _natural_spline  # the same spline as SplineLength's
+            from .._internal._spline import natural_spline  # the same as SplineLength's
 
             self.coefficients = (
-                _natural_spline(self.times, self.values) if self.values.ndim == 1 else
-                jax.vmap(_natural_spline, in_axes=(None, 0))(self.times, self.values))
+                natural_spline(self.times, self.values) if self.values.ndim == 1 else
+                jax.vmap(natural_spline, in_axes=(None, 0))(self.times, self.values))
         else:
             self.coefficients = None
 
