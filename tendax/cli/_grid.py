@@ -35,7 +35,7 @@ def add_run_options(g: argparse.ArgumentParser, *, chunk: int, out: str) -> None
 
 def parse_axis_items(items: list[str]) -> dict:
     """`["NAME=VALUES", ...]` (VALUES as `parse_range`) -> `{name: values}`."""
-    from ._string import parse_range  # here, not at the top: _string imports this module
+    from ._args import parse_range
 
     axes = {}
     for item in items:
@@ -114,7 +114,7 @@ def add_grid_parser(actions: argparse._SubParsersAction) -> None:
 
 
 def _axes_from_args(args: argparse.Namespace) -> dict:
-    from ._string import parse_range
+    from ._args import parse_range
 
     axes = {"freq": parse_range(args.freqs)}
     for name in ("E", "eta"):

@@ -23,7 +23,7 @@ def parse_freqs(text: str):
     """
     import numpy as np
 
-    from ._string import parse_range
+    from ._args import parse_range
 
     parts = [p.strip() for p in text.split(",") if p.strip()]
     values = [parse_range(p) for p in parts]
@@ -140,8 +140,8 @@ of its columns; writes lyapunov.md, lyapunov.json, lyapunov.npz and lyapunov.png
 
 def add_lyapunov_parser(actions: argparse._SubParsersAction) -> None:
     """Register `tendax string lyapunov` under the `tendax string` subparsers."""
+    from ._args import TOLERANCE_HELP
     from ._help import RawHelpFormatter
-    from ._string import TOLERANCE_HELP
 
     ly = actions.add_parser(
         "lyapunov", help="Lyapunov spectrum and X2 rotation number across a sweep [P14]",

@@ -59,7 +59,7 @@ def _run(model, args) -> int:
 def run_tendon_grid(args: argparse.Namespace) -> int:
     """Run (or resume) a tendon grid and print a one-line summary."""
     from ..grid import tendon_model
-    from ._string import parse_range
+    from ._args import parse_range
 
     return _run(tendon_model(strains=parse_range(args.strains), tendon_model=args.tendon_model),
                 args)

@@ -12,7 +12,7 @@ from ._args import input_file, renamed_option
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register `tendax mtu fec`."""
-    from ._string import TOLERANCE_HELP
+    from ._args import TOLERANCE_HELP
 
     mtu = sub.add_parser("mtu", help="muscle-tendon unit [M12 §3]",
                          description="The Hill muscle-tendon unit of [M12 §3].")
@@ -47,7 +47,7 @@ TENDONS = ("degroote", "thelen", "multiscale", "linear")
 
 
 def _add_contract(actions) -> None:
-    from ._string import TOLERANCE_HELP
+    from ._args import TOLERANCE_HELP
 
     c = actions.add_parser(
         "contract", help="general MTU: any muscle model, any tendon, a prescribed length")

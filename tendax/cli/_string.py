@@ -11,6 +11,7 @@ import argparse
 import pathlib
 import time
 
+from ._args import TOLERANCE_HELP, frequencies
 from ._help import RawHelpFormatter
 from ._jax_setup import add_devices_option
 
@@ -23,56 +24,6 @@ the batched sweep its long period (8 s) would set the lock-step cost of every me
 LOW_PERIODS = 4
 """Forcing periods simulated of the `LOW_FREQ` case."""
 
-
-def parse_range(text: str):
-    """Parse `start:stop:step` (inclusive stop) or a comma list into frequencies (Hz).
-
-    **Raises:** `ValueError` for a malformed range, a non-positive step or an item
-    that is not a number.
-    """
-    import numpy as np
-
-    def number(item: str) -> float:
-        try:
-            return float(item)
-        except ValueError:
-            raise ValueError(f"{item.strip()!r} is not a number") from None
-
-    if ":" in text:
-        parts = text.split(":")
-        if len(parts) != 3:
-            raise ValueError(f"range must be start:stop:step, got {text!r}.")
-        start, stop, step = (number(p) for p in parts)
-        if step <= 0 or stop < start:
-            raise ValueError(f"range {text!r} needs step > 0 and stop >= start.")
-        n = int(round((stop - start) / step)) + 1
-        return start + step * np.arange(n)
-    return np.array([number(p) for p in text.split(",") if p.strip()])
-
-
-def frequencies(text: str):
-    """argparse `type` of `--freqs`: `parse_range`, then every value finite and > 0.
-
-    Raised as `argparse.ArgumentTypeError`, so argparse names the option:
-    `argument --freqs: 'abc' is not a number (...)`.
-    """
-    import numpy as np
-
-    try:
-        freqs = parse_range(text)
-    except ValueError as err:
-        raise argparse.ArgumentTypeError(f"{err} (e.g. 0.25:3:0.25 or 1.5,1.75)") from None
-    if freqs.size == 0 or not np.all(np.isfinite(freqs) & (freqs > 0)):
-        raise argparse.ArgumentTypeError(f"frequencies must be finite and > 0 Hz, got {text!r}")
-    return freqs
-
-
-TOLERANCE_HELP = {
-    "rtol": "relative tolerance of the adaptive step-size (PID) controller: the local "
-            "error per step is kept below atol + rtol |y|",
-    "atol": "absolute tolerance of the step-size controller, in the state's SI units "
-            "(m, m/s)",
-}
 
 SWEEP_DESCRIPTION = f"""\
 Frequency sweep of the [P14] string model: one batched solve over the frequencies,

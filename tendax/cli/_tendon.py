@@ -133,7 +133,7 @@ def cycle_strains(text: str):
 
 
 def _add_failure(actions) -> None:
-    from ._string import TOLERANCE_HELP
+    from ._args import TOLERANCE_HELP
 
     f = actions.add_parser(
         "failure",

@@ -18,6 +18,8 @@ import equinox as eqx
 import numpy as np
 import optimistix as optx
 
+from ._root_finders import default_root_finder
+
 _gamma = 2.0 - math.sqrt(2.0)
 _d = _gamma / 2.0
 _w = math.sqrt(2.0) / 4.0
@@ -37,10 +39,6 @@ _trbdf2_tableau = diffrax.ButcherTableau(
 
 
 def _chord_root_finder() -> optx.AbstractRootFinder:
-    # Imported on call: `_presets` imports this module (for `SOLVERS`), so a
-    # module-level import would be circular.
-    from ._presets import default_root_finder
-
     return default_root_finder()
 
 
