@@ -155,3 +155,20 @@ def test_forward_derivative_of_the_damage_state_matches_fd():
     # (h = 1e-5; -1.7256 at h = 1e-6: the adaptive steps change with the parameter, so
     # at rtol 1e-8 both are good to a few 1e-3).
     np.testing.assert_allclose(float(slope), fd, rtol=1e-2)
+
+
+def test_equilibrium_start_is_on_the_rising_branch():
+    """The equilibrium start looks for the fiber length only up to the damaged tendon's
+    peak force: a weak tendon under a fully activated DeGroote fiber starts near 1 %
+    strain with almost no fibril broken (searched up to 100 % strain it started on the
+    ruptured branch, eps = 0.32 with D = 1), and the start balances the forces."""
+    tendon = DamagedCollagenTendon(TENDON, WeibullFailure(scale=0.03, shape=4.0))
+    unit = MuscleTendonUnit(MUSCLE, tendon)
+    table = tendon.prepare()
+    peak = float(table.longest_rising_length())
+    assert 1.02 * 0.2 < peak < 1.2 * 0.2  # past the toe, far below 100 % strain
+    res = simulate_contraction(unit, _path(0.0), t1=0.05, ts=jnp.linspace(0.0, 0.05, 6),
+                               excitation=1.0)
+    eps0 = float(res.tendon_length[0]) / 0.2 - 1.0
+    assert 0.0 < eps0 < peak / 0.2 - 1.0
+    assert float(tendon.damage(res.state[0, -1])) < 0.01

@@ -297,7 +297,8 @@ def initial_fiber_length(unit, table, path, a, *, iterations=200):
 
     As OpenSim's `computeInitialFiberEquilibrium`: the fiber takes the whole MTU
     velocity. Bisection on the fiber length along the tendon, between the length that
-    stretches the tendon by its slack length and the one that leaves it slack; when the
+    stretches the tendon to its `longest_rising_length` (twice its slack length, or a
+    damaged tendon's peak) and the one that leaves it slack; when the
     fiber's force stays below the tendon's even with the tendon slack (a damped fiber
     shortening fast at a low activation), the equilibrium lies in the slack range, and
     the bracket extends to a vanishing tendon. NaN when no length in the bracket balances
@@ -317,7 +318,7 @@ def initial_fiber_length(unit, table, path, a, *, iterations=200):
         return F_M * cos - table.elastic_force(l_MT - along, muscle.F_max)
 
     hi0 = l_MT - l_s
-    lo0 = jnp.maximum(l_MT - 2 * l_s, 1e-6 * hi0)
+    lo0 = jnp.maximum(l_MT - table.longest_rising_length(), 1e-6 * hi0)
     hi0 = jnp.where(residual(hi0) < 0, l_MT * (1.0 - 1e-9), hi0)
     bracketed = (residual(lo0) <= 0) & (residual(hi0) >= 0)
 

@@ -101,9 +101,9 @@ class DamagedCollagenTendon(AbstractTendonLaw):
     slack length is `x_o`, the force does not depend on the muscle's `F_max`. Failure
     strains far beyond those reached give the `CollagenTendon` (multiscale).
 
-    Start a contraction with `initial="slack_tendon"`: the force is not monotone in
-    `l_T` (it falls past the ultimate strain), and the equilibrium start's bisection
-    over tendon strains up to 100 % can land on the ruptured branch.
+    The force is not monotone in `l_T` (it falls past the ultimate strain), so the
+    equilibrium start looks for its fiber length only up to the peak force
+    (`longest_rising_length`), never on the ruptured branch.
     """
 
     params: TendonParams
@@ -220,3 +220,10 @@ class TabulatedDamagedTendon(AbstractTendonLaw):
 
     def at_state(self, state):
         return eqx.tree_at(lambda t: t.eps_max, self, state[0])
+
+    def longest_rising_length(self):
+        """The length of the peak force on the loading path from this state (m), on the
+        table's nodes: beyond it the fibrils break faster than the rest stiffen."""
+        eps = self.sigma_f.end * jnp.linspace(0.0, 1.0, self.sigma_f.values.shape[-1])
+        force = self.elastic_force(self.x_o * (1 + eps), None)
+        return jnp.minimum(self.x_o * (1 + eps[jnp.argmax(force)]), 2 * self.x_o)

@@ -110,6 +110,13 @@ class AbstractTendonLaw(Params):
         del state
         return self
 
+    def longest_rising_length(self):
+        """The longest tendon length (m) up to which the elastic force rises with the
+        length: where the equilibrium start looks for its fiber length (default: twice
+        the slack length, a 100 % strain; a law that softens past a peak, a damaged
+        tendon, ends at its peak so that the start is not on the ruptured branch)."""
+        return 2 * self.slack_length()
+
     @abc.abstractmethod
     def slack_length(self):
         """Length (m) below which the tendon carries no elastic force."""
