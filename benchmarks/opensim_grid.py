@@ -29,7 +29,9 @@ Run from the repository root: `python benchmarks/opensim_grid.py [--quick] [--mu
 from __future__ import annotations
 
 import argparse
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 from _common import block, machine_info, markdown_table, time_call, write_results
@@ -49,6 +51,8 @@ T1 = 0.3
 L_MT0 = 0.3
 A_0 = 0.02
 
+ROOT = Path(__file__).resolve().parents[1]
+
 
 def grid(n: int):
     """`n^3` members: speed -0.1..0.1 m/s, F_max 500-1500 N, alpha_opt 0-0.4 rad."""
@@ -63,43 +67,18 @@ def opensim_run(osim, speed, F_max, alpha, ts, accuracy, muscle="degroote",
                 fiber_length=None):
     """One OpenSim simulation: tendon force at `ts` (from `fiber_length` (m) at t = 0 if
     given, else from OpenSim's own muscle equilibrium)."""
-    model = osim.Model()
-    body = osim.Body("b", 1.0, osim.Vec3(0), osim.Inertia(1))
-    model.addBody(body)
-    joint = osim.SliderJoint("j", model.getGround(), body)
-    model.addJoint(joint)
-    coord = joint.updCoordinate()
-    coord.setRangeMin(-10.0)
-    coord.setRangeMax(10.0)
-    coord.setPrescribedFunction(osim.LinearFunction(float(speed), L_MT0))
-    coord.setDefaultIsPrescribed(True)
+    sys.path.insert(0, str(ROOT / "tests"))
+    from helpers import opensim_prescribed_rig, opensim_record
+
     m = getattr(osim, OSIM_CLASS[muscle])()
     m.setName("m")
     m.set_max_isometric_force(float(F_max))
     m.set_pennation_angle_at_optimal(float(alpha))
     m.set_default_activation(A_0)
-    m.addNewPathPoint("o", model.getGround(), osim.Vec3(0))
-    m.addNewPathPoint("i", body, osim.Vec3(0))
-    model.addForce(m)
-    ctrl = osim.PrescribedController()
-    ctrl.addActuator(m)
-    ctrl.prescribeControlForActuator("m", osim.Constant(1.0))
-    model.addController(ctrl)
-    model.finalizeConnections()
-    state = model.initSystem()
-    model.equilibrateMuscles(state)
-    if fiber_length is not None:
-        m.setFiberLength(state, float(fiber_length))
-    manager = osim.Manager(model)
-    manager.setIntegratorAccuracy(accuracy)
-    manager.initialize(state)
-    out = []
-    for t in ts:
-        if t > 0:
-            state = manager.integrate(float(t))
-        model.realizeDynamics(state)
-        out.append(m.getTendonForce(state))
-    return np.array(out)
+    model = opensim_prescribed_rig(osim, m, osim.LinearFunction(float(speed), L_MT0))
+    _, out = opensim_record(osim, model, m, fiber_length, ts,
+                            lambda state: (m.getTendonForce(state),), accuracy=accuracy)
+    return out[0]
 
 
 def main(argv=None) -> int:

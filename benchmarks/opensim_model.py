@@ -82,7 +82,7 @@ def opensim_run(osim, source, times, lengths, excitation, fiber_length, accuracy
     """One muscle on the slider rig: tendon force at `TS` (from `fiber_length` at t = 0,
     or OpenSim's own equilibrium for None)."""
     sys.path.insert(0, str(ROOT / "tests"))
-    from helpers import opensim_prescribed_rig
+    from helpers import opensim_prescribed_rig, opensim_record
 
     spline = osim.GCVSpline()
     spline.setDegree(3)
@@ -96,20 +96,9 @@ def opensim_run(osim, source, times, lengths, excitation, fiber_length, accuracy
     m.setName("m")
     model = opensim_prescribed_rig(osim, m, spline, excitation=float(excitation),
                                    default=lengths[0])
-    state = model.initSystem()
-    model.equilibrateMuscles(state)
-    if fiber_length is not None:
-        m.setFiberLength(state, float(fiber_length))
-    manager = osim.Manager(model)
-    manager.setIntegratorAccuracy(accuracy)
-    manager.initialize(state)
-    out = []
-    for t in TS:
-        if t > 0:
-            state = manager.integrate(float(t))
-        model.realizeDynamics(state)
-        out.append(m.getTendonForce(state))
-    return np.array(out)
+    _, out = opensim_record(osim, model, m, fiber_length, TS,
+                            lambda state: (m.getTendonForce(state),), accuracy=accuracy)
+    return out[0]
 
 
 def opensim_loop(osim, model, times, lengths, excitation, l_f0, accuracy):

@@ -222,18 +222,20 @@ def opensim_prescribed_rig(osim, muscle, function, *, excitation=1.0, default=No
     return model
 
 
-def opensim_record(osim, model, muscle, fiber_length, times, outputs):
-    """Integrate a rig of `opensim_prescribed_rig` with `opensim.Manager` (accuracy 1e-9)
+def opensim_record(osim, model, muscle, fiber_length, times, outputs, *, accuracy=1e-9):
+    """Integrate a rig of `opensim_prescribed_rig` with `opensim.Manager` (`accuracy`)
     from OpenSim's muscle equilibrium with the fiber set to `fiber_length` (tendax's
-    start, so both integrate from one state), recording `outputs(state)` (a tuple of
-    numbers) at `times`. Returns `(OpenSim's equilibrium fiber length, array
-    (n_outputs, len(times)))`."""
+    start, so both integrate from one state; None: OpenSim's own equilibrium),
+    recording `outputs(state)` (a tuple of numbers) at `times`. Returns `(OpenSim's
+    equilibrium fiber length, array (n_outputs, len(times)))`. The one OpenSim record
+    loop of the tests and the OpenSim benchmarks."""
     state = model.initSystem()
     model.equilibrateMuscles(state)
     l_f0 = muscle.getFiberLength(state)
-    muscle.setFiberLength(state, float(fiber_length))
+    if fiber_length is not None:
+        muscle.setFiberLength(state, float(fiber_length))
     manager = osim.Manager(model)
-    manager.setIntegratorAccuracy(1e-9)
+    manager.setIntegratorAccuracy(accuracy)
     manager.initialize(state)
     out = []
     for t in times:
