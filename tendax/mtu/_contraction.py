@@ -54,6 +54,7 @@ from ..muscle import (
     ThelenParams,
 )
 from ..solvers import integrate, make_solver
+from ._damaged_tendon import DamagedCollagenTendon
 from ._paths import FixedLength, LengthPath, SampledLength, SplineLength
 from ._tendons import TENDON_LAW_CLASSES, AbstractTendonLaw
 
@@ -91,7 +92,8 @@ class MuscleTendonUnit(eqx.Module):
                             + f"); got {type(self.muscle).__name__}.")
         if not isinstance(self.tendon, AbstractTendonLaw):
             raise TypeError("tendon must be a tendax.mtu.AbstractTendonLaw ("
-                            + ", ".join(c.__name__ for c in TENDON_LAW_CLASSES)
+                            + ", ".join(c.__name__ for c in (*TENDON_LAW_CLASSES,
+                                                             DamagedCollagenTendon))
                             + f"); got {type(self.tendon).__name__}.")
 
     def check(self) -> MuscleTendonUnit:
