@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from tendax.cli import main
-from tendax.cli._string import parse_range
+from tendax.cli._args import parse_range
 from tendax.string import load_sweep
 
 
