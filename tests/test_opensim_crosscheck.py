@@ -21,7 +21,7 @@ integrate the same initial state.
 
 import numpy as np
 import pytest
-from helpers import opensim_prescribed_rig
+from helpers import opensim_prescribed_rig, opensim_record
 
 osim = pytest.importorskip("opensim")
 osim.Logger.setLevelString("Warn")  # not one info block per integrate() call
@@ -49,22 +49,10 @@ def _model(speed, cls="DeGrooteFregly2016Muscle", excitation=1.0):
 def _simulate(speed, cls="DeGrooteFregly2016Muscle", fiber_length=None, excitation=1.0,
               ts=TS):
     model, m = _model(speed, cls, excitation)
-    state = model.initSystem()
-    model.equilibrateMuscles(state)
-    if fiber_length is not None:
-        m.setFiberLength(state, float(fiber_length))
-    manager = osim.Manager(model)
-    manager.setIntegratorAccuracy(1e-9)
-    manager.initialize(state)
-    out = []
-    for t in ts:
-        if t > 0:
-            state = manager.integrate(float(t))
-        model.realizeDynamics(state)
-        out.append((m.getTendonForce(state), m.getFiberLength(state),
-                    m.getFiberVelocity(state), m.getActivation(state), m.getLength(state),
-                    m.getStateVariableValue(state, "activation")))
-    return np.array(out).T
+    return opensim_record(osim, model, m, fiber_length, ts, lambda state: (
+        m.getTendonForce(state), m.getFiberLength(state), m.getFiberVelocity(state),
+        m.getActivation(state), m.getLength(state),
+        m.getStateVariableValue(state, "activation")))[1]
 
 
 @pytest.fixture(scope="module")
