@@ -37,6 +37,7 @@ from jaxtyping import Array, ArrayLike
 from .._internal._batching import floats_as_arrays
 from .._internal._errors import checked_jit
 from .._internal._params import param
+from .._internal._spline import cubic_hermite
 from ..tendon import AbstractFibrilFailure, TendonParams, YieldingFailure, stress_strain
 from ..tendon._damage import _collagen_strain_rate
 from ._tendons import EPS_TABLE_MAX, N_TABLE, AbstractTendonLaw
@@ -51,17 +52,7 @@ class _Hermite(eqx.Module):
     slopes: Array
 
     def __call__(self, eps):
-        n = self.values.shape[-1]
-        h = self.end / (n - 1)
-        e = jnp.clip(eps, 0.0, self.end)
-        i = jnp.clip(jnp.floor(e / h), 0, n - 2).astype(int)
-        t = e / h - i
-        p0, p1 = self.values[i], self.values[i + 1]
-        m0, m1 = self.slopes[i] * h, self.slopes[i + 1] * h
-        inside = ((2 * t - 3) * t**2 + 1) * p0 + ((t - 2) * t + 1) * t * m0
-        inside = inside + (3 - 2 * t) * t**2 * p1 + (t - 1) * t**2 * m1
-        beyond = self.values[-1] + self.slopes[-1] * (eps - self.end)
-        return jnp.where(eps > self.end, beyond, inside)
+        return cubic_hermite(self.values, self.slopes, self.end, eps)
 
 
 @checked_jit
@@ -81,14 +72,12 @@ RELAXATION_TIME = 1e-5
 """Time (s) in which the state `eps_max` catches up with a larger strain (below)."""
 
 
-def _rate(eps, eps_rate, state):
-    """`d eps_max / dt`: the strain rate while the strain is at its maximum and rising,
-    plus a fast relaxation toward a strain above the state. The switch alone
-    (`where(eps >= eps_max, max(eps', 0), 0)`) is a discontinuous right-hand side whose
-    chatter at `eps = eps_max` costs the implicit solver rejected steps; the relaxation
-    term keeps the state on the running maximum (the force takes `max(eps, eps_max)`,
-    so the small lag of the state never shows in it)."""
-    del eps_rate
+def _rate(eps, state):
+    """`d eps_max / dt`: a fast relaxation toward a strain above the state. The exact
+    switch (`where(eps >= eps_max, max(eps', 0), 0)`) is a discontinuous right-hand side
+    whose chatter at `eps = eps_max` costs the implicit solver rejected steps; the
+    relaxation keeps the state on the running maximum (the force takes `max(eps,
+    eps_max)`, so the small lag of the state never shows in it)."""
     return jnp.reshape(jnp.maximum(eps - state[0], 0.0) / RELAXATION_TIME, (1,))
 
 
@@ -156,7 +145,8 @@ class DamagedCollagenTendon(AbstractTendonLaw):
 
     def state_rate(self, l_T, v_T, state):
         """`d eps_max / dt` (1/s): `max(eps - eps_max, 0) / RELAXATION_TIME`."""
-        return _rate(l_T / self.params.x_o - 1.0, v_T / self.params.x_o, state)
+        del v_T  # the relaxation needs the strain only
+        return _rate(l_T / self.params.x_o - 1.0, state)
 
     def at_state(self, state):
         """The same tendon with `eps_max = state[0]`."""
@@ -216,7 +206,8 @@ class TabulatedDamagedTendon(AbstractTendonLaw):
         return _initial(l_T / self.x_o - 1.0, self.eps_max)
 
     def state_rate(self, l_T, v_T, state):
-        return _rate(l_T / self.x_o - 1.0, v_T / self.x_o, state)
+        del v_T
+        return _rate(l_T / self.x_o - 1.0, state)
 
     def at_state(self, state):
         return eqx.tree_at(lambda t: t.eps_max, self, state[0])

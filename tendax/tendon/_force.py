@@ -17,6 +17,7 @@ import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike
 
 from .._internal._errors import checked_jit, host_checked, raise_if_failed
+from .._internal._spline import cubic_hermite
 from .._internal._validate import check_positive, is_concrete, tolerance_arrays
 from ._stress_strain import (
     TendonParams,
@@ -149,11 +150,7 @@ class TendonTable(eqx.Module):
     def stress(self, eps: ArrayLike):
         """`sigma_t(eps_t)` (Pa)."""
         eps = jnp.asarray(eps, dtype=float)
-        _, h, t, p0, p1, m0, m1 = self._segment(eps)
-        inside = ((2 * t - 3) * t**2 + 1) * p0 + ((t - 2) * t + 1) * t * m0
-        inside = inside + (3 - 2 * t) * t**2 * p1 + (t - 1) * t**2 * m1
-        beyond = self.sigma[-1] + self.slope[-1] * (eps - self.eps_max)
-        out = jnp.where(eps > self.eps_max, beyond, inside)
+        out = cubic_hermite(self.sigma, self.slope, self.eps_max, eps)
         return jnp.where(eps < 0, self.matrix_modulus * eps, out)
 
     @eqx.filter_jit
