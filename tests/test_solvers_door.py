@@ -121,6 +121,10 @@ def test_models_use_their_presets():
     assert tendax.mtu.DEFAULT_SOLVER == make_solver(None, preset="newton")
     assert default_solver() == make_solver(None, preset="lyapunov")
     assert make_solver(None) == diffrax.Kvaerno5(root_finder=default_root_finder())
+    # None is the method DEFAULT_METHOD names; its old name says where it went
+    assert make_solver(None) == make_solver(tendax.solvers.DEFAULT_METHOD)
+    with pytest.raises(AttributeError, match="DEFAULT_METHOD"):
+        tendax.solvers.DEFAULT_SOLVER  # noqa: B018
 
 
 def test_explicit_solver_only_by_the_nonstiff_preset():
