@@ -102,7 +102,7 @@ def warn_if_undecided(rows, resolution: float = RESOLUTION, stacklevel: int = 3)
 
     caveat = lyapunov_caveat(rows, resolution, figure=False)
     if caveat:
-        warnings.warn(caveat.removeprefix("Caveat: ").capitalize()[:1]
-                      + caveat.removeprefix("Caveat: ")[1:] + " Average over a longer "
-                      f"`window`: more than {2 / resolution:.0f} forcing periods.",
-                      PlausibilityWarning, stacklevel=stacklevel)
+        text = caveat.removeprefix("Caveat: ")
+        warnings.warn(text[0].upper() + text[1:] + " Average over a longer `window`: more "
+                      f"than {2 / resolution:.0f} forcing periods.", PlausibilityWarning,
+                      stacklevel=stacklevel)
